@@ -2,7 +2,9 @@
 
 A model is anything with `initial_states()`, `actions(state)`, `next_state(state, action)` and
 `properties()`; optionally `within_bounds(state)` (states outside are reached and checked but not
-expanded), `fingerprint(state)` (what the visited set stores) and `independent(a, b)` hooks.
+expanded), `fingerprint(state)` (what the visited set stores), and two shortcuts a fast model may
+offer: `all_hold_in(state)` and `all_hold_on_step(before, after)`, True only when every `always`
+state (transition) property holds there; on False the engine evaluates each property itself.
 
 Fingerprints. By default the visited set holds the states themselves (exact: Python compares
 with `__eq__` on every hash collision, so two distinct states are never merged; the collision
@@ -14,6 +16,7 @@ collide is at most N(N-1)/2 / 2**128, below 1.5e-27 for N = 10**9. The engine tr
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from collections import deque
@@ -185,6 +188,30 @@ def check(
     to the representative of its symmetry class. Both are counted in `pruned`. `observe(state)`
     is collected over every visited state into `result.outcomes` (what reductions must preserve).
     """
+    # The search allocates millions of acyclic tuples; the cyclic collector would rescan them all
+    # again and again (about a quarter of the run) and can never free any, so it waits until the end.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _search(model, strategy, max_depth, max_states, stop_at_first, record_graph, quiet, reduction, canonical, observe)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _search(
+    model: Model,
+    strategy: str = "bfs",
+    max_depth: int | None = None,
+    max_states: int | None = None,
+    stop_at_first: bool = True,
+    record_graph: bool = False,
+    quiet: bool = True,
+    reduction: Callable[[Hashable, list], list] | None = None,
+    canonical: Callable[[Hashable], Hashable] | None = None,
+    observe: Callable[[Hashable], Hashable] | None = None,
+) -> CheckResult:
+
     if strategy not in ("bfs", "dfs"):
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
     started = time.perf_counter()
@@ -196,6 +223,8 @@ def check(
     holds: list[frozenset] = []  # id -> names of the eventually properties true there (graph only)
     within = getattr(model, "within_bounds", None)
     fingerprint = getattr(model, "fingerprint", None)
+    all_hold_in = getattr(model, "all_hold_in", None) if state_always else None
+    all_hold_on_step = getattr(model, "all_hold_on_step", None) if transition_always else None
     result = CheckResult(witnesses={p.name: None for p in pending_witness})
     progress = Progress(quiet)
 
@@ -232,11 +261,12 @@ def check(
         if record_graph:
             holds.append(frozenset(p.name for p in eventual if p.condition(state)))
         stop = False
-        for prop in state_always:
-            if not prop.condition(state):
-                stop = violated(prop, prop.reason(state), trace_to(state_id)) or stop
-        for prop in list(pending_witness):
-            if prop.condition(state):
+        if all_hold_in is None or not all_hold_in(state):
+            for prop in state_always:
+                if not prop.condition(state):
+                    stop = violated(prop, prop.reason(state), trace_to(state_id)) or stop
+        if pending_witness:
+            for prop in [p for p in pending_witness if p.condition(state)]:
                 result.witnesses[prop.name] = trace_to(state_id)
                 pending_witness.remove(prop)
         inside = within is None or within(state)
@@ -279,19 +309,19 @@ def check(
             if after is None:
                 continue
             result.transitions += 1
-            for prop in transition_always:
-                if not prop.condition(state, after):
-                    trace = trace_to(state_id)
-                    trace.states.append(after)
-                    trace.actions.append(action)
-                    stop = violated(prop, prop.reason(state, after), trace) or stop
+            if all_hold_on_step is None or not all_hold_on_step(state, after):
+                for prop in transition_always:
+                    if not prop.condition(state, after):
+                        trace = trace_to(state_id)
+                        trace.states.append(after)
+                        trace.actions.append(action)
+                        stop = violated(prop, prop.reason(state, after), trace) or stop
             if canonical is not None:
                 representative = canonical(after)
                 if representative is not after:
                     pruned_symmetric += 1
                 after = representative
-            key = key_of(after)
-            known = ids.get(key)
+            known = ids.get(after if fingerprint is None else fingerprint(after))
             if known is None:
                 known, stopped = visit(after, state_id, action, depth + 1)
                 stop = stop or stopped

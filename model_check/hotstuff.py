@@ -165,12 +165,15 @@ class MemoizedBehaviour:
 # What each spec property reads (see hotstuff_spec/properties.py): the honest nodes' states, the
 # signature ledger, or the submitted commands. A property's verdict is a function of that part
 # alone, so it is remembered per part; a transition property over honest node states holds
-# whenever no honest node changed (it compares a node with itself). Unknown properties are
-# evaluated directly; tests check the remembered verdicts against direct evaluation.
+# whenever no honest node changed (it compares a node with itself). "honest-each": a transition
+# property that is a conjunction, over honest nodes, of one test of a node's state before and
+# after, so when one node changed its verdict is that of the (before, after) pair of that node.
+# Unknown properties are evaluated directly; tests check the remembered verdicts against direct
+# evaluation.
 _READS = {
     "Agreement": "honest", "Validity": "honest+submitted", "UniqueQCPerView": "signatures",
     "VoteOncePerView": "signatures", "QuorumIntegrity": "honest", "SomeBlockCommitted": "honest",
-    "EveryHonestCommits": "honest", "LockMonotone": "honest", "CommitMonotone": "honest",
+    "EveryHonestCommits": "honest", "LockMonotone": "honest-each", "CommitMonotone": "honest-each",
 }
 
 
@@ -191,7 +194,7 @@ def engine_property(system: SystemModel, prop: SpecProperty, intern: Interner | 
             return prop.check(system, before, after) is None
 
         condition = holds_on_step
-        if reads == "honest":
+        if reads in ("honest", "honest-each"):
             project = _projection(system, reads, intern)
             verdicts: dict = {}
 
@@ -267,14 +270,7 @@ class HotStuffModel:
                 state.sent, state.adversary)
 
     def end_kind(self, state: SystemState) -> str:
-        """Why nothing is enabled in `state`: the GST adversary's view horizon, or a true deadlock."""
-        adversary = self.system.adversary
-        horizon = getattr(adversary, "horizon", None)
-        if horizon is not None:
-            views = [timer(node) for timer, node in zip(self._timer_view, state.nodes)]
-            if any(v is not None and v > horizon for v in views):
-                return f"quiet end at the view horizon v{horizon} (no honest progress before it)"
-        return "deadlock"
+        return quiet_end_kind(self.system, state)
 
     def within_bounds(self, state: SystemState) -> bool:
         max_view = self.bounds.max_view
@@ -284,6 +280,16 @@ class HotStuffModel:
                 return False
         limit = self.bounds.max_in_flight
         return limit is None or len(state.in_flight) <= limit
+
+
+def quiet_end_kind(system: SystemModel, state: SystemState) -> str:
+    """Why nothing is enabled in `state`: the GST adversary's view horizon, or a true deadlock."""
+    horizon = getattr(system.adversary, "horizon", None)
+    if horizon is not None:
+        views = [b.timer_view(node) for b, node in zip(system.behaviours, state.nodes)]
+        if any(v is not None and v > horizon for v in views):
+            return f"quiet end at the view horizon v{horizon} (no honest progress before it)"
+    return "deadlock"
 
 
 def spec_property(name: str) -> SpecProperty:
@@ -346,21 +352,32 @@ def check_hotstuff(
     symmetry: bool = False,
     observe: Callable[[SystemState], Hashable] | None = None,
     cluster=None,
+    packed: bool = True,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
     over the visited states is collected in `report.result.outcomes` (what an audit compares).
     `cluster` (a DaskExecutor or distributed.Client) runs the BFS partitioned across its workers,
-    with the same result; liveness, DFS and symmetry reduction need the single-process engine."""
+    with the same result; liveness, DFS and symmetry reduction need the single-process engine.
+    `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
+    times faster); the object model is used for FIFO networks, on a cluster, or with packed=False."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness and EVERY_HONEST_COMMITS not in chosen:
         chosen += (EVERY_HONEST_COMMITS,)
-    model = HotStuffModel(scenario, bounds, chosen)
+    from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
+
+    packed = packed and cluster is None and packable(scenario)
+    model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
     canonical = None
     if symmetry:
         from .reductions import twin_symmetry
 
-        canonical = twin_symmetry(model.system, model.intern, scenario.adversary)
+        canonical = packed_twin_symmetry(model) if packed else twin_symmetry(model.system, model.intern, scenario.adversary)
+    if observe is not None and packed:
+        observe_system = observe
+
+        def observe(state):
+            return observe_system(model.decode(state))
     if cluster is not None:
         if liveness or strategy != "bfs" or symmetry:
             raise ValueError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
@@ -375,10 +392,14 @@ def check_hotstuff(
     if violation is None and liveness and result.complete:
         eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
         violation = check_eventually(model, result, eventual)
+    if packed:  # what the search returned, back in the spec's objects
+        result.violations = [model.decode_violation(v) for v in result.violations]
+        result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
+        violation = None if violation is None else model.decode_violation(violation)
     report = HotStuffReport(scenario, bounds, result, violation, liveness)
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
-            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False)
+            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)

@@ -1,0 +1,512 @@
+"""Packed HotStuff states for the engine: a state is a tuple of small ints; local steps are remembered.
+
+The same `SystemModel` the spec defines, explored faster. A packed state is
+
+    (node_0, ..., node_{k-1}, in_flight, signatures, submitted, adversary)
+
+where node_i numbers node i's state object, in_flight is a frozenset of envelope numbers, and
+the last three number the signature ledger, the submitted commands and the network adversary's
+state. Numbers are handed out in discovery order, so a run numbers identically every time
+(ints hash to themselves: nothing depends on PYTHONHASHSEED).
+
+No protocol logic lives here. A delivery, timeout or Byzantine action changes one node and adds
+envelopes and signatures; what it does is a function of that node's state and the event alone
+(the system model's contract for behaviours), so it is computed once by the spec's own
+`SystemModel.apply` on a one-message state and remembered as (new node, envelopes added,
+signatures added). The global successor is the union of that delta with the rest of the state,
+exactly what `apply` computes. A network adversary is asked through a lazily decoded view of the
+state, so any adversary works unchanged. Properties are evaluated on fully decoded states and
+their verdicts remembered per the part of the state they read (`hotstuff._READS`).
+
+Not packed: FIFO networks (`ordered`), whose envelopes carry sequence numbers; `check_hotstuff`
+uses the object model for those, and tests compare both models on state counts, verdicts and
+outcomes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import replace
+from operator import itemgetter
+
+from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import Property as SpecProperty
+from hotstuff_spec.system import (
+    Act,
+    ClientSubmit,
+    Deliver,
+    Drop,
+    Envelope,
+    FireTimeout,
+    Silent,
+    SystemEvent,
+    SystemModel,
+    SystemState,
+)
+
+from .engine import Property, Trace, Violation
+from .hotstuff import _READS, Bounds, quiet_end_kind
+
+DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
+_UNKNOWN = object()
+
+
+class Table:
+    """Numbers objects by value in discovery order; a lookup tries object identity first (the
+    remembered steps hand back the same objects again and again). Objects looked up by identity
+    are kept alive, so an id() is never reused while the table exists."""
+
+    __slots__ = ("by_id", "by_value", "objects", "alive")
+
+    def __init__(self):
+        self.by_id: dict[int, int] = {}
+        self.by_value: dict = {}
+        self.objects: list = []
+        self.alive: list = []
+
+    def number(self, obj) -> int:
+        found = self.by_id.get(id(obj))
+        if found is not None:
+            return found
+        found = self.by_value.get(obj)
+        if found is None:
+            found = len(self.objects)
+            self.by_value[obj] = found
+            self.objects.append(obj)
+        else:
+            self.alive.append(obj)
+        self.by_id[id(obj)] = found
+        return found
+
+    def __len__(self) -> int:
+        return len(self.objects)
+
+
+class _LazyState:
+    """What a network adversary sees: a SystemState whose parts are decoded on first use."""
+
+    __slots__ = ("_model", "_packed", "_nodes", "_in_flight")
+
+    def __init__(self, model: PackedHotStuffModel, packed: tuple):
+        self._model, self._packed = model, packed
+        self._nodes = self._in_flight = None
+
+    @property
+    def nodes(self) -> tuple:
+        if self._nodes is None:
+            objects = self._model.node_table.objects
+            self._nodes = tuple([objects[n] for n in self._packed[: self._model.k]])
+        return self._nodes
+
+    @property
+    def in_flight(self) -> frozenset:
+        if self._in_flight is None:
+            objects = self._model.envelope_table.objects
+            self._in_flight = frozenset([objects[e] for e in self._packed[self._model.k]])
+        return self._in_flight
+
+    @property
+    def signatures(self) -> frozenset:
+        return self._model.signature_table.objects[self._packed[self._model.k + 1]]
+
+    @property
+    def submitted(self) -> frozenset:
+        return self._model.submitted_table.objects[self._packed[self._model.k + 2]]
+
+    @property
+    def adversary(self) -> Hashable:
+        return self._model.adversary_table.objects[self._packed[self._model.k + 3]]
+
+    sent = 0
+
+
+class PackedHotStuffModel:
+    """The engine's model of `scenario.model()` over packed states (see the module docstring).
+    Same interface as `HotStuffModel`; `decode`, `decode_action` and `decode_trace` turn what the
+    engine returns back into the spec's SystemState and SystemEvent objects."""
+
+    def __init__(self, scenario, bounds: Bounds | None = None, properties: Sequence[SpecProperty] | None = None):
+        self.scenario = scenario
+        self.bounds = bounds = Bounds() if bounds is None else bounds
+        self.system: SystemModel = scenario.model()
+        if self.system.network.ordered:
+            raise ValueError("packed states do not cover FIFO networks (ordered=True); use HotStuffModel")
+        budget = scenario.f if bounds.byzantine_budget is None else bounds.byzantine_budget
+        faulty = len(self.system.faulty_identities)
+        if faulty > budget:
+            raise ValueError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
+        self._local = replace(self.system, adversary=None)  # one node's step, without the adversary's bookkeeping
+        self.k = k = self.system.node_count
+        self._flight, self._signatures, self._submitted, self._adversary = k, k + 1, k + 2, k + 3
+        self.node_table, self.envelope_table = Table(), Table()
+        self.signature_table, self.submitted_table, self.adversary_table = Table(), Table(), Table()
+        self._event_table = Table()
+        self._kind: list[int] = []
+        self._arg: list = []
+        self._deliver_of: list[int] = []  # envelope number -> action number
+        self._drop_of: list[int] = []
+        self._dst: list[int] = []  # envelope number -> destination node
+        self._steps: dict = {}  # (node number, action number) -> (node number, envelopes added, signatures added)
+        self._unions: dict = {}  # (signatures number, added) -> signatures number
+        self._views: list[list] = [[] for _ in range(k)]  # per node: node number -> timer view
+        network = self.system.network
+        self._lossy, self._timeouts, self._duplicating = network.lossy, network.timeouts, network.duplicating
+        self._workload = bool(self.system.workload)
+        self._choices = [dict() for _ in range(k)]  # per node: node number -> its Act action numbers
+        self._timeout_of = [self._action(FireTimeout(i)) for i in range(k)]
+        self._timers = [b.timer_view for b in self.system.behaviours]
+        self._spontaneous = [i for i, b in enumerate(self.system.behaviours) if not b.honest]
+        # Nodes that may run a timer (a silent node never does): the only ones whose view bounds the search.
+        self._timed = [i for i, b in enumerate(self.system.behaviours) if not isinstance(b, Silent)]
+        initial = self.system.initial_state()
+        self._filler = initial.nodes  # the other nodes of a one-message state (never read)
+        self._initial = self.pack(initial)
+        self.actions, self.next_state = self._make_actions(), self._make_next_state()
+        self.within_bounds = self._make_within_bounds()
+        self._last_before = self._last_after = self._last_node = None
+        chosen = tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) if properties is None else tuple(properties)
+        self.spec_properties = chosen
+        self._properties = [self._engine_property(p) for p in chosen]
+        self._shortcuts()
+
+    # -- numbering
+
+    def _action(self, event: SystemEvent) -> int:
+        table = self._event_table
+        before = len(table)
+        number = table.number(event)
+        if number == before:
+            if isinstance(event, (Deliver, Drop)):
+                self._kind.append(DELIVER if isinstance(event, Deliver) else DROP)
+                self._arg.append(self._envelope(event.envelope))
+            elif isinstance(event, FireTimeout):
+                self._kind.append(TIMEOUT)
+                self._arg.append(event.node)
+            elif isinstance(event, Act):
+                self._kind.append(ACT)
+                self._arg.append(event.node)
+            else:
+                self._kind.append(SUBMIT)
+                self._arg.append(None)
+        return number
+
+    def _envelope(self, envelope: Envelope) -> int:
+        table = self.envelope_table
+        before = len(table)
+        number = table.number(envelope)
+        if number == before:
+            self._dst.append(envelope.dst)
+            self._deliver_of.append(-1)
+            self._drop_of.append(-1)
+            self._deliver_of[number] = self._action(Deliver(envelope))
+            self._drop_of[number] = self._action(Drop(envelope))
+        return number
+
+    def pack(self, state: SystemState) -> tuple:
+        nodes = [self._note(i, self.node_table.number(node)) for i, node in enumerate(state.nodes)]
+        flight = frozenset([self._envelope(e) for e in state.in_flight])
+        return (*nodes, flight, self.signature_table.number(state.signatures), self.submitted_table.number(state.submitted),
+                self.adversary_table.number(state.adversary))
+
+    def decode(self, packed: tuple) -> SystemState:
+        k = self.k
+        nodes = self.node_table.objects
+        envelopes = self.envelope_table.objects
+        return SystemState(tuple([nodes[n] for n in packed[:k]]), frozenset([envelopes[e] for e in packed[k]]),
+                           self.signature_table.objects[packed[k + 1]], self.submitted_table.objects[packed[k + 2]], 0,
+                           self.adversary_table.objects[packed[k + 3]])
+
+    def decode_action(self, action: int) -> SystemEvent:
+        return self._event_table.objects[action]
+
+    def decode_trace(self, trace: Trace) -> Trace:
+        return Trace([self.decode(s) for s in trace.states], [self.decode_action(a) for a in trace.actions], trace.lasso_start)
+
+    def decode_violation(self, violation: Violation) -> Violation:
+        return Violation(violation.property, violation.reason, self.decode_trace(violation.trace))
+
+    # -- the engine's interface
+
+    def initial_states(self):
+        return [self._initial]
+
+    def _note(self, node: int, number: int) -> int:
+        """Record node `node`'s timer view in its state numbered `number` (None: no timer). Every
+        number at position i of a packed state comes through here for i, so lookups never miss."""
+        views = self._views[node]
+        if number >= len(views):
+            views.extend([_UNKNOWN] * (number + 1 - len(views)))
+        if views[number] is _UNKNOWN:
+            views[number] = self._timers[node](self.node_table.objects[number])
+        return number
+
+    def _make_actions(self):
+        """actions(state), as a closure over the tables (locals are faster than attributes)."""
+        flight_at, deliver_of, drop_of, dst = self._flight, self._deliver_of, self._drop_of, self._dst
+        lossy, timeouts = self._lossy, self._timeouts
+        timed = [(node, self._views[node], self._timeout_of[node]) for node in self._timed]
+        spontaneous, choices_of, system, events = self._spontaneous, self._choices, self.system, self._event_table.objects
+        adversary = system.adversary
+
+        def actions(state: tuple) -> list[int]:
+            flight = state[flight_at]
+            ordered_flight = sorted(flight)
+            found = [deliver_of[e] for e in ordered_flight]
+            if lossy:
+                found += [drop_of[e] for e in ordered_flight]
+            if timeouts != "never":
+                busy = {dst[e] for e in flight} if timeouts == "when_idle" else ()
+                for node, views, timeout in timed:
+                    if node not in busy and views[state[node]] is not None:
+                        found.append(timeout)
+            if self._workload:
+                command = system.next_command(self.decode(state))
+                if command is not None:
+                    found.append(self._action(ClientSubmit(command)))
+            for node in spontaneous:
+                choices = choices_of[node]
+                number = state[node]
+                acts = choices.get(number)
+                if acts is None:
+                    options = system.behaviours[node].choices(system.config, system.rules, self.node_table.objects[number])
+                    acts = choices[number] = [self._action(Act(node, c)) for c in options]
+                found += acts
+            if adversary is not None:
+                seen = _LazyState(self, state)
+                found = [a for a in found if adversary.admits(system, seen, events[a])]
+            return found
+
+        return actions
+
+    def _local_step(self, node: int, number: int, action: int, signatures: int):
+        """(node number after, envelopes added, signatures added or None): the spec's `apply` on a
+        state holding only this node (and the delivered message), remembered."""
+        event = self._event_table.objects[action]
+        envelope = event.envelope if isinstance(event, Deliver) else None
+        nodes = list(self._filler)
+        nodes[node] = self.node_table.objects[number]
+        before_signatures = self.signature_table.objects[signatures]
+        alone = SystemState(tuple(nodes), frozenset() if envelope is None else frozenset([envelope]), before_signatures)
+        after, _ = self._local.apply(alone, event)
+        added = frozenset([self._envelope(e) for e in after.in_flight])
+        new_signatures = after.signatures - before_signatures
+        return self._note(node, self.node_table.number(after.nodes[node])), added, (new_signatures or None)
+
+    def _make_next_state(self):
+        """next_state(state, action), as a closure over the tables."""
+        kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
+        flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
+        duplicating, signature_table = self._duplicating, self.signature_table
+        system, events, local_step = self.system, self._event_table.objects, self._local_step
+        adversary = system.adversary
+
+        def next_state(state: tuple, action: int) -> tuple:
+            kind = kinds[action]
+            after = list(state)
+            if kind == DELIVER or kind == TIMEOUT or kind == ACT:
+                if kind == DELIVER:
+                    envelope = args[action]
+                    node = dst[envelope]
+                    if not duplicating:
+                        after[flight_at] = state[flight_at] - {envelope}
+                else:
+                    node = args[action]
+                changed = node
+                key = (state[node], action)
+                step = steps.get(key)
+                if step is None:
+                    step = steps[key] = local_step(node, state[node], action, state[signatures_at])
+                number, added, signatures = step
+                after[node] = number
+                if added:
+                    after[flight_at] = after[flight_at] | added
+                if signatures is not None:
+                    key = (state[signatures_at], signatures)
+                    union = unions.get(key)
+                    if union is None:
+                        whole = signature_table.objects[state[signatures_at]] | signatures
+                        union = unions[key] = signature_table.number(whole)
+                    after[signatures_at] = union
+            elif kind == DROP:
+                after[flight_at] = state[flight_at] - {args[action]}
+                changed = -1  # no node
+            else:  # a client submission touches every node: decode, apply, pack (rare)
+                local, _ = self._local.apply(self.decode(state), events[action])
+                after = list(self.pack(local))
+                changed = None
+            if adversary is not None:
+                moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
+                after[adversary_at] = self.adversary_table.number(moved)
+            after = tuple(after)
+            # What the transition properties read next: which node this step changed (None: maybe several).
+            self._last_before, self._last_after, self._last_node = state, after, changed
+            return after
+
+        return next_state
+
+    def properties(self):
+        return self._properties
+
+    def _make_within_bounds(self):
+        max_view, limit, flight_at = self.bounds.max_view, self.bounds.max_in_flight, self._flight
+        timed = [(node, self._views[node]) for node in self._timed]
+
+        def within_bounds(state: tuple) -> bool:
+            for node, views in timed:
+                view = views[state[node]]
+                if view is not None and view > max_view:
+                    return False
+            return limit is None or len(state[flight_at]) <= limit
+
+        return within_bounds
+
+    def end_kind(self, state: tuple) -> str:
+        return quiet_end_kind(self.system, self.decode(state))
+
+    # -- properties
+
+    def _shortcuts(self) -> None:
+        """`all_hold_in` / `all_hold_on_step` (see the engine): one remembered verdict for all the
+        `always` properties, keyed by everything they read, instead of one lookup per property."""
+        state_always = [p for p in self._properties if p.expectation == "always" and p.over == "state"]
+        reads = {_READS.get(p.name) for p in state_always}
+        if state_always and None not in reads:
+            k = self.k
+            parts = sorted({*self.system.honest_nodes, k + 1, k + 2})
+            key_of = itemgetter(*parts)
+            verdicts: dict = {}
+
+            def all_hold_in(state) -> bool:
+                key = key_of(state)
+                verdict = verdicts.get(key)
+                if verdict is None:
+                    verdict = verdicts[key] = all(p.condition(state) for p in state_always)
+                return verdict
+
+            self.all_hold_in = all_hold_in
+        transition_always = [p for p in self._properties if p.expectation == "always" and p.over == "transition"]
+        if transition_always and all(_READS.get(p.name) == "honest-each" for p in transition_always):
+            honest = frozenset(self.system.honest_nodes)
+            pairs: dict = {}
+
+            def all_hold_on_step(before, after) -> bool:
+                if after is not self._last_after or before is not self._last_before or self._last_node is None:
+                    return False  # not the step just taken: let the engine ask each property
+                node = self._last_node
+                if node not in honest or before[node] == after[node]:
+                    return True
+                key = (before[node], after[node])
+                verdict = pairs.get(key)
+                if verdict is None:
+                    verdict = pairs[key] = all(p.condition(before, after) for p in transition_always)
+                return verdict
+
+            self.all_hold_on_step = all_hold_on_step
+
+    def _projection(self, reads: str | None):
+        k = self.k
+        if reads == "signatures":
+            return itemgetter(k + 1)
+        if reads in ("honest", "honest-each", "honest+submitted"):
+            parts = list(self.system.honest_nodes) + ([k + 2] if reads == "honest+submitted" else [])
+            if not parts:
+                return lambda state: ()
+            getter = itemgetter(*parts)
+            return getter if len(parts) > 1 else (lambda state: (getter(state),))
+        return lambda state: state  # unknown property: its verdict is remembered per whole state
+
+    def _engine_property(self, prop: SpecProperty) -> Property:
+        system, decode = self.system, self.decode
+        reads = _READS.get(prop.name)
+        project = self._projection(reads)
+        verdicts: dict = {}
+        if prop.over == "transition":
+            def by_projection(before, after) -> bool:
+                key = (project(before), project(after))
+                if key[0] == key[1] and reads in ("honest", "honest-each"):
+                    return True  # no honest node changed: the step compares each node with itself
+                verdict = verdicts.get(key)
+                if verdict is None:
+                    verdict = verdicts[key] = prop.check(system, decode(before), decode(after)) is None
+                return verdict
+
+            condition = by_projection
+            if reads == "honest-each":
+                honest = frozenset(self.system.honest_nodes)
+                pairs: dict = {}
+
+                def condition(before, after) -> bool:
+                    if after is not self._last_after or before is not self._last_before:
+                        return by_projection(before, after)
+                    node = self._last_node
+                    if node is None:  # several nodes changed (a client submission)
+                        return by_projection(before, after)
+                    if node not in honest or before[node] == after[node]:
+                        return True
+                    key = (before[node], after[node])
+                    verdict = pairs.get(key)
+                    if verdict is None:
+                        verdict = pairs[key] = by_projection(before, after)
+                    return verdict
+
+            return Property(prop.name, prop.expectation, condition, "transition",
+                            lambda a, b: prop.check(system, decode(a), decode(b)) or "")
+
+        def holds_in(state) -> bool:
+            key = project(state)
+            verdict = verdicts.get(key)
+            if verdict is None:
+                verdict = verdicts[key] = prop.check(system, decode(state)) is None
+            return verdict
+
+        return Property(prop.name, prop.expectation, holds_in, "state", lambda s: prop.check(system, decode(s)) or "")
+
+
+def packable(scenario) -> bool:
+    """Whether `PackedHotStuffModel` covers the scenario's network (everything but FIFO channels)."""
+    return not scenario.network.get("ordered", False)
+
+
+def packed_twin_symmetry(model: PackedHotStuffModel):
+    """`reductions.twin_symmetry` over packed states: canonical(state) -> representative, or None.
+
+    Swapping the two nodes of a twin pair swaps their entries and the src/dst of every envelope.
+    Of a state and its swap, the one with the smaller (node numbers, sorted envelope numbers) is
+    kept; the choice depends on the state alone, so both members of a class map to one state.
+    """
+    from .reductions import twin_pairs
+
+    pairs = twin_pairs(model.system, model.scenario.adversary)
+    if not pairs:
+        return None
+    envelopes, flight_at = model.envelope_table, model._flight
+    swapped_of: list[dict[int, int]] = [dict() for _ in pairs]
+
+    def swap_envelopes(flight: frozenset, which: int, a: int, b: int) -> frozenset:
+        mapping = swapped_of[which]
+        out = []
+        for number in flight:
+            other = mapping.get(number)
+            if other is None:
+                e = envelopes.objects[number]
+                src = b if e.src == a else a if e.src == b else e.src
+                dst = b if e.dst == a else a if e.dst == b else e.dst
+                other = mapping[number] = model._envelope(Envelope(src, dst, e.seq, e.message))
+            out.append(other)
+        return frozenset(out)
+
+    def canonical(state: tuple) -> tuple:
+        for which, (a, b) in enumerate(pairs):
+            if state[a] < state[b]:
+                continue
+            flight = swap_envelopes(state[flight_at], which, a, b)
+            if state[a] == state[b] and sorted(flight) >= sorted(state[flight_at]):
+                continue
+            swapped = list(state)
+            swapped[a], swapped[b], swapped[flight_at] = state[b], state[a], flight
+            for node in (a, b):  # the twins' timer views, read at their new positions
+                model._note(node, swapped[node])
+            state = tuple(swapped)
+        return state
+
+    return canonical
