@@ -289,6 +289,8 @@ def _search(
         if stop:
             break
     pop = frontier.popleft if strategy == "bfs" else frontier.pop
+    next_state = model.next_state
+    transitions = deepest = expansions = 0
     while frontier and not stop:
         if max_states is not None and len(parents) >= max_states:
             result.complete = False
@@ -298,17 +300,18 @@ def _search(
             continue
         expanded[state_id] = True
         depth = depths[state_id]
-        result.max_depth = max(result.max_depth, depth)
+        if depth > deepest:
+            deepest = depth
         actions = list(model.actions(state))
         if reduction is not None:
             reduced = reduction(state, actions)
             pruned_actions += len(actions) - len(reduced)
             actions = reduced
         for action in actions:
-            after = model.next_state(state, action)
+            after = next_state(state, action)
             if after is None:
                 continue
-            result.transitions += 1
+            transitions += 1
             if all_hold_on_step is None or not all_hold_on_step(state, after):
                 for prop in transition_always:
                     if not prop.condition(state, after):
@@ -335,7 +338,10 @@ def _search(
                 edges.append((state_id, known, action))
             if stop:
                 break
-        progress.update(len(parents), len(frontier), depth)
+        expansions += 1
+        if not expansions & 1023:
+            progress.update(len(parents), len(frontier), depth)
+    result.transitions, result.max_depth = transitions, deepest
     if frontier and not stop:
         result.complete = False
     progress.close()
