@@ -353,6 +353,7 @@ def check_hotstuff(
     observe: Callable[[SystemState], Hashable] | None = None,
     cluster=None,
     packed: bool = True,
+    por: bool = False,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
@@ -360,7 +361,8 @@ def check_hotstuff(
     `cluster` (a DaskExecutor or distributed.Client) runs the BFS partitioned across its workers,
     with the same result; liveness, DFS and symmetry reduction need the single-process engine.
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
-    times faster); the object model is used for FIFO networks, on a cluster, or with packed=False."""
+    times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
+    `por` adds the partial-order reduction of model_check/por.py (safety only, packed states)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness and EVERY_HONEST_COMMITS not in chosen:
         chosen += (EVERY_HONEST_COMMITS,)
@@ -373,6 +375,15 @@ def check_hotstuff(
         from .reductions import twin_symmetry
 
         canonical = packed_twin_symmetry(model) if packed else twin_symmetry(model.system, model.intern, scenario.adversary)
+    reduction = None
+    if por:
+        if liveness:
+            raise ValueError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
+        if not packed:
+            raise ValueError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
+        from .por import dead_delivery_reduction
+
+        reduction = dead_delivery_reduction(model)
     if observe is not None and packed:
         observe_system = observe
 
@@ -387,7 +398,7 @@ def check_hotstuff(
                                    observe=observe)
     else:
         result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
-                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe)
+                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction)
     violation = result.violations[0] if result.violations else None
     if violation is None and liveness and result.complete:
         eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
@@ -399,7 +410,8 @@ def check_hotstuff(
     report = HotStuffReport(scenario, bounds, result, violation, liveness)
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
-            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed)
+            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
+                                  por=por)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)

@@ -32,7 +32,9 @@ def register(subparsers) -> None:
     parser.add_argument("--max-states", type=int, default=None, help="state bound (the result is then incomplete)")
     parser.add_argument("--liveness", action="store_true", help="also check EveryHonestCommits on fair lassos after GST")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0)")
-    parser.add_argument("--reduce", choices=("none", "symmetry"), default="none", help="state-space reduction (default none)")
+    parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
+                        help="state-space reduction: symmetry (twin pairs), por (dead deliveries first; safety only), "
+                             "all (both); default none")
     parser.add_argument("--strategy", choices=("bfs", "dfs"), default="bfs", help="search order (bfs gives shortest counterexamples)")
     parser.add_argument("--out", metavar="FILE", help="where to write the counterexample schedule (default counterexample-RULES.json)")
     parser.add_argument("--svg", metavar="FILE", help="also draw the counterexample as an SVG message-sequence chart")
@@ -112,13 +114,14 @@ def handle(args: argparse.Namespace) -> int:
         bounds = replace(bounds, max_view=bounds.max_view + 1)
     if note:
         print(note)
-    if args.dask and (liveness or args.strategy != "bfs" or args.reduce == "symmetry"):
-        raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
+    if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
+        raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     try:
         cluster = executor_from_args(args) if args.dask else None
         with cluster or contextlib.nullcontext():
             report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
-                                    symmetry=args.reduce == "symmetry", cluster=cluster)
+                                    symmetry=args.reduce in ("symmetry", "all"), por=args.reduce in ("por", "all"),
+                                    cluster=cluster)
     except (ScenarioError, ValueError) as error:
         raise UsageError(str(error)) from None
     summary = report.to_json()
@@ -130,7 +133,8 @@ def handle(args: argparse.Namespace) -> int:
     for name, trace in result.witnesses.items():
         print(f"witness {name}: " + ("none within the bounds" if trace is None else f"found in {len(trace)} steps"))
     for kind, count in result.pruned.items():
-        what = "successors replaced by their twin-swapped representative" if kind == "symmetric" else "actions pruned"
+        what = ("successors replaced by their twin-swapped representative" if kind == "symmetric"
+                else "events deferred behind a dead delivery (partial-order reduction)")
         print(f"{kind} reduction: {count:,} {what}")
     status = EXIT_OK
     if report.violation is None:

@@ -30,6 +30,17 @@ def test_liveness_lasso_round_trip(tmp_path, capsys):
     assert "VIOLATED EveryHonestCommits on a lasso" in capsys.readouterr().out
 
 
+def test_check_with_partial_order_reduction(tmp_path, capsys):
+    out = tmp_path / "result.json"
+    assert main(["check", "--views", "2", "--byzantine", "silent", "--reduce", "por", "--quiet", "--json", str(out)]) == 0
+    assert "events deferred behind a dead delivery" in capsys.readouterr().out
+    document = json.loads(out.read_text())
+    assert document["distinct_states"] == 1141 and document["pruned"]["actions"] > 0
+    assert main(["check", "--mutant", "quorum-2f", "--reduce", "all", "--quiet", "--out", str(tmp_path / "cx.json")]) == 1
+    assert main(["check", "--views", "2", "--liveness", "--reduce", "por", "--quiet"]) == 2
+    assert "safety verdicts only" in capsys.readouterr().err
+
+
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["check", "--mutant", "no-such-mutant"]) == 2
     assert main(["check", "--network", "carrier-pigeon"]) == 2

@@ -1,0 +1,130 @@
+"""Partial-order reduction for packed HotStuff states: deliver dead messages first, alone.
+
+Deliveries to different nodes commute, but a replica accepts any message at any time, so a
+delivery to node a is dependent on every future delivery to a; an ample set of "a's deliveries"
+would miss the orders in which a message sent later overtakes one pending now. What does commute
+with everything is a delivery that is a no-op at its receiver now and in every state the
+receiver can still reach (a *dead* message): it only removes the envelope. If a state has one,
+its ample set is that delivery (and its Drop, which leads to the same state), and the other
+enabled events wait: every run that delivers them first has a permutation that delivers the dead
+message first and passes through the same node states (the conditions of Peled's ample sets):
+
+- C0/C1 (persistence): the only events dependent on delivering a dead envelope e are Drop(e),
+  which is in the ample set, and a timer of e's receiver, which e blocks while it is in flight
+  ("when_idle" timeouts; under the GST adversary, any timer). Nothing can disable the delivery:
+  only deliveries to frozen nodes are refused, so the reduction is off when the GST adversary
+  has a view horizon and the receiver has a view (a silent receiver never freezes).
+- C2 (invisibility): no node and no signature changes, so no property and no observed outcome
+  can see the step; the view bound is untouched and max_in_flight only loosens.
+- C3 (no ignoring): an ample step strictly shrinks the set of messages in flight and changes
+  nothing else, so every cycle of the reduced graph contains a fully expanded state.
+- Pre-GST steps are counted by the GST adversary (every step is dependent on every other through
+  the count), so the reduction waits until GST; other network adversaries, duplicating networks
+  and liveness checks are not reduced.
+
+Dead, for sure: anything delivered to a `Silent` node; at an honest replica, a message that is a
+no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
+lock and committed log never go back):
+- a proposal of a view below the replica's view (it will never vote for it, and observing its
+  QC is a no-op now, so it stays one as qc_high and the lock only grow);
+- a vote not addressed to this replica's next view, or for a block at or below its qc_high;
+- a NEW-VIEW it will never lead on (not its view, a view it left, or one it proposed in).
+The monotonicity of qc_high and of the lock depends on the Rules: it holds for the functions in
+`MONOTONE_QC_HIGH` and `MONOTONE_LOCK` (tested for it); with any other function only the first
+part of the vote rule and silent receivers are used.
+"""
+
+from __future__ import annotations
+
+from adversaries.mutants import keep_genesis_qc, lock_one_chain
+from hotstuff_spec.replica import ReplicaState
+from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
+from hotstuff_spec.system import HonestReplica, Silent
+from hotstuff_spec.types import NewView, Proposal, Vote
+
+from .hotstuff import GlobalStabilisation
+from .packed import PackedHotStuffModel
+
+# Rules functions whose result never goes back: f(current, qc) is current, or something built
+# from qc with a higher view, and it is current exactly when the latter's view is not higher.
+MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
+MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
+
+
+def _stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
+    """Whether `message` can never again change `replica` given that it changes nothing now."""
+    if isinstance(message, Vote):
+        if config.leader(message.block.view + 1) != replica.identity:
+            return True
+        return monotone and message.block.view <= replica.qc_high.view
+    if not monotone:
+        return False
+    if isinstance(message, Proposal):
+        return message.block.view < replica.view
+    if isinstance(message, NewView):
+        view = message.view
+        return config.leader(view) != replica.identity or view < replica.view or replica.proposed_view >= view
+    return False
+
+
+def dead_delivery_reduction(model: PackedHotStuffModel):
+    """reduction(state, actions) -> actions for the engine, or None where it does not apply."""
+    system = model.system
+    adversary = system.adversary
+    if system.network.duplicating:
+        return None
+    if adversary is not None and type(adversary) is not GlobalStabilisation:
+        return None
+    horizon = None if adversary is None else adversary.horizon
+    gst = 0 if adversary is None else adversary.gst
+    rules, config = system.rules, system.config
+    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    kinds = []  # per node: "silent", "honest" or None (never reduced)
+    for behaviour in system.behaviours:
+        if isinstance(behaviour, Silent):
+            kinds.append("silent")
+        elif type(behaviour) is HonestReplica and horizon is None:
+            kinds.append("honest")
+        else:
+            kinds.append(None)
+    if not any(kinds):
+        return None
+    flight_at, adversary_at = model._flight, model._adversary
+    dst, deliver_of, drop_of, steps = model._dst, model._deliver_of, model._drop_of, model._steps
+    nodes, envelopes, adversaries = model.node_table.objects, model.envelope_table.objects, model.adversary_table.objects
+    dead: dict = {}  # (node number, envelope number) -> bool
+
+    def is_dead(state: tuple, envelope: int) -> bool:
+        node = dst[envelope]
+        kind = kinds[node]
+        if kind is None:
+            return False
+        if kind == "silent":
+            return True
+        number = state[node]
+        key = (number, envelope)
+        verdict = dead.get(key)
+        if verdict is None:
+            action = deliver_of[envelope]
+            step = steps.get((number, action))
+            if step is None:
+                step = steps[(number, action)] = model._local_step(node, number, action, state[model._signatures])
+            after, added, signatures = step
+            verdict = after == number and not added and signatures is None and _stale_at(
+                nodes[number], envelopes[envelope].message, config, monotone)
+            dead[key] = verdict
+        return verdict
+
+    def reduction(state: tuple, actions: list) -> list:
+        if gst and adversaries[state[adversary_at]] < gst:
+            return actions
+        for envelope in sorted(state[flight_at]):
+            if is_dead(state, envelope):
+                deliver = deliver_of[envelope]
+                if deliver not in actions:
+                    continue
+                drop = drop_of[envelope]
+                return [deliver, drop] if drop in actions else [deliver]
+        return actions
+
+    return reduction
