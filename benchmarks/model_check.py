@@ -1,9 +1,12 @@
 """Model-checker throughput: one JSON line per run (bounds, states, transitions, seconds, states/s, RSS).
 
 Run: python benchmarks/model_check.py [--quick]. Each configuration is run with and without each
-reduction that applies to it, and with and without the checker's memoization (the spec's objects
-stepped directly, as a baseline). CPU seconds are reported next to wall seconds, since a shared
-machine's wall clock says little about one core.
+reduction that applies to it, on packed states (model_check/packed.py, what `hotswarm check`
+uses) and on the object model (with and without its memoization; the spec's objects stepped
+directly is the baseline). Lines with a baseline carry `speedup`: the baseline's CPU seconds over
+this run's, measured in the same process, and `states_pruned`: the share of the baseline's states
+a reduction did not visit. CPU seconds are reported next to wall seconds, since a
+shared machine's wall clock says little about one core.
 """
 
 from __future__ import annotations
@@ -19,9 +22,12 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 from adversaries.scenario import Scenario  # noqa: E402
+from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED  # noqa: E402
 from model_check.engine import check  # noqa: E402
 from model_check.hotstuff import Bounds, HotStuffModel, liveness_scenario  # noqa: E402
 from model_check.liveness import check_eventually  # noqa: E402
+from model_check.packed import PackedHotStuffModel, packed_twin_symmetry  # noqa: E402
+from model_check.por import dead_delivery_reduction  # noqa: E402
 from model_check.reductions import twin_symmetry  # noqa: E402
 
 
@@ -29,20 +35,30 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def run(label: str, scenario: Scenario, bounds: Bounds, memoize: bool = True, symmetry: bool = False, liveness: bool = False) -> dict:
-    model = HotStuffModel(scenario, bounds, memoize=memoize)
-    canonical = twin_symmetry(model.system, model.intern, scenario.adversary) if symmetry else None
+def run(label: str, scenario: Scenario, bounds: Bounds, model: str = "packed", symmetry: bool = False,
+        liveness: bool = False, por: bool = False) -> dict:
+    """model: "packed", "objects" (memoized object model) or "objects-unmemoized" (the baseline).
+    A baseline of "packed" for a reduced run is the same packed run without reductions."""
+    properties = SAFETY + (SOME_BLOCK_COMMITTED, EVERY_HONEST_COMMITS) if liveness else None
+    if model == "packed":
+        checked = PackedHotStuffModel(scenario, bounds, properties)
+        canonical = packed_twin_symmetry(checked) if symmetry else None
+        reduction = dead_delivery_reduction(checked) if por else None
+    else:
+        checked = HotStuffModel(scenario, bounds, properties, memoize=model == "objects")
+        canonical = twin_symmetry(checked.system, checked.intern, scenario.adversary) if symmetry else None
+        reduction = None
     wall, cpu = time.perf_counter(), time.process_time()
-    result = check(model, max_states=bounds.max_states, canonical=canonical, record_graph=liveness, quiet=True)
+    result = check(checked, max_states=bounds.max_states, canonical=canonical, record_graph=liveness, quiet=True,
+                   reduction=reduction)
     if liveness:
-        from hotstuff_spec.properties import EVERY_HONEST_COMMITS
-        from model_check.hotstuff import engine_property
-
-        check_eventually(model, result, engine_property(model.system, EVERY_HONEST_COMMITS))
+        eventual = next(p for p in checked.properties() if p.expectation == "eventually")
+        check_eventually(checked, result, eventual)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     return {
         "label": label, "bounds": bounds.to_json(), "nodes": len(scenario.nodes) or scenario.n, "rules": scenario.rules,
-        "memoize": memoize, "reduction": "symmetry" if symmetry else "none", "liveness": liveness,
+        "model": model, "reduction": "+".join([r for r, on in (("symmetry", symmetry), ("por", por)) if on]) or "none",
+        "liveness": liveness,
         "distinct_states": result.distinct_states, "transitions": result.transitions, "complete": result.complete,
         "seconds": round(wall, 2), "cpu_seconds": round(cpu, 2),
         "states_per_second": round(result.distinct_states / wall), "states_per_cpu_second": round(result.distinct_states / cpu),
@@ -55,23 +71,40 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="only the small configurations (a few seconds)")
     args = parser.parse_args()
     silent = Scenario.make(4, byzantine={3: "silent"})
+    # (label, scenario, bounds, options, baseline model to compare with or None)
     runs = [
-        ("n4-honest-views1", Scenario.make(4), Bounds(max_view=1), {}),
-        ("n4-silent-views2", silent, Bounds(max_view=2), {}),
-        ("n4-silent-views2", silent, Bounds(max_view=2), {"memoize": False}),
-        ("n4-twin-views1", Scenario.make(4, twins=(3,)), Bounds(max_view=1), {}),
-        ("n4-twin-views1", Scenario.make(4, twins=(3,)), Bounds(max_view=1), {"symmetry": True}),
-        ("n4-silent-liveness-h8", liveness_scenario(silent, 8), Bounds(max_view=9), {"liveness": True}),
+        ("n4-honest-views1", Scenario.make(4), Bounds(max_view=1), {}, "objects-unmemoized"),
+        ("n4-silent-views2", silent, Bounds(max_view=2), {}, "objects-unmemoized"),
+        ("n4-twin-views1", Scenario.make(4, twins=(3,)), Bounds(max_view=1), {}, "objects"),
+        ("n4-twin-views1", Scenario.make(4, twins=(3,)), Bounds(max_view=1), {"symmetry": True}, "objects"),
+        ("n4-silent-liveness-h8", liveness_scenario(silent, 8), Bounds(max_view=9), {"liveness": True}, "objects"),
+        ("n4-silent-views2", silent, Bounds(max_view=2), {"por": True}, "packed"),
+        ("n4-twin-sync-views2", Scenario.make(4, twins=(3,), network={"timeouts": "never"}), Bounds(max_view=2),
+         {"por": True, "symmetry": True}, "packed"),
     ]
     if not args.quick:
         runs += [
-            ("n4-equivocator-sync-views3", Scenario.make(4, byzantine={1: "equivocating-leader"}, network={"timeouts": "never"}), Bounds(max_view=3), {}),
-            ("n4-honest-views2", Scenario.make(4), Bounds(max_view=2), {}),
-            ("n4-honest-views2", Scenario.make(4), Bounds(max_view=2), {"memoize": False}),
-            ("n4-silent-views3", silent, Bounds(max_view=3), {}),
+            ("n4-equivocator-sync-views3", Scenario.make(4, byzantine={1: "equivocating-leader"}, network={"timeouts": "never"}),
+             Bounds(max_view=3), {}, "objects"),
+            ("n4-double-voter-views2", Scenario.make(4, byzantine={1: "double-voter"}), Bounds(max_view=2), {}, "objects"),
+            ("n4-equivocator-views2", Scenario.make(4, byzantine={1: "equivocating-leader"}), Bounds(max_view=2), {}, "objects"),
+            ("n4-silent-views3", silent, Bounds(max_view=3), {}, "objects"),
+            ("n4-honest-views2", Scenario.make(4), Bounds(max_view=2), {}, "objects-unmemoized"),
+            ("n4-honest-views2", Scenario.make(4), Bounds(max_view=2), {"por": True}, "packed"),
+            ("n4-silent-views3", silent, Bounds(max_view=3), {"por": True}, "packed"),
+            ("n4-equivocator-views2", Scenario.make(4, byzantine={1: "equivocating-leader"}), Bounds(max_view=2), {"por": True},
+             "packed"),
+            ("n4-silent-views4", silent, Bounds(max_view=4), {"por": True}, None),
         ]
-    for label, scenario, bounds, options in runs:
-        print(json.dumps(run(label, scenario, bounds, **options)), flush=True)
+    for label, scenario, bounds, options, baseline in runs:
+        line = run(label, scenario, bounds, "packed", **options)
+        if baseline is not None:
+            base_options = {} if baseline == "packed" else options
+            base = run(label, scenario, bounds, baseline, **base_options)
+            line["baseline"] = {k: base[k] for k in ("model", "cpu_seconds", "states_per_cpu_second", "distinct_states")}
+            line["speedup"] = round(base["cpu_seconds"] / line["cpu_seconds"], 2) if line["cpu_seconds"] else None
+            line["states_pruned"] = round(1 - line["distinct_states"] / base["distinct_states"], 4)
+        print(json.dumps(line), flush=True)
 
 
 if __name__ == "__main__":
