@@ -357,7 +357,8 @@ def check_hotstuff(
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
-    over the visited states is collected in `report.result.outcomes` (what an audit compares).
+    over the visited states is collected in `report.result.outcomes` (what an audit compares); it
+    is given a SystemState, or on packed states a read-only stand-in with the same attributes.
     `cluster` (a DaskExecutor or distributed.Client) runs the BFS partitioned across its workers,
     with the same result; liveness, DFS and symmetry reduction need the single-process engine.
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
@@ -387,8 +388,8 @@ def check_hotstuff(
     if observe is not None and packed:
         observe_system = observe
 
-        def observe(state):
-            return observe_system(model.decode(state))
+        def observe(state):  # the observer reads a lazily decoded view (usually just the nodes)
+            return observe_system(model.view(state))
     if cluster is not None:
         if liveness or strategy != "bfs" or symmetry:
             raise ValueError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")

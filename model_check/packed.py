@@ -83,7 +83,8 @@ class Table:
 
 
 class _LazyState:
-    """What a network adversary sees: a SystemState whose parts are decoded on first use."""
+    """What a network adversary (or an observer) sees: a read-only stand-in for the SystemState,
+    whose parts are decoded on first use."""
 
     __slots__ = ("_model", "_packed", "_nodes", "_in_flight")
 
@@ -216,6 +217,10 @@ class PackedHotStuffModel:
                            self.signature_table.objects[packed[k + 1]], self.submitted_table.objects[packed[k + 2]], 0,
                            self.adversary_table.objects[packed[k + 3]])
 
+    def view(self, packed: tuple) -> _LazyState:
+        """A read-only stand-in for decode(packed) with SystemState's attributes, decoded on use."""
+        return _LazyState(self, packed)
+
     def decode_action(self, action: int) -> SystemEvent:
         return self._event_table.objects[action]
 
@@ -247,6 +252,7 @@ class PackedHotStuffModel:
         timed = [(node, self._views[node], self._timeout_of[node]) for node in self._timed]
         spontaneous, choices_of, system, events = self._spontaneous, self._choices, self.system, self._event_table.objects
         adversary = system.adversary
+        workload, submitted_at, next_submit = self._workload, self._submitted, {}
 
         def actions(state: tuple) -> list[int]:
             flight = state[flight_at]
@@ -259,10 +265,13 @@ class PackedHotStuffModel:
                 for node, views, timeout in timed:
                     if node not in busy and views[state[node]] is not None:
                         found.append(timeout)
-            if self._workload:
-                command = system.next_command(self.decode(state))
-                if command is not None:
-                    found.append(self._action(ClientSubmit(command)))
+            if workload:
+                submit = next_submit.get(state[submitted_at], _UNKNOWN)
+                if submit is _UNKNOWN:  # the next command depends on the submitted ones alone
+                    command = system.next_command(self.decode(state))
+                    submit = next_submit[state[submitted_at]] = None if command is None else self._action(ClientSubmit(command))
+                if submit is not None:
+                    found.append(submit)
             for node in spontaneous:
                 choices = choices_of[node]
                 number = state[node]
@@ -296,6 +305,7 @@ class PackedHotStuffModel:
         """next_state(state, action), as a closure over the tables."""
         kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
         flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
+        k, submitted_at, submissions = self.k, self._submitted, {}
         duplicating, signature_table = self._duplicating, self.signature_table
         system, events, local_step = self.system, self._event_table.objects, self._local_step
         adversary = system.adversary
@@ -330,9 +340,15 @@ class PackedHotStuffModel:
             elif kind == DROP:
                 after[flight_at] = state[flight_at] - {args[action]}
                 changed = -1  # no node
-            else:  # a client submission touches every node: decode, apply, pack (rare)
-                local, _ = self._local.apply(self.decode(state), events[action])
-                after = list(self.pack(local))
+            else:  # a client submission queues the command at every node: remembered per node states
+                key = (state[:k], state[submitted_at], action)
+                submitted = submissions.get(key)
+                if submitted is None:
+                    local, _ = self._local.apply(self.decode(state), events[action])
+                    packed = self.pack(local)
+                    submitted = submissions[key] = (packed[:k], packed[submitted_at])
+                after[:k] = submitted[0]
+                after[submitted_at] = submitted[1]
                 changed = None
             if adversary is not None:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
