@@ -16,6 +16,7 @@ collide is at most N(N-1)/2 / 2**128, below 1.5e-27 for N = 10**9. The engine tr
 
 from __future__ import annotations
 
+import functools
 import gc
 import sys
 import time
@@ -167,6 +168,24 @@ def _reconstruct(model: Model, parents: list, states_by_id: list | None, state_i
     return Trace(states, actions)
 
 
+def _cyclic_gc_paused(function):
+    """The search allocates millions of acyclic tuples; the cyclic collector would rescan them all
+    again and again (about a quarter of the run) and can never free any, so it waits until the end."""
+
+    @functools.wraps(function)
+    def paused(*args, **kwargs):
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            return function(*args, **kwargs)
+        finally:
+            if collecting:
+                gc.enable()
+
+    return paused
+
+
+@_cyclic_gc_paused
 def check(
     model: Model,
     strategy: str = "bfs",
@@ -188,30 +207,6 @@ def check(
     to the representative of its symmetry class. Both are counted in `pruned`. `observe(state)`
     is collected over every visited state into `result.outcomes` (what reductions must preserve).
     """
-    # The search allocates millions of acyclic tuples; the cyclic collector would rescan them all
-    # again and again (about a quarter of the run) and can never free any, so it waits until the end.
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
-        return _search(model, strategy, max_depth, max_states, stop_at_first, record_graph, quiet, reduction, canonical, observe)
-    finally:
-        if collecting:
-            gc.enable()
-
-
-def _search(
-    model: Model,
-    strategy: str = "bfs",
-    max_depth: int | None = None,
-    max_states: int | None = None,
-    stop_at_first: bool = True,
-    record_graph: bool = False,
-    quiet: bool = True,
-    reduction: Callable[[Hashable, list], list] | None = None,
-    canonical: Callable[[Hashable], Hashable] | None = None,
-    observe: Callable[[Hashable], Hashable] | None = None,
-) -> CheckResult:
-
     if strategy not in ("bfs", "dfs"):
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
     started = time.perf_counter()
