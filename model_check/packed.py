@@ -149,6 +149,7 @@ class PackedHotStuffModel:
         self._dst: list[int] = []  # envelope number -> destination node
         self._steps: dict = {}  # (node number, action number) -> (node number, envelopes added, signatures added)
         self._unions: dict = {}  # (signatures number, added) -> signatures number
+        self._flights: dict[frozenset, frozenset] = {}  # one shared object per distinct set of envelopes in flight
         self._views: list[list] = [[] for _ in range(k)]  # per node: node number -> timer view
         network = self.system.network
         self._lossy, self._timeouts, self._duplicating = network.lossy, network.timeouts, network.duplicating
@@ -305,7 +306,7 @@ class PackedHotStuffModel:
         """next_state(state, action), as a closure over the tables."""
         kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
         flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
-        k, submitted_at, submissions = self.k, self._submitted, {}
+        k, submitted_at, submissions, flights = self.k, self._submitted, {}, self._flights
         duplicating, signature_table = self._duplicating, self.signature_table
         system, events, local_step = self.system, self._event_table.objects, self._local_step
         adversary = system.adversary
@@ -350,6 +351,8 @@ class PackedHotStuffModel:
                 after[:k] = submitted[0]
                 after[submitted_at] = submitted[1]
                 changed = None
+            flight = after[flight_at]
+            after[flight_at] = flights.setdefault(flight, flight)  # equal sets of envelopes share one object
             if adversary is not None:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
                 after[adversary_at] = self.adversary_table.number(moved)
