@@ -34,7 +34,8 @@ class Profile:
     """How much each group of checks does."""
 
     name: str
-    exhaustive: tuple[tuple[str, dict, int, int], ...]  # (label, Scenario.make kwargs, max_view, liveness horizon or 0)
+    # (label, Scenario.make kwargs, max_view, liveness horizon or 0, partial-order reduction)
+    exhaustive: tuple[tuple[str, dict, int, int, bool], ...]
     mutants_in_ci_only: bool
     fuzz_runs: int
     twins_views: int
@@ -46,32 +47,38 @@ PROFILES = {
     "quick": Profile(
         "quick",
         exhaustive=(
-            ("honest n=4 v<=1", {}, 1, 0),
-            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0),
-            ("equivocating leader n=4 v<=1", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 1, 0),
-            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8),
+            ("honest n=4 v<=1", {}, 1, 0, False),
+            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0, False),
+            ("equivocating leader n=4 v<=1", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 1, 0, False),
+            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8, False),
+            ("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, 0, True),
         ),
         mutants_in_ci_only=True, fuzz_runs=40, twins_views=2, twins_sample=24, bounded_proof_sizes=((7, 2, 2),),
     ),
     "ci": Profile(
         "ci",
         exhaustive=(
-            ("honest n=4 v<=1", {}, 1, 0),
-            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0),
-            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a",)}, 2, 0),
-            ("twin n=4 v<=1", {"twins": (3,)}, 1, 0),
-            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8),
+            ("honest n=4 v<=1", {}, 1, 0, False),
+            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0, False),
+            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a",)}, 2, 0, False),
+            ("twin n=4 v<=1", {"twins": (3,)}, 1, 0, False),
+            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8, False),
+            ("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, 0, True),
+            ("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, 0, True),
         ),
         mutants_in_ci_only=True, fuzz_runs=300, twins_views=3, twins_sample=200, bounded_proof_sizes=((7, 2, 3), (10, 3, 2)),
     ),
     "deep": Profile(
         "deep",
         exhaustive=(
-            ("honest n=4 v<=2", {}, 2, 0),
-            ("silent replica n=4 v<=3", {"byzantine": {3: "silent"}}, 3, 0),
-            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 2, 0),
-            ("twin n=4 v<=2", {"twins": (3,)}, 2, 0),
-            ("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10),
+            ("honest n=4 v<=2", {}, 2, 0, False),
+            ("silent replica n=4 v<=3", {"byzantine": {3: "silent"}}, 3, 0, False),
+            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 2, 0, False),
+            ("twin n=4 v<=2", {"twins": (3,)}, 2, 0, False),
+            ("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10, False),
+            ("synchronous honest n=4 v<=5 (por)", {"network": {"timeouts": "never"}}, 5, 0, True),
+            ("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, 0, True),
+            ("honest n=4 v<=3 (por)", {}, 3, 0, True),
         ),
         mutants_in_ci_only=False, fuzz_runs=3000, twins_views=4, twins_sample=2000, bounded_proof_sizes=((7, 2, 4), (10, 3, 3)),
     ),
@@ -181,21 +188,21 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
 
-    for label, kwargs, max_view, horizon in profile.exhaustive:
-        def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon):
+    for label, kwargs, max_view, horizon, por in profile.exhaustive:
+        def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon, por=por):
             scenario = Scenario.make(4, **kwargs)
             if horizon:
                 scenario = liveness_scenario(scenario, horizon)
             bounds = Bounds(max_view=max_view)
             scenario = replace(scenario, rules=rules_spec)
             system = scenario.model()
-            report = check_hotstuff(scenario, bounds, liveness=bool(horizon),
+            report = check_hotstuff(scenario, bounds, liveness=bool(horizon), por=por,
                                     observe=lambda state: committed_views_signature(system, state))
             outcomes = report.result.outcomes
             result = report.result
             figures = {"distinct_states": result.distinct_states, "transitions": result.transitions,
                        "states_per_second": round(result.states_per_second), "complete": result.complete,
-                       "bounds": bounds.to_json(), "outcomes": len(outcomes)}
+                       "bounds": bounds.to_json(), "outcomes": len(outcomes), "reduction": "por" if por else "none"}
             observed = {"distinct_states": result.distinct_states, "transitions": result.transitions,
                         "outcomes": sorted(outcomes)}
             if report.violation is not None:
