@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import functools
 import gc
+import os
+import resource
 import sys
 import time
 from collections import deque
@@ -108,6 +110,7 @@ class CheckResult:
     seconds: float = 0.0
     complete: bool = True
     pruned: dict[str, int] = field(default_factory=dict)
+    stopped: str | None = None  # why an incomplete search stopped: "max_states", "max_depth" or "memory"
     graph: Any = None  # networkx.DiGraph over state ids, when recorded (liveness)
     outcomes: set = field(default_factory=set)  # observe(state) over visited states, when asked
 
@@ -118,6 +121,19 @@ class CheckResult:
     @property
     def states_per_second(self) -> float:
         return self.distinct_states / self.seconds if self.seconds > 0 else float("inf")
+
+
+def peak_memory_mb() -> float:
+    """This process's peak resident memory (ru_maxrss is in KiB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def default_memory_limit_mb(share: float = 0.8) -> float | None:
+    """`share` of the machine's physical memory, or None where the OS does not say."""
+    try:
+        return share * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 class Progress:
@@ -197,6 +213,7 @@ def check(
     reduction: Callable[[Hashable, list], list] | None = None,
     canonical: Callable[[Hashable], Hashable] | None = None,
     observe: Callable[[Hashable], Hashable] | None = None,
+    max_memory_mb: float | None = None,
 ) -> CheckResult:
     """Explore every reachable state (within bounds), checking `always` properties on each state
     and each transition and looking for a witness of each `sometimes` property.
@@ -206,6 +223,8 @@ def check(
     may return a subset of the actions (partial-order reduction); `canonical(state)` maps a state
     to the representative of its symmetry class. Both are counted in `pruned`. `observe(state)`
     is collected over every visited state into `result.outcomes` (what reductions must preserve).
+    `max_memory_mb` stops the search (incomplete, `stopped="memory"`) once the process's peak
+    resident memory passes it, rather than letting the machine run out.
     """
     if strategy not in ("bfs", "dfs"):
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
@@ -270,6 +289,7 @@ def check(
             result.boundary_states += 1
         elif max_depth is not None and depth >= max_depth:
             result.complete = False
+            result.stopped = result.stopped or "max_depth"
         else:
             frontier.append((state_id, state))
         return state_id, stop
@@ -288,7 +308,7 @@ def check(
     transitions = deepest = expansions = 0
     while frontier and not stop:
         if max_states is not None and len(parents) >= max_states:
-            result.complete = False
+            result.complete, result.stopped = False, "max_states"
             break
         state_id, state = pop()
         if expanded[state_id] and strategy == "bfs":
@@ -336,6 +356,9 @@ def check(
         expansions += 1
         if not expansions & 1023:
             progress.update(len(parents), len(frontier), depth)
+            if max_memory_mb is not None and peak_memory_mb() > max_memory_mb:
+                result.complete, result.stopped = False, "memory"
+                break
     result.transitions, result.max_depth = transitions, deepest
     if frontier and not stop:
         result.complete = False

@@ -325,6 +325,7 @@ class HotStuffReport:
             "boundary_states": self.result.boundary_states,
             "max_depth": self.result.max_depth,
             "complete": self.result.complete,
+            "stopped": self.result.stopped,
             "seconds": round(self.result.seconds, 3),
             "states_per_second": round(self.result.states_per_second) if self.result.seconds > 0 else None,
             "trace_length": None if violation is None else len(violation.trace),
@@ -354,6 +355,7 @@ def check_hotstuff(
     cluster=None,
     packed: bool = True,
     por: bool = False,
+    max_memory_mb: float | None = None,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
@@ -363,7 +365,8 @@ def check_hotstuff(
     with the same result; liveness, DFS and symmetry reduction need the single-process engine.
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
     times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
-    `por` adds the partial-order reduction of model_check/por.py (safety only, packed states)."""
+    `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
+    `max_memory_mb` stops the search, incomplete, when the process's peak memory passes it."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness and EVERY_HONEST_COMMITS not in chosen:
         chosen += (EVERY_HONEST_COMMITS,)
@@ -399,7 +402,8 @@ def check_hotstuff(
                                    observe=observe)
     else:
         result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
-                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction)
+                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
+                       max_memory_mb=max_memory_mb)
     violation = result.violations[0] if result.violations else None
     if violation is None and liveness and result.complete:
         eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)

@@ -30,6 +30,8 @@ def register(subparsers) -> None:
     parser.add_argument("--max-in-flight", type=int, default=None, help="do not expand states with more messages in flight")
     parser.add_argument("--depth", type=int, default=None, help="depth bound (the result is then incomplete)")
     parser.add_argument("--max-states", type=int, default=None, help="state bound (the result is then incomplete)")
+    parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
+                        help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
     parser.add_argument("--liveness", action="store_true", help="also check EveryHonestCommits on fair lassos after GST")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0)")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
@@ -42,6 +44,18 @@ def register(subparsers) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_executor_arguments(parser, jobs=1)  # --dask: partition the BFS across a Dask cluster's workers
     parser.set_defaults(handler=handle)
+
+
+INCOMPLETE = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --depth bound were not expanded",
+              "memory": "the --max-memory limit was reached; raise it or tighten the bounds"}
+
+
+def memory_limit(requested: float | None) -> float | None:
+    from model_check.engine import default_memory_limit_mb
+
+    if requested is not None and requested <= 0:
+        raise UsageError(f"--max-memory must be a positive number of MB, got {requested:g}")
+    return requested if requested is not None else default_memory_limit_mb()
 
 
 def network_fields(text: str | None, timeouts: str | None) -> dict:
@@ -121,7 +135,7 @@ def handle(args: argparse.Namespace) -> int:
         with cluster or contextlib.nullcontext():
             report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
                                     symmetry=args.reduce in ("symmetry", "all"), por=args.reduce in ("por", "all"),
-                                    cluster=cluster)
+                                    cluster=cluster, max_memory_mb=memory_limit(args.max_memory))
     except (ScenarioError, ValueError) as error:
         raise UsageError(str(error)) from None
     summary = report.to_json()
@@ -129,7 +143,7 @@ def handle(args: argparse.Namespace) -> int:
     print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}, bounds {bounds.to_json()}")
     print(f"{result.distinct_states:,} distinct states, {result.transitions:,} transitions, {result.boundary_states:,} at the bound, "
           f"depth {result.max_depth}, {result.seconds:.2f} s ({summary['states_per_second'] or 0:,} states/s)"
-          + ("" if result.complete else "  [INCOMPLETE: depth or state bound hit]"))
+          + ("" if result.complete else f"  [INCOMPLETE: {INCOMPLETE.get(result.stopped, 'depth or state bound hit')}]"))
     for name, trace in result.witnesses.items():
         print(f"witness {name}: " + ("none within the bounds" if trace is None else f"found in {len(trace)} steps"))
     for kind, count in result.pruned.items():
@@ -138,7 +152,10 @@ def handle(args: argparse.Namespace) -> int:
         print(f"{kind} reduction: {count:,} {what}")
     status = EXIT_OK
     if report.violation is None:
-        print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
+        if result.complete:
+            print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
+        else:
+            print("no violation in the states explored; the search is INCOMPLETE, so this is not a verdict on the bounds")
     else:
         violation = report.violation
         out = Path(args.out or f"counterexample-{scenario.rules}.json")

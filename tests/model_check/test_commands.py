@@ -41,6 +41,16 @@ def test_check_with_partial_order_reduction(tmp_path, capsys):
     assert "safety verdicts only" in capsys.readouterr().err
 
 
+def test_memory_limit_stops_the_search_incomplete(tmp_path, capsys):
+    out = tmp_path / "result.json"
+    assert main(["check", "--views", "3", "--byzantine", "silent", "--max-memory", "1", "--quiet", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "INCOMPLETE: the --max-memory limit was reached" in printed and "not a verdict" in printed
+    document = json.loads(out.read_text())
+    assert (document["complete"], document["stopped"]) == (False, "memory")
+    assert main(["check", "--max-memory", "0"]) == 2
+
+
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["check", "--mutant", "no-such-mutant"]) == 2
     assert main(["check", "--network", "carrier-pigeon"]) == 2
