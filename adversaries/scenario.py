@@ -35,6 +35,16 @@ class ScenarioError(ValueError):
     """A scenario or schedule file that cannot be built or read; the message names the field."""
 
 
+def read_json(path: str | Path, what: str, error: type[Exception] = ScenarioError):
+    """The JSON document in `path`; an unreadable or malformed file raises `error` naming `what`."""
+    try:
+        return json.loads(Path(path).read_text())
+    except OSError as problem:
+        raise error(f"cannot read {what} {path}: {problem.strerror}") from None
+    except json.JSONDecodeError as problem:
+        raise error(f"{what} {path} is not JSON: {problem}") from None
+
+
 class ReplayError(RuntimeError):
     """A schedule's event is not enabled where the schedule says it happens (the spec changed, or
     the file does not belong to this scenario)."""
@@ -180,12 +190,7 @@ class Schedule:
 
     @staticmethod
     def load(path: str | Path) -> Schedule:
-        try:
-            data = json.loads(Path(path).read_text())
-        except OSError as error:
-            raise ScenarioError(f"cannot read schedule {path}: {error.strerror}") from None
-        except json.JSONDecodeError as error:
-            raise ScenarioError(f"schedule {path} is not JSON: {error}") from None
+        data = read_json(path, "schedule")
         if not isinstance(data, dict) or data.get("format") != SCHEDULE_FORMAT:
             raise ScenarioError(f"schedule {path} is not a {SCHEDULE_FORMAT} file")
         if not isinstance(data.get("events"), list):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -28,12 +27,9 @@ def register(subparsers) -> None:
 
 
 def _load_baseline(path: str) -> dict:
-    try:
-        document = json.loads(Path(path).read_text())
-    except OSError as error:
-        raise UsageError(f"cannot read baseline {path}: {error.strerror}") from None
-    except json.JSONDecodeError as error:
-        raise UsageError(f"baseline {path} is not JSON: {error}") from None
+    from adversaries.scenario import read_json
+
+    document = read_json(path, "baseline", UsageError)
     if not isinstance(document, dict) or not isinstance(document.get("checks"), list):
         raise UsageError(f"baseline {path} is not a hotswarm audit JSON report")
     return document
