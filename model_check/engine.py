@@ -164,15 +164,16 @@ class Progress:
             self.stream.flush()
 
 
-def _reconstruct(model: Model, parents: list, states_by_id: list | None, state_id: int, canonical=None) -> Trace:
+def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | None, state_id: int, canonical=None) -> Trace:
     """Follow parent pointers back to an initial state, then replay the actions forward (states
-    are recomputed rather than stored, so the search keeps one pointer per state)."""
+    are recomputed rather than stored, so the search keeps one pointer and one action per state).
+    parents = (parent id per state, -1 for an initial state; the action that led to it)."""
+    parent_of, action_of = parents
     actions = []
     root = state_id
-    while parents[root] is not None:
-        parent, action = parents[root]
-        actions.append(action)
-        root = parent
+    while parent_of[root] >= 0:
+        actions.append(action_of[root])
+        root = parent_of[root]
     actions.reverse()
     state = states_by_id[root]
     states = [state]
@@ -243,12 +244,13 @@ def check(
     progress = Progress(quiet)
 
     ids: dict[Hashable, int] = {}
-    parents: list = []  # id -> (parent id, action) | None for an initial state
+    parents: list[int] = []  # id -> parent id, -1 for an initial state
+    actions_to: list = []  # id -> the action from its parent
     depths: list[int] = []
     states_by_id: list = []  # id -> state, kept only for initial states (traces replay from them)
     edges: list[tuple[int, int, Hashable]] | None = [] if record_graph else None
-    expanded: list[bool] = []
-    expandable: list[bool] = []  # id -> within the model's bounds (boundary states are never expanded)
+    expanded = bytearray()  # id -> 1 once expanded
+    expandable = bytearray()  # id -> 1 when within the model's bounds (boundary states are never expanded)
     frontier: deque = deque()
     pruned_actions = pruned_symmetric = 0
 
@@ -256,7 +258,7 @@ def check(
         return state if fingerprint is None else fingerprint(state)
 
     def trace_to(state_id: int) -> Trace:
-        return _reconstruct(model, parents, states_by_id, state_id, canonical)
+        return _reconstruct(model, (parents, actions_to), states_by_id, state_id, canonical)
 
     def violated(prop: Property, reason: str, trace: Trace) -> bool:
         result.violations.append(Violation(prop, reason, trace))
@@ -266,10 +268,11 @@ def check(
         """Record a new state; returns (its id, whether the search must stop)."""
         state_id = len(parents)
         ids[key_of(state)] = state_id
-        parents.append(None if parent is None else (parent, action))
+        parents.append(-1 if parent is None else parent)
+        actions_to.append(action)
         depths.append(depth)
         states_by_id.append(state if parent is None else None)
-        expanded.append(False)
+        expanded.append(0)
         if observe is not None:
             result.outcomes.add(observe(state))
         if record_graph:
@@ -284,7 +287,7 @@ def check(
                 result.witnesses[prop.name] = trace_to(state_id)
                 pending_witness.remove(prop)
         inside = within is None or within(state)
-        expandable.append(inside)
+        expandable.append(1 if inside else 0)
         if not inside:
             result.boundary_states += 1
         elif max_depth is not None and depth >= max_depth:
@@ -313,7 +316,7 @@ def check(
         state_id, state = pop()
         if expanded[state_id] and strategy == "bfs":
             continue
-        expanded[state_id] = True
+        expanded[state_id] = 1
         depth = depths[state_id]
         if depth > deepest:
             deepest = depth
@@ -345,9 +348,9 @@ def check(
                 stop = stop or stopped
             elif strategy == "dfs" and depth + 1 < depths[known]:
                 depths[known] = depth + 1  # reached sooner: re-expand so the depth bound stays exact
-                parents[known] = (state_id, action)
+                parents[known], actions_to[known] = state_id, action
                 if expandable[known] and (max_depth is None or depth + 1 < max_depth):
-                    expanded[known] = False
+                    expanded[known] = 0
                     frontier.append((known, after))
             if edges is not None:
                 edges.append((state_id, known, action))
@@ -371,7 +374,7 @@ def check(
         result.pruned["symmetric"] = pruned_symmetric
     if edges is not None:
         result.graph = _graph(edges, len(parents), expanded, holds)
-        result.graph.graph["parents"] = parents
+        result.graph.graph["parents"] = (parents, actions_to)
         result.graph.graph["initial_states"] = states_by_id
     return result
 
