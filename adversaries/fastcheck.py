@@ -30,6 +30,15 @@ class Judge:
         self.by_view: dict[int, dict[str, set[int]]] = {}  # view -> block id -> signers
         self.seen_signatures = frozenset()
 
+    def copy(self) -> Judge:
+        """An independent judge in the same position (what it has seen so far), so that a run can
+        be resumed from a remembered state more than once (Twins prefix sharing)."""
+        twin = Judge.__new__(Judge)
+        twin.__dict__.update(self.__dict__)
+        twin.ledger = list(self.ledger)
+        twin.by_view = {view: {block: set(signers) for block, signers in blocks.items()} for view, blocks in self.by_view.items()}
+        return twin
+
     def step(self, before: SystemState, after: SystemState, outcome: Outcome) -> tuple[str, str] | None:
         """The first violated property (name, reason) after this step, or None."""
         if not self.fast:

@@ -22,14 +22,17 @@ replica commits a block of a view after V).
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import random
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from math import factorial
 
-from hotstuff_spec import SAFETY, Deliver, FireTimeout, SystemModel
+from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, InvalidMessage, SystemModel
+from hotstuff_spec.replica import Receive
 from hotstuff_spec.system import message_key
 
 from .fastcheck import Judge
@@ -199,10 +202,15 @@ class TwinsSpace:
             out.append({"leader": leader, "partition": blocks})
         return out
 
-    def scenario(self, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10) -> Scenario:
+    def scenario_leaders(self, scenario: tuple[int, ...], sync_views: int = 10) -> tuple[int, ...]:
+        """Leaders of views 1..V (the scenario's), then of the synchronous views, in rotation among
+        the untwinned replicas."""
         leaders = tuple(self.elements[x][0] for x in scenario)
         honest = list(range(self.twins, self.n)) or list(range(self.n))
-        leaders += tuple(honest[i % len(honest)] for i in range(sync_views + 2 * self.n))
+        return leaders + tuple(honest[i % len(honest)] for i in range(sync_views + 2 * self.n))
+
+    def scenario(self, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10) -> Scenario:
+        leaders = self.scenario_leaders(scenario, sync_views)
         partitions = [list(self.elements[x][1]) for x in scenario]
         return Scenario.make(
             self.n, rules=rules, twins=tuple(range(self.twins)), leaders=leaders, network=semantics(),
@@ -262,21 +270,33 @@ class TwinsBatch:
     rules: str
     sync_views: int
     scenarios: tuple[tuple[int, ...], ...]
+    # Remember node steps across scenarios: worth it when they share histories (enumeration in
+    # order), a net cost for uniform samples (about one step in eight recurs). Speed only.
+    remember_steps: bool = True
 
 
 def run_batch(batch: TwinsBatch) -> list[TwinsResult]:
-    return [execute(batch.space, scenario, batch.rules, batch.sync_views) for scenario in batch.scenarios]
+    """The batch's results in its order, computed by this process's shared executor in
+    lexicographic order (neighbours share the longest prefixes); each result is exactly
+    `execute`'s."""
+    executor = shared_executor(batch.space, batch.rules, batch.sync_views, batch.remember_steps)
+    order = sorted(range(len(batch.scenarios)), key=batch.scenarios.__getitem__)
+    results: list = [None] * len(order)
+    for i in order:
+        results[i] = executor.run(batch.scenarios[i])
+    return results
 
 
-def batches(space: TwinsSpace, scenarios, rules: str, sync_views: int, size: int = 64) -> Iterator[TwinsBatch]:
+def batches(space: TwinsSpace, scenarios, rules: str, sync_views: int, size: int = 64,
+            remember_steps: bool = True) -> Iterator[TwinsBatch]:
     chunk: list[tuple[int, ...]] = []
     for scenario in scenarios:
         chunk.append(scenario)
         if len(chunk) == size:
-            yield TwinsBatch(space, rules, sync_views, tuple(chunk))
+            yield TwinsBatch(space, rules, sync_views, tuple(chunk), remember_steps)
             chunk = []
     if chunk:
-        yield TwinsBatch(space, rules, sync_views, tuple(chunk))
+        yield TwinsBatch(space, rules, sync_views, tuple(chunk), remember_steps)
 
 
 def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10,
@@ -347,3 +367,297 @@ def _key(event):
     from hotstuff_spec.system import event_key
 
     return event_key(event)
+
+
+# ----------------------------------------------------------------------------- shared execution
+#
+# `execute` runs one scenario from scratch; `TwinsExecutor.run` gives exactly the same result
+# (verdict, reason, liveness, step count) while sharing work between the scenarios of one space,
+# rules and sync_views, in two exact ways:
+#
+# - Prefix sharing. A run is a deterministic function of the scenario, and until it first reads
+#   view k+1's leader or partition it depends on the first k views only (views after V are the
+#   same for every scenario of V views). The executor notes the highest scenario view each run has
+#   read (leaders through the config's schedule, partitions in its event choice) and remembers the
+#   run's position (system state, judge, step count) just before its first read of view k+1, under
+#   the prefix scenario[:k]. A later scenario with that prefix resumes there.
+# - Remembered node steps. An honest node's step is a pure function of (config, rules, node state,
+#   event); within one space and rules the config differs between scenarios only in its leaders, so
+#   a step is remembered with the leaders it asked for and reused when the current scenario names
+#   the same leaders for those views (as model_check's MemoizedBehaviour does for one model).
+
+
+class _LeaderLog:
+    """A scenario's leader schedule (ExplicitSchedule's semantics) that notes the highest scenario
+    view it was asked about, and, while `asked` is a list, every view asked."""
+
+    __slots__ = ("inner", "leaders", "views", "reach", "asked")
+
+    def __init__(self, leaders: tuple[int, ...], views: int) -> None:
+        self.inner = ExplicitSchedule(leaders)
+        self.leaders = leaders
+        self.views = views  # views past the scenario's are led alike in every scenario of its length
+        self.reach = 0
+        self.asked: list | None = None
+
+    def leader(self, replicas, view):
+        if self.asked is not None:
+            self.asked.append(view)
+        if self.reach < view <= self.views:
+            self.reach = view
+        if 1 <= view <= len(self.leaders):  # ExplicitSchedule.leader, inlined (a test compares them)
+            return self.leaders[view - 1]
+        return replicas[(view - 1) % len(replicas)]
+
+    def named_leaders(self) -> tuple[int, ...]:
+        return self.inner.named_leaders()
+
+
+class _RememberedSteps:
+    """An honest node whose steps (and initial states) are remembered together with the leaders
+    they asked for; a remembered step whose leaders differ from the current scenario's is
+    recomputed (and the newer one kept). Rejections are remembered and raised again.
+
+    Steps are keyed by the identity of the node state and of the delivered message, not by value:
+    remembered steps hand out the very same successor objects, so runs that share a history meet
+    on identical objects, and no state or message is ever hashed. Each entry keeps its state and
+    message alive, so an `id()` cannot be reused while the entry exists. Cleared wholesale when
+    full, which only costs recomputation."""
+
+    __slots__ = ("inner", "honest", "name", "limit", "_steps", "_inits", "hits")
+
+    def __init__(self, inner=HONEST, limit: int = 300_000) -> None:
+        self.inner = inner
+        self.honest = inner.honest
+        self.name = inner.name
+        self.limit = limit
+        self._steps: dict = {}
+        self._inits: dict = {}
+        self.hits = 0
+
+    def _recorded(self, config, compute):
+        schedule = config.leader_schedule
+        schedule.asked = asked = []
+        try:
+            outcome = compute()
+        except InvalidMessage as error:
+            outcome = error
+        finally:
+            schedule.asked = None
+        read = tuple((view, schedule.inner.leader(config.replicas, view)) for view in dict.fromkeys(asked))
+        return read, outcome
+
+    @staticmethod
+    def _valid(config, read) -> bool:
+        for view, leader in read:
+            if config.leader(view) != leader:  # also notes the view as read
+                return False
+        return True
+
+    def init(self, config, rules, identity):
+        hit = self._inits.get(identity)
+        if hit is None or not self._valid(config, hit[0]):
+            hit = self._inits[identity] = self._recorded(config, lambda: self.inner.init(config, rules, identity))
+        return hit[1]
+
+    def receive(self, config, rules, state, event):
+        if event.__class__ is Receive:
+            message = event.message
+            key = (id(state), id(message), event.sender, event.via)
+        else:
+            message = None  # a timeout or submission: small, keyed by value
+            key = (id(state), event)
+        hit = self._steps.get(key)
+        if hit is not None and hit[0] is state and hit[1] is message and self._valid(config, hit[2]):
+            self.hits += 1
+            outcome = hit[3]
+        else:
+            if len(self._steps) > self.limit:
+                self._steps.clear()
+            read, outcome = self._recorded(config, lambda: self.inner.receive(config, rules, state, event))
+            self._steps[key] = (state, message, read, outcome)
+        if isinstance(outcome, InvalidMessage):
+            raise outcome.with_traceback(None)
+        return outcome
+
+    def choices(self, config, rules, state):
+        return ()
+
+    def act(self, config, rules, state, choice):
+        return self.inner.act(config, rules, state, choice)
+
+    def timer_view(self, state):
+        return self.inner.timer_view(state)
+
+
+@dataclass(frozen=True)
+class _Position:
+    """Where a run stood at the start of a driver iteration: enough to resume it."""
+
+    state: object
+    judge: Judge
+    steps: int
+    horizon: int | None
+    reach: int
+    queue: tuple  # the admitted deliveries in flight, as a heap of (sort key, envelope)
+    top: int  # the highest view of any message in flight so far
+
+
+class _Deliveries:
+    """The admitted (not cut) deliveries in flight, kept as a heap by the driver's sort key and
+    updated from the difference between consecutive in-flight sets, so that choosing the next
+    event does not rescan every message. Sort keys are unique among messages in flight (a node
+    sends at most one message of a kind per view and block), so the heap's least entry is exactly
+    `_next_event`'s choice."""
+
+    __slots__ = ("heap", "top", "partitions")
+
+    def __init__(self, partitions: tuple) -> None:
+        self.partitions = partitions
+        self.heap: list = []
+        self.top = 0
+
+    def add(self, envelopes) -> None:
+        partitions, heap = self.partitions, self.heap
+        for envelope in envelopes:
+            view = message_view(envelope.message)
+            if view > self.top:
+                self.top = view
+            if 1 <= view <= len(partitions):
+                labels = partitions[view - 1]
+                if labels[envelope.src] != labels[envelope.dst]:
+                    continue  # cut: it stays in flight and is never delivered
+            heapq.heappush(heap, ((view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message)), envelope))
+
+
+class TwinsExecutor:
+    """Runs scenarios of one (space, rules, sync_views), sharing work between them (see above).
+    `run(scenario)` equals `execute(space, scenario, rules, sync_views)` in every field."""
+
+    def __init__(self, space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10, positions: int = 1024,
+                 remember_steps: bool = True) -> None:
+        self.space = space
+        self.rules = rules
+        self.sync_views = sync_views
+        self.capacity = positions
+        self.positions: OrderedDict[tuple[int, ...], _Position] = OrderedDict()
+        self.steps = _RememberedSteps() if remember_steps else HONEST
+        self._bases: dict[int, SystemModel] = {}  # views -> model of a scenario with that many views
+        self.resumed_steps = 0  # steps not re-executed thanks to prefix sharing (a figure, not a result)
+        self.executed_steps = 0
+
+    def _engine(self, scenario: tuple[int, ...]) -> tuple[SystemModel, _LeaderLog]:
+        views = len(scenario)
+        base = self._bases.get(views)
+        if base is None:
+            model = self.space.scenario(scenario, self.rules, self.sync_views).model()
+            behaviours = tuple(self.steps if b == HONEST else b for b in model.behaviours)
+            base = self._bases[views] = replace(model, adversary=None, behaviours=behaviours)
+        schedule = _LeaderLog(self.space.scenario_leaders(scenario, self.sync_views), views)
+        return replace(base, config=replace(base.config, leader_schedule=schedule)), schedule
+
+    def _remember(self, scenario, lengths: range, position: _Position) -> None:
+        for length in lengths:
+            prefix = scenario[:length]
+            self.positions[prefix] = position
+            self.positions.move_to_end(prefix)
+        while len(self.positions) > self.capacity:
+            self.positions.popitem(last=False)
+
+    def _resume(self, scenario) -> _Position | None:
+        for length in range(len(scenario) - 1, 0, -1):
+            position = self.positions.get(scenario[:length])
+            if position is not None:
+                self.positions.move_to_end(scenario[:length])
+                return position
+        return None
+
+    def run(self, scenario: tuple[int, ...]) -> TwinsResult:
+        views = len(scenario)
+        engine, schedule = self._engine(scenario)
+        queue = _Deliveries(tuple(self.space.elements[x][1] for x in scenario))
+        honest = engine.honest_nodes
+        behaviours = engine.behaviours
+        sync_views = self.sync_views
+        budget = 40 * (views + sync_views) * self.space.node_count + 200
+        position = self._resume(scenario)
+        if position is None:
+            state = engine.initial_state()
+            judge = Judge(engine, SAFETY)
+            steps, horizon = 0, None
+            queue.add(state.in_flight)
+        else:
+            state, judge, steps, horizon = position.state, position.judge.copy(), position.steps, position.horizon
+            schedule.reach = position.reach
+            queue.heap, queue.top = list(position.queue), position.top
+            self.resumed_steps += steps
+        first = steps
+        violation = None
+        while steps < budget:
+            nodes = state.nodes
+            if horizon is None and any(nodes[i].view > views for i in honest):
+                horizon = max(nodes[i].view for i in honest) + sync_views
+            if horizon is not None and all(nodes[i].view > horizon for i in honest):
+                break
+            if all(nodes[i].committed and nodes[i].committed[-1].view > views for i in honest):
+                break
+            reach = schedule.reach
+            heap = queue.heap
+            if heap:
+                read = heap[0][0][0]  # every lower key was cut: partitions up to this view were read
+                event = Deliver(heap[0][1])
+            else:
+                read = queue.top  # nothing admitted: every message's partition was read
+                timer = None
+                for node, behaviour in enumerate(behaviours):
+                    view = behaviour.timer_view(nodes[node])
+                    if view is not None and (timer is None or (view, node) < timer):
+                        timer = (view, node)
+                if timer is None:
+                    break
+                event = FireTimeout(timer[1])
+            if schedule.reach < read:
+                schedule.reach = min(read, views)
+            after, outcome = engine.apply(state, event)
+            if schedule.reach > reach and reach < views - 1:
+                # This iteration read view reach+1 for the first time: its start is the last point
+                # the run shares with every scenario that has the same first `reach` views.
+                self._remember(scenario, range(max(reach, 1), min(schedule.reach, views)),
+                               _Position(state, judge.copy(), steps, horizon, reach, tuple(heap), queue.top))
+            if after is state:
+                break
+            if heap and event.envelope is heap[0][1]:
+                heapq.heappop(heap)
+            before, now = state.in_flight, after.in_flight
+            sent = now - before
+            if len(now) != len(before) + len(sent) - (event.__class__ is Deliver):
+                # Not "the chosen message delivered, some sent" (say, one re-sent equal to the
+                # message just delivered): rebuild the queue from the in-flight set.
+                queue.heap = []
+                queue.add(now)
+            else:
+                queue.add(sent)
+            steps += 1
+            violation = judge.step(state, after, outcome)
+            state = after
+            if violation is not None:
+                break
+        self.executed_steps += steps - first
+        live = all(state.nodes[i].committed and state.nodes[i].committed[-1].view > views for i in honest)
+        return TwinsResult(scenario, violation and violation[0], violation and violation[1], live, steps)
+
+
+_EXECUTORS: OrderedDict = OrderedDict()
+
+
+def shared_executor(space: TwinsSpace, rules: str, sync_views: int, remember_steps: bool = True) -> TwinsExecutor:
+    """This process's executor for (space, rules, sync_views), so that consecutive batches in a
+    worker keep sharing work; a few are kept, least recently used dropped."""
+    key = (space, rules, sync_views, remember_steps)
+    executor = _EXECUTORS.get(key)
+    if executor is None:
+        executor = _EXECUTORS[key] = TwinsExecutor(space, rules, sync_views, remember_steps=remember_steps)
+        while len(_EXECUTORS) > 4:
+            _EXECUTORS.popitem(last=False)
+    _EXECUTORS.move_to_end(key)
+    return executor

@@ -104,7 +104,7 @@ def _run(args, space, shard) -> int:
     # Batches come back in scenario order, so the first unsafe scenario and every count are the
     # same whatever the executor; leaving the loop early cancels what is still queued.
     with executor:
-        for result in (r for batch in executor.map(run_batch, batches(space, source, args.mutant, args.sync_views)) for r in batch):
+        for result in (r for batch in executor.map(run_batch, batches(space, source, args.mutant, args.sync_views, remember_steps=args.sample is None)) for r in batch):
             if args.budget is not None and time.monotonic() - start >= args.budget:
                 break
             runs += 1

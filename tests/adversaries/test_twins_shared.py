@@ -1,0 +1,66 @@
+"""TwinsExecutor (prefix sharing, remembered node steps, incremental event choice) gives exactly
+`execute`'s result for every scenario: verdict, violated property and reason, liveness, steps."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from adversaries.twins import TwinsBatch, TwinsExecutor, TwinsSpace, _LeaderLog, execute, run_batch
+from hotstuff_spec import ExplicitSchedule
+
+SPACE = TwinsSpace(4, 1, 2)
+
+
+def _subtree(prefix: tuple[int, ...], extra: int, limit: int) -> list[tuple[int, ...]]:
+    """Canonical scenarios extending `prefix` by `extra` views, in lexicographic order."""
+    tails = itertools.product(range(len(SPACE.elements)), repeat=extra)
+    return list(itertools.islice((s for s in (prefix + t for t in tails) if SPACE.canonical(s) == s), limit))
+
+
+CASES = [
+    ("hotstuff", list(itertools.islice(SPACE.enumerate_classes(3), 120))),
+    ("hotstuff", _subtree(SPACE.canonical((30, 16, 33, 60)), 2, 80)),
+    ("hotstuff", sorted(SPACE.sample(8, 60, seed=4))),
+    ("commit-two-chain", _subtree((26, 40, 19, 54, 27, 50, 17), 1, 64)),  # corpus/twins' scenario among them
+    ("commit-no-consecutive-check", sorted(SPACE.sample(6, 60, seed=9))),
+    ("vote-twice", _subtree((3, 7, 6), 1, 64)),
+    ("quorum-2f", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
+    ("twin-votes-per-node", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
+]
+
+
+@pytest.mark.parametrize("remember_steps", [True, False])
+@pytest.mark.parametrize("rules,scenarios", CASES, ids=[f"{r}-{i}" for i, (r, _) in enumerate(CASES)])
+def test_shared_execution_equals_execution_from_scratch(rules, scenarios, remember_steps):
+    executor = TwinsExecutor(SPACE, rules, 10, remember_steps=remember_steps)
+    for scenario in scenarios:
+        expected = execute(SPACE, scenario, rules)
+        got = executor.run(scenario)
+        assert got.to_json() == expected.to_json(), scenario
+
+
+def test_prefix_sharing_skips_work_and_unsafe_scenarios_are_still_found():
+    scenarios = CASES[3][1]
+    executor = TwinsExecutor(SPACE, "commit-two-chain", 10)
+    results = [executor.run(s) for s in scenarios]
+    assert [r.scenario[-1] for r in results if r.safety is not None] == list(range(64))  # broken before view 8
+    assert (executor.resumed_steps, executor.executed_steps) == (2835, 1225)
+    assert executor.executed_steps + executor.resumed_steps == sum(r.steps for r in results)
+
+
+def test_run_batch_keeps_the_batch_order():
+    scenarios = tuple(reversed(CASES[1][1][:20]))
+    for remember in (True, False):
+        results = run_batch(TwinsBatch(SPACE, "hotstuff", 10, scenarios, remember))
+        assert [r.scenario for r in results] == list(scenarios)
+        assert [r.to_json() for r in results] == [execute(SPACE, s).to_json() for s in scenarios]
+
+
+def test_leader_log_names_the_explicit_schedules_leaders():
+    leaders = (0, 3, 3, 1, 2, 0, 1)
+    log, explicit = _LeaderLog(leaders, 4), ExplicitSchedule(leaders)
+    replicas = (0, 1, 2, 3)
+    assert [log.leader(replicas, v) for v in range(0, 30)] == [explicit.leader(replicas, v) for v in range(0, 30)]
+    assert log.reach == 4  # only scenario views count as read
