@@ -192,6 +192,35 @@ class TwinsSpace:
             raw = tuple(rng.randrange(size) for _ in range(views))
             yield self.canonical(raw) if symmetry else raw
 
+    @cached_property
+    def fork_elements(self) -> tuple[int, ...]:
+        """Elements where a twinned replica leads and the partition puts its two nodes in
+        different blocks: each node may gather its own quorum and extend its own fork."""
+        return tuple(i for i, (leader, part) in enumerate(self.elements)
+                     if leader < self.twins and part[leader] != part[self.n + leader])
+
+    def sample_forks(self, views: int, count: int, seed: int, fork_rate: float = 0.7,
+                     symmetry: bool = True) -> Iterator[tuple[int, ...]]:
+        """`count` scenarios drawn with random.Random(seed), biased toward forking twins: each view
+        independently is, with probability `fork_rate`, a uniform fork element (see
+        `fork_elements`), else a uniform element; each scenario mapped to its canonical form.
+
+        Why: Twins bugs that need two forks to grow in alternate views (relab/hotstuff #249: a
+        three-chain over non-consecutive views) need the twin to lead, split, most views, which a
+        uniform draw almost never gives (about 1 view in 8 is a fork element). The space and its
+        counts are unchanged: every scenario can still be drawn when fork_rate < 1."""
+        if not 0.0 <= fork_rate <= 1.0:
+            raise ValueError(f"fork_rate must be in [0, 1], got {fork_rate}")
+        forks = self.fork_elements
+        if fork_rate > 0 and not forks:
+            raise ValueError("no fork elements: the space has no twins (or a single block per partition)")
+        rng = random.Random(seed)
+        size = len(self.elements)
+        for _ in range(count):
+            raw = tuple(forks[rng.randrange(len(forks))] if rng.random() < fork_rate else rng.randrange(size)
+                        for _ in range(views))
+            yield self.canonical(raw) if symmetry else raw
+
     # -- scenarios as data
 
     def describe(self, scenario: tuple[int, ...]) -> list[dict]:

@@ -27,6 +27,12 @@ def register(subparsers) -> None:
     parser.add_argument("--shard", default="0/1", metavar="I/K", help="run only shard I of K (0 <= I < K; disjoint, together complete)")
     parser.add_argument("--sample", type=int, default=None, metavar="N", help="run N scenarios sampled with --seed instead of enumerating")
     parser.add_argument("--seed", type=int, default=0, help="seed for --sample (default 0)")
+    parser.add_argument("--sampler", choices=("uniform", "forks"), default="uniform",
+                        help="--sample draws: uniform over raw scenarios (default), or biased toward forking twins "
+                             "(a twinned leader whose two nodes are split, in a fraction --fork-rate of views); "
+                             "the space is the same")
+    parser.add_argument("--fork-rate", type=float, default=0.7, metavar="P",
+                        help="with --sampler forks: probability that a view is a fork view (default 0.7)")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="run at most N scenarios")
     parser.add_argument("--budget", type=float, default=None, metavar="SECONDS", help="stop after this long")
     parser.add_argument("--mutant", default="hotstuff", metavar="NAME", help="rules: hotstuff (default) or a mutant name")
@@ -73,6 +79,11 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError(error.args[0]) from None
     if args.sample is not None and args.sample < 1:
         raise UsageError(f"--sample must be at least 1, got {args.sample}")
+    if args.sampler != "uniform" and args.sample is None:
+        raise UsageError("--sampler needs --sample N")
+    if args.sampler == "forks" and (not 0.0 <= args.fork_rate <= 1.0 or not space.fork_elements):
+        raise UsageError(f"--sampler forks needs twins and --fork-rate in [0, 1], got twins={space.twins}, "
+                         f"--fork-rate {args.fork_rate}")
     return _run(args, space, shard)
 
 
@@ -85,7 +96,10 @@ def _run(args, space, shard) -> int:
         raise UsageError(str(error)) from None
 
     symmetry = not args.no_symmetry
-    if args.sample is not None:
+    if args.sample is not None and args.sampler == "forks":
+        source = space.sample_forks(args.views, args.sample, args.seed, args.fork_rate, symmetry)
+        what = f"{args.sample} scenarios sampled toward forking twins (fork rate {args.fork_rate}, seed {args.seed})"
+    elif args.sample is not None:
         source = space.sample(args.views, args.sample, args.seed, symmetry)
         what = f"{args.sample} sampled scenarios (seed {args.seed})"
     else:
@@ -125,7 +139,8 @@ def _run(args, space, shard) -> int:
     rate = runs / seconds if seconds > 0 else 0.0
     print(f"scenarios {runs} in {seconds:.2f} s: {rate:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
     summary = {"n": space.n, "twins": space.twins, "partitions": space.partitions, "views": args.views, "rules": args.mutant,
-               "symmetry": symmetry, "shard": list(shard), "sample": args.sample, "seed": args.seed, "scenarios": runs,
+               "symmetry": symmetry, "shard": list(shard), "sample": args.sample, "seed": args.seed,
+               "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
                "seconds": round(seconds, 3), "scenarios_per_second": round(rate, 1), "unsafe": unsafe, "not_live": not_live,
                "violation": None}
     status = EXIT_OK
