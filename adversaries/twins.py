@@ -32,7 +32,6 @@ from functools import cached_property
 from math import factorial
 
 from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, InvalidMessage, SystemModel
-from hotstuff_spec.replica import Receive
 from hotstuff_spec.system import message_key
 
 from .fastcheck import Judge
@@ -144,14 +143,22 @@ class TwinsSpace:
     def canonical(self, scenario: tuple[int, ...]) -> tuple[int, ...]:
         return min(tuple(row[x] for x in scenario) for row in self.action)
 
-    def enumerate_classes(self, views: int) -> Iterator[tuple[int, ...]]:
-        """Each canonical scenario once, in lexicographic order (orderly generation)."""
+    def enumerate_classes(self, views: int, prefix: tuple[int, ...] = ()) -> Iterator[tuple[int, ...]]:
+        """Each canonical scenario once, in lexicographic order (orderly generation); with
+        `prefix`, only those that start with it (none if the prefix is not canonical)."""
         size = len(self.elements)
         action = self.action
-        if views == 0:
-            yield ()
+        undecided = tuple(range(1, len(action)))
+        if len(prefix) > views:
             return
-        prefix: list[int] = []
+        for x in prefix:  # the symmetries that still fix the prefix, as `extend` keeps them
+            if any(action[g][x] < x for g in undecided):
+                return
+            undecided = tuple(g for g in undecided if action[g][x] == x)
+        if len(prefix) == views:
+            yield tuple(prefix)
+            return
+        prefix = list(prefix)
 
         def extend(undecided: tuple[int, ...]) -> Iterator[tuple[int, ...]]:
             last = len(prefix) + 1 == views
@@ -171,7 +178,7 @@ class TwinsSpace:
                         yield from extend(tuple(still))
                     prefix.pop()
 
-        yield from extend(tuple(range(1, len(action))))
+        yield from extend(undecided)
 
     def enumerate_raw(self, views: int) -> Iterator[tuple[int, ...]]:
         return itertools.product(range(len(self.elements)), repeat=views)
@@ -447,13 +454,12 @@ class _RememberedSteps:
     they asked for; a remembered step whose leaders differ from the current scenario's is
     recomputed (and the newer one kept). Rejections are remembered and raised again.
 
-    Steps are keyed by the identity of the node state and of the delivered message, not by value:
-    remembered steps hand out the very same successor objects, so runs that share a history meet
-    on identical objects, and no state or message is ever hashed. Each entry keeps its state and
-    message alive, so an `id()` cannot be reused while the entry exists. Cleared wholesale when
+    Node states are numbered by identity first, then by value (sibling scenarios reach equal
+    states along different paths, so identity alone misses most repeats); each numbered state is
+    kept alive, so an `id()` cannot be reused while the table exists. Cleared wholesale when
     full, which only costs recomputation."""
 
-    __slots__ = ("inner", "honest", "name", "limit", "_steps", "_inits", "hits")
+    __slots__ = ("inner", "honest", "name", "limit", "_steps", "_inits", "hits", "_by_id", "_by_value")
 
     def __init__(self, inner=HONEST, limit: int = 300_000) -> None:
         self.inner = inner
@@ -463,6 +469,8 @@ class _RememberedSteps:
         self._steps: dict = {}
         self._inits: dict = {}
         self.hits = 0
+        self._by_id: dict = {}
+        self._by_value: dict = {}
 
     def _recorded(self, config, compute):
         schedule = config.leader_schedule
@@ -489,22 +497,28 @@ class _RememberedSteps:
             hit = self._inits[identity] = self._recorded(config, lambda: self.inner.init(config, rules, identity))
         return hit[1]
 
+    def _number(self, state) -> int:
+        hit = self._by_id.get(id(state))
+        if hit is not None and hit[0] is state:
+            return hit[1]
+        number = self._by_value.setdefault(state, len(self._by_value))
+        self._by_id[id(state)] = (state, number)
+        return number
+
     def receive(self, config, rules, state, event):
-        if event.__class__ is Receive:
-            message = event.message
-            key = (id(state), id(message), event.sender, event.via)
-        else:
-            message = None  # a timeout or submission: small, keyed by value
-            key = (id(state), event)
+        key = (self._number(state), event)
         hit = self._steps.get(key)
-        if hit is not None and hit[0] is state and hit[1] is message and self._valid(config, hit[2]):
+        if hit is not None and self._valid(config, hit[0]):
             self.hits += 1
-            outcome = hit[3]
+            outcome = hit[1]
         else:
             if len(self._steps) > self.limit:
                 self._steps.clear()
+                self._by_id.clear()
+                self._by_value.clear()
+                key = (self._number(state), event)
             read, outcome = self._recorded(config, lambda: self.inner.receive(config, rules, state, event))
-            self._steps[key] = (state, message, read, outcome)
+            self._steps[key] = (read, outcome)
         if isinstance(outcome, InvalidMessage):
             raise outcome.with_traceback(None)
         return outcome

@@ -64,3 +64,12 @@ def test_leader_log_names_the_explicit_schedules_leaders():
     replicas = (0, 1, 2, 3)
     assert [log.leader(replicas, v) for v in range(0, 30)] == [explicit.leader(replicas, v) for v in range(0, 30)]
     assert log.reach == 4  # only scenario views count as read
+
+
+def test_enumeration_under_a_prefix_is_that_part_of_the_enumeration():
+    full = list(SPACE.enumerate_classes(3))
+    for prefix in [(0,), (3, 7), (26,), (19, 15)]:
+        assert list(SPACE.enumerate_classes(3, prefix)) == [s for s in full if s[: len(prefix)] == prefix]
+    assert list(SPACE.enumerate_classes(3, (63,))) == []  # not canonical: no class starts with it
+    assert list(SPACE.enumerate_classes(2, (3, 7, 6))) == []
+    assert len(list(SPACE.enumerate_classes(3, (19, 15)))) == 64
