@@ -12,12 +12,16 @@ restricted-growth string); a scenario is a tuple of element indices. Its canonic
 lexicographically least image under the group; `enumerate_classes` yields exactly the canonical
 scenarios, by orderly generation (depth first, pruning a prefix as soon as some group element maps
 it to a smaller one), and `count_classes` counts them by Burnside's lemma without enumerating.
+`sample` draws raw scenarios uniformly; `sample_forks` draws from the same space biased toward
+views where a twinned leader's two nodes are split (what bugs needing two growing forks need).
 
 Execution: views 1..V run with the scenario's leaders and partitions; then the network heals and
 views V+1.. run synchronously for `sync_views` views, led in rotation by the untwinned replicas
 (DESIGN.md's liveness premise: after GST, honest leaders for enough consecutive views). Judged: safety (every `always`
 property of the spec; Agreement among honest = non-twinned replicas) and liveness (every honest
-replica commits a block of a view after V).
+replica commits a block of a view after V). `execute` runs one scenario from scratch (the
+reference); `TwinsExecutor.run` returns exactly the same result while sharing work between
+scenarios (see "shared execution" below); `run_batch` uses it.
 """
 
 from __future__ import annotations
