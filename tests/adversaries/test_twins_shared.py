@@ -25,6 +25,7 @@ CASES = [
     ("hotstuff", sorted(SPACE.sample(8, 60, seed=4))),
     ("commit-two-chain", _subtree((26, 40, 19, 54, 27, 50, 17), 1, 64)),  # corpus/twins' scenario among them
     ("commit-no-consecutive-check", sorted(SPACE.sample(6, 60, seed=9))),
+    ("commit-no-consecutive-check", sorted(SPACE.sample_forks(8, 200, seed=6))),  # three break Agreement
     ("vote-twice", _subtree((3, 7, 6), 1, 64)),
     ("quorum-2f", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
     ("twin-votes-per-node", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
