@@ -514,15 +514,25 @@ class _RememberedSteps:
         hit = self._steps.get(key)
         if hit is not None and self._valid(config, hit[0]):
             self.hits += 1
-            outcome = hit[1]
-        else:
-            if len(self._steps) > self.limit:
-                self._steps.clear()
-                self._by_id.clear()
-                self._by_value.clear()
-                key = (self._number(state), event)
-            read, outcome = self._recorded(config, lambda: self.inner.receive(config, rules, state, event))
-            self._steps[key] = (read, outcome)
+            read, outcome, unchanged = hit
+            if isinstance(outcome, InvalidMessage):
+                raise outcome.with_traceback(None)
+            # The system model tells a no-op step by identity (`node_state is state`: a stale
+            # timeout leaves the system state itself unchanged), so a remembered step hands back
+            # this very state when the step left its state alone, and a new object otherwise.
+            if unchanged:
+                return state, outcome[1]
+            if outcome[0] is state:
+                return replace(state), outcome[1]
+            return outcome
+        if len(self._steps) > self.limit:
+            self._steps.clear()
+            self._by_id.clear()
+            self._by_value.clear()
+            key = (self._number(state), event)
+        read, outcome = self._recorded(config, lambda: self.inner.receive(config, rules, state, event))
+        unchanged = not isinstance(outcome, InvalidMessage) and outcome[0] is state
+        self._steps[key] = (read, outcome, unchanged)
         if isinstance(outcome, InvalidMessage):
             raise outcome.with_traceback(None)
         return outcome

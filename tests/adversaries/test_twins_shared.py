@@ -29,6 +29,9 @@ CASES = [
     ("vote-twice", _subtree((3, 7, 6), 1, 64)),
     ("quorum-2f", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
     ("twin-votes-per-node", list(itertools.islice(SPACE.enumerate_classes(2), 40))),
+    # A disabled timeout leaves the system state itself unchanged (the run stops there), so a step
+    # remembered from an equal state of an earlier scenario must still hand back this one.
+    ("no-timeout-view-change", sorted(SPACE.sample(6, 40, seed=1)) + _subtree((23, 36, 10, 3), 2, 40)),
 ]
 
 
