@@ -117,7 +117,8 @@ def main() -> None:
         wall = time.monotonic() - wall
         scenarios = sum(d["scenarios"] for d in done)
         cpu = sum(d["cpu"] for d in done)
-        emit(figure="twins_scenarios_per_second", n=4, twins=1, partitions=2, views=8, jobs=jobs, scenarios=scenarios,
+        emit(figure="twins_scenarios_per_second", executor="execute (from scratch)", sampler="uniform", n=4, twins=1,
+             partitions=2, views=8, jobs=jobs, scenarios=scenarios,
              steps_per_scenario=round(sum(d["steps"] for d in done) / scenarios, 1), wall_seconds=round(wall, 2),
              per_wall_second=round(scenarios / wall, 1), per_cpu_second=round(scenarios / cpu, 1),
              unsafe=sum(d["unsafe"] for d in done), not_live=sum(d["not_live"] for d in done))
