@@ -94,3 +94,20 @@ def test_cli_sampler_usage_errors(capsys):
     assert main(["twins", "--twins", "0", "--sample", "1", "--sampler", "forks"]) == 2  # no twins, no forks
     assert main(["twins", "--sample", "1", "--sampler", "forks", "--fork-rate", "1.5"]) == 2
     assert capsys.readouterr().err.count("\n") == 3
+
+
+def test_corpus_schedule_breaks_agreement_and_the_same_events_are_safe_under_hotstuff():
+    from dataclasses import replace
+    from pathlib import Path
+
+    from adversaries.scenario import Schedule, replay
+
+    path = Path(__file__).resolve().parents[2] / "corpus" / "twins" / \
+        "commit-no-consecutive-check-Agreement-twins-n4t1p2-2.1.3.7.5.15.3.11.json"
+    schedule = Schedule.load(path)
+    assert (schedule.origin["scenario"], len(schedule.events)) == ([2, 1, 3, 7, 5, 15, 3, 11], 110)
+    assert replay(schedule).violated == "Agreement"
+    # The mutant differs from the protocol only in what it commits, so the very same events are
+    # enabled under the unmutated rules, which commit nothing conflicting.
+    unmutated = Schedule(replace(schedule.scenario, rules="hotstuff"), schedule.events, None)
+    assert replay(unmutated).violated is None
