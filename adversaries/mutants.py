@@ -88,7 +88,7 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("no-liveness-clause", "EveryHonestCommits", "liveness", "n=4, divergent locks", safe_node=vote_only_on_extension),
         _mutant("lock-one-chain", "EveryHonestCommits", "liveness",
                 "n=4, a Byzantine leader shows its proposal to one replica only", lock_update=lock_one_chain),
-        _mutant("commit-no-consecutive-check", "Agreement", "safety", "n=4 + a twin, ~10 views, partitions (relab #249)",
+        _mutant("commit-no-consecutive-check", "Agreement", "safety", "n=4 + a twin, 7 views, partitions (relab #249)",
                 needs_twins=True, commit_rule=commit_three_chain_any_views),
         _mutant("commit-two-chain", "Agreement", "safety", "n=4, f=1", commit_rule=commit_two_chain),
         _mutant("never-update-qc-high", "EveryHonestCommits", "liveness", "n=4", update_qc_high=keep_genesis_qc),
