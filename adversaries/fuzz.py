@@ -12,7 +12,8 @@ Campaigns
 - byzzfuzz: Winter et al. (OOPSLA 2023): r views, d of them network-fault views (a random
             partition), c of them process-fault views of one replica (small-scope mutations of
             its messages); delivery is synchronous otherwise.
-- twins:    a Twins scenario (n=4, one twin, two partitions) sampled from the raw space.
+- twins:    a Twins scenario (n=4, one twin, two partitions) sampled from the raw space, half the
+            time biased toward views where the twin leads split (see TwinsSpace.sample_forks).
 - rotation: a Byzantine leader that stays in the rotation after GST and hides its proposals, votes
             and QCs; judged differentially (no honest progress where the unmutated spec progresses).
 
@@ -198,8 +199,10 @@ def plan_twins(rules: str, rng: random.Random, strategies: Sequence[str], n: int
 
     space = TwinsSpace(n, 1, 2)
     views = rng.randrange(3, 11)
-    scenario = space.canonical(tuple(rng.randrange(len(space.elements)) for _ in range(views)))
-    return Plan(space.scenario(scenario, rules), views, "sync", label=f"twins V={views}")
+    forks = rng.random() < 0.5  # half the draws favour forking twins (TwinsSpace.sample_forks: #249 needs them)
+    raw = space.draw_forks(rng, views) if forks else tuple(rng.randrange(len(space.elements)) for _ in range(views))
+    return Plan(space.scenario(space.canonical(raw), rules), views, "sync",
+                label=f"twins V={views}" + (" forks" if forks else ""))
 
 
 def plan_rotation(rules: str, rng: random.Random, strategies: Sequence[str], n: int = 4) -> Plan:

@@ -226,11 +226,15 @@ class TwinsSpace:
         if fork_rate > 0 and not forks:
             raise ValueError("no fork elements: the space has no twins (or a single block per partition)")
         rng = random.Random(seed)
-        size = len(self.elements)
         for _ in range(count):
-            raw = tuple(forks[rng.randrange(len(forks))] if rng.random() < fork_rate else rng.randrange(size)
-                        for _ in range(views))
+            raw = self.draw_forks(rng, views, fork_rate)
             yield self.canonical(raw) if symmetry else raw
+
+    def draw_forks(self, rng: random.Random, views: int, fork_rate: float = 0.7) -> tuple[int, ...]:
+        """One raw scenario of `sample_forks`, drawn from `rng`."""
+        forks, size = self.fork_elements, len(self.elements)
+        return tuple(forks[rng.randrange(len(forks))] if rng.random() < fork_rate else rng.randrange(size)
+                     for _ in range(views))
 
     # -- scenarios as data
 

@@ -22,14 +22,14 @@ def test_runs_reproduce_exactly():
 
 
 def test_unmutated_spec_survives_a_short_campaign_of_each_kind():
-    for kind, steps in [("walk", 3943), ("byzzfuzz", 5765), ("twins", 6706)]:
+    for kind, steps in [("walk", 3943), ("byzzfuzz", 5765), ("twins", 7487)]:
         result = run_batch(FuzzTask(kind, "hotstuff", 7, 0, 50))
         assert result == {"runs": 50, "steps": steps, "undecided": 0, "violation": None}
 
 
 def test_campaign_is_independent_of_batching():
     report = campaign(["walk", "byzzfuzz", "twins"], "hotstuff", 7, runs=60)
-    assert (report.runs, report.steps, report.violation) == (60, 6010, None)
+    assert (report.runs, report.steps, report.violation) == (60, 6326, None)
 
 
 @pytest.mark.parametrize("mutant, index, prop, raw, shrunk", [
