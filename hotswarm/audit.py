@@ -209,7 +209,6 @@ def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[
 
 def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
     from model_check.corpus import CORPUS
-    from model_check.hotstuff import check_hotstuff
 
     for name in MUTANTS:
         entry = CORPUS.get(name)
@@ -217,7 +216,7 @@ def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
             continue
 
         def body(name=name, entry=entry):
-            report = check_hotstuff(entry.scenario, entry.bounds, liveness=entry.liveness)
+            report = entry.check()  # with the entry's reduction, if any
             if report.violation is None:
                 return False, f"mutant NOT caught within {entry.summary}: the harness lost its teeth", {}, {"caught": False}, None
             length = len(report.violation.trace.actions)

@@ -8,11 +8,11 @@ are mutants that bounded BFS does not catch within the CI budget; `note` says wh
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from adversaries.scenario import Scenario
 
-from .hotstuff import Bounds, liveness_scenario
+from .hotstuff import Bounds, check_hotstuff, liveness_scenario
 
 
 @dataclass(frozen=True)
@@ -25,6 +25,12 @@ class CorpusEntry:
     in_ci: bool = True
     note: str = ""
     spec_exhausted: bool = True  # the unmutated spec was exhaustively checked on the same bounds
+    por: bool = False  # checked with the partial-order reduction (model_check/por.py; safety only)
+
+    def check(self, rules: str | None = None, **options):
+        """check_hotstuff on this entry's scenario (or the same scenario under other `rules`) and bounds."""
+        scenario = self.scenario if rules is None else replace(self.scenario, rules=rules)
+        return check_hotstuff(scenario, self.bounds, liveness=self.liveness, por=self.por, **options)
 
     @property
     def summary(self) -> str:
@@ -44,13 +50,15 @@ class CorpusEntry:
             params = (self.scenario.adversary or {}).get("params", {})
             parts.append(f"liveness after GST={params.get('gst', 0)}, horizon v{params.get('horizon')}")
         parts.append(f"views<={self.bounds.max_view}")
+        if self.por:
+            parts.append("partial-order reduction")
         return ", ".join(parts)
 
 
 def _safety(rules: str, max_view: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
-            spec_exhausted: bool = True, **scenario) -> CorpusEntry:
+            spec_exhausted: bool = True, por: bool = False, **scenario) -> CorpusEntry:
     return CorpusEntry(Scenario.make(rules=rules, **scenario), Bounds(max_view=max_view), False, caught_by, length, in_ci, note,
-                       spec_exhausted)
+                       spec_exhausted, por)
 
 
 def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, **scenario) -> CorpusEntry:
@@ -73,6 +81,14 @@ CORPUS: dict[str, CorpusEntry] = {
         note="the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 0 only, which commits b1; a fork b3' on "
              "genesis is certified and extended in view 4, and replica 0 commits b3' over b1 (132,897 states; the spec "
              "on the same bounds: 360,207 states, ~60 s)"),
+    "no-lock-check": _safety(
+        "no-lock-check", 6, "Agreement", 37, in_ci=False, por=True, byzantine={3: "equivocating-leader"},
+        network={"timeouts": "never"},
+        note="b1, b2, b3 in views 1-3; the equivocating leader of view 4 shows b4 (on QC(b3)) to replica 0 only, "
+             "which commits b1, and a fork b4' on genesis to the others; without the lock check every replica "
+             "votes for b4', b5, b6, and the leader of view 7 commits b4' (1,538,394 states with the partial-order "
+             "reduction, ~23 CPU-s; without it more than 4.5M states; the spec on the same bounds: 159,566 states "
+             "with it, 497,918 without)"),
     "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "EveryHonestCommits", 3, byzantine={0: "silent"}),
     "never-update-qc-high": _liveness("never-update-qc-high", 8, "EveryHonestCommits", 63, byzantine={3: "silent"}),
 }
@@ -84,6 +100,4 @@ NOT_CAUGHT: dict[str, str] = {
     "lock-one-chain": "the hidden-lock attack needs a withholding leader, pre-GST timeouts and several view changes; "
                       "the post-GST scenarios within reach all commit",
     "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, partitions and ~10 views: far beyond exhaustive reach",
-    "no-lock-check": "two conflicting three-chains need about 7 views (equivocating leader of view 4); that search "
-                     "does not finish within minutes (the z3 bounded proof shows the encoding breaks at 6 views)",
 }

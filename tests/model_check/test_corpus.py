@@ -5,7 +5,6 @@ import pytest
 from adversaries.mutants import MUTANTS
 from adversaries.scenario import Schedule
 from model_check.corpus import CORPUS, NOT_CAUGHT
-from model_check.hotstuff import check_hotstuff
 from model_check.replaying import replay_schedule
 
 CI_ENTRIES = sorted(name for name, entry in CORPUS.items() if entry.in_ci and entry.caught_by is not None)
@@ -23,7 +22,7 @@ def test_every_mutant_is_either_caught_or_explained():
 @pytest.mark.parametrize("name", CI_ENTRIES + [pytest.param(n, marks=pytest.mark.slow) for n in SLOW_ENTRIES])
 def test_mutant_is_caught_with_a_replayable_shortest_counterexample(name, tmp_path):
     entry = CORPUS[name]
-    report = check_hotstuff(entry.scenario, entry.bounds, liveness=entry.liveness)
+    report = entry.check()
     assert not report.ok
     assert report.violation.property.name == entry.caught_by
     assert len(report.violation.trace) == entry.trace_length
@@ -35,8 +34,5 @@ def test_mutant_is_caught_with_a_replayable_shortest_counterexample(name, tmp_pa
 @pytest.mark.parametrize("name", CI_ENTRIES + [pytest.param(n, marks=pytest.mark.slow) for n in SLOW_ENTRIES
                                                 if CORPUS[n].spec_exhausted])
 def test_unmutated_spec_passes_the_same_bounds(name):
-    from dataclasses import replace
-
-    entry = CORPUS[name]
-    report = check_hotstuff(replace(entry.scenario, rules="hotstuff"), entry.bounds, liveness=entry.liveness)
+    report = CORPUS[name].check(rules="hotstuff")
     assert report.ok and report.result.complete
