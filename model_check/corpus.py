@@ -50,6 +50,10 @@ class CorpusEntry:
             params = (self.scenario.adversary or {}).get("params", {})
             parts.append(f"liveness after GST={params.get('gst', 0)}, horizon v{params.get('horizon')}")
         parts.append(f"views<={self.bounds.max_view}")
+        if self.bounds.max_in_flight is not None:
+            parts.append(f"in flight<={self.bounds.max_in_flight}")
+        if self.liveness and (self.scenario.adversary or {}).get("params", {}).get("dead_first"):
+            parts.append("dead deliveries first")
         if self.por:
             parts.append("partial-order reduction")
         return ", ".join(parts)
@@ -61,9 +65,11 @@ def _safety(rules: str, max_view: int, caught_by: str | None, length: int | None
                        spec_exhausted, por)
 
 
-def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, **scenario) -> CorpusEntry:
+def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
+              max_in_flight: int | None = None, dead_first: bool = False, **scenario) -> CorpusEntry:
     base = Scenario.make(rules=rules, **scenario)
-    return CorpusEntry(liveness_scenario(base, horizon), Bounds(max_view=horizon + 1), True, caught_by, length)
+    return CorpusEntry(liveness_scenario(base, horizon, dead_first=dead_first),
+                       Bounds(max_view=horizon + 1, max_in_flight=max_in_flight), True, caught_by, length, in_ci, note)
 
 
 CORPUS: dict[str, CorpusEntry] = {
@@ -89,15 +95,33 @@ CORPUS: dict[str, CorpusEntry] = {
              "votes for b4', b5, b6, and the leader of view 7 commits b4' (1,538,394 states with the partial-order "
              "reduction, ~23 CPU-s; without it more than 4.5M states; the spec on the same bounds: 159,566 states "
              "with it, 497,918 without)"),
+    # Liveness under a Byzantine leader: it leads one early view only (explicit leaders), then honest
+    # leaders follow, synchronously from the start (GST at step 0). The horizon is what the spec
+    # needs: it commits at every honest replica by then in every run (checked exhaustively below).
+    "no-liveness-clause": _liveness(
+        "no-liveness-clause", 5, "EveryHonestCommits", 39, in_ci=False, max_in_flight=7, dead_first=True,
+        byzantine={2: ("equivocating-leader", {"split": [3]})}, leaders=(0, 1, 2) + (3, 0, 1) * 4,
+        note="divergent locks: the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 3 (it and the "
+             "leader's own core lock b1) and a fork b3' on genesis to 0 and 1, certified with the leader's vote. "
+             "Shortest run: 3 locks b1 just after voting for b4 (on QC(b3')), so b5 gets only two votes and view 5 "
+             "is lost; had 3 locked b1 before forming QC(b3'), no proposal of the b3' branch would ever get a "
+             "quorum. The spec votes past the older lock and commits b3' on QC(b5) (197,459 states, ~16 CPU-s; "
+             "the spec on the same bounds: 1,029,594 states, ~100 CPU-s, 4.2 GB)"),
+    "lock-one-chain": _liveness(
+        "lock-one-chain", 5, "EveryHonestCommits", 48, in_ci=False, max_in_flight=7, dead_first=True,
+        byzantine={1: ("equivocating-leader", {"split": [3], "withhold": True, "stale_new_view": True})},
+        leaders=(0, 1) + (2, 0) * 6,
+        note="hidden lock: the leader of view 2 forms QC(b1) and shows b2 only to replica 3, which locks b1 (one-chain); "
+             "its stale NEW-VIEW lets the leader of view 3 miss QC(b1) and propose on genesis, which 3 (and the "
+             "Byzantine core) refuse, so view 3 is lost and the first commit needs QC(b6): past the horizon. The spec "
+             "locks only genesis there and commits b3 on QC(b5). A latency violation (one view more than the spec "
+             "needs), not a permanent stall: honest leaders learn the hidden QC from late NEW-VIEWs (142,884 states, "
+             "~13 CPU-s; the spec on the same bounds: 244,446 states, ~25 CPU-s)"),
     "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "EveryHonestCommits", 3, byzantine={0: "silent"}),
     "never-update-qc-high": _liveness("never-update-qc-high", 8, "EveryHonestCommits", 63, byzantine={3: "silent"}),
 }
 
 # Mutants bounded BFS does not catch within the CI budget, and why (the fuzzer and Twins cover them).
 NOT_CAUGHT: dict[str, str] = {
-    "no-liveness-clause": "needs divergent locks, i.e. asynchrony before GST plus a Byzantine leader; after GST with "
-                          "one silent replica (816 states, horizon v8) every honest replica still commits",
-    "lock-one-chain": "the hidden-lock attack needs a withholding leader, pre-GST timeouts and several view changes; "
-                      "the post-GST scenarios within reach all commit",
     "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, partitions and ~10 views: far beyond exhaustive reach",
 }

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import adversaries.network  # noqa: F401  (registers the network adversaries schedules may name)
 import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, even when `adversaries` is a namespace import)
@@ -12,7 +13,9 @@ from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
-from hotstuff_spec.system import Deliver, Drop, FireTimeout, SystemModel, SystemState
+from hotstuff_spec.replica import Receive, ReplicaState
+from hotstuff_spec.replica import step as replica_step
+from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
 
 from .engine import CheckResult, Property, Violation, check
 from .liveness import check_eventually
@@ -50,10 +53,22 @@ class GlobalStabilisation:
     horizon: a replica whose view exceeds it takes no further steps (no deliveries to it, no
     timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
     Its state is the number of steps taken, saturating at `gst`.
+
+    dead_first: after GST, a delivery that is dead (a no-op at its receiver now and in every state
+    the receiver can still reach: anything sent to a silent node, or at an honest replica what
+    model_check/por.py calls stale) is admitted first and alone. This prunes interleavings only,
+    like the partial-order reduction of por.py, and is exact for both the safety verdicts and
+    EveryHonestCommits: a dead delivery changes nothing but the in-flight set; while pending it
+    holds back every timer anyway (after GST a timer waits for all deliverable messages), and
+    only its receiver freezing at the horizon disables it, which leaves the node states, hence
+    every verdict, as they were. Each such step shrinks the in-flight set, so every cycle still
+    passes a fully expanded state. Off for FIFO or duplicating networks (a dead message need not
+    be deliverable there, or stays so).
     """
 
     gst: int = 0
     horizon: int | None = None
+    dead_first: bool = False
 
     def initial(self, model: SystemModel) -> Hashable:
         return min(0, self.gst)
@@ -73,6 +88,10 @@ class GlobalStabilisation:
             return True
         if isinstance(event, Drop):
             return False
+        if self.dead_first:
+            dead = self._first_dead(model, state)
+            if dead is not None:
+                return isinstance(event, Deliver) and event.envelope == dead
         if isinstance(event, FireTimeout):
             if any(not self._frozen(model, state, e.dst) for e in state.in_flight):
                 return False
@@ -81,8 +100,52 @@ class GlobalStabilisation:
             return views[event.node] == min(live)
         return True
 
+    def _first_dead(self, model: SystemModel, state: SystemState):
+        """The dead envelope delivered first (lowest event key), or None; remembered for the
+        state last asked about (admits is asked once per enabled event of one state)."""
+        if _LAST_DEAD[0] is state and _LAST_DEAD[1] is model:
+            return _LAST_DEAD[2]
+        found = None
+        if not (model.network.ordered or model.network.duplicating):
+            best = None
+            for envelope in state.in_flight:
+                if self._frozen(model, state, envelope.dst):
+                    continue
+                behaviour = getattr(model.behaviours[envelope.dst], "inner", model.behaviours[envelope.dst])
+                if isinstance(behaviour, Silent):
+                    dead = True
+                elif type(behaviour) is HonestReplica:
+                    dead = _dead_at(model.config, model.rules, state.nodes[envelope.dst], model.identities[envelope.src],
+                                    envelope.src, envelope.message)
+                else:
+                    dead = False  # a Byzantine strategy may react to anything
+                if dead:
+                    key = event_key(Deliver(envelope))
+                    if best is None or key < best:
+                        best, found = key, envelope
+        _LAST_DEAD[:] = [state, model, found]
+        return found
+
     def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
         return min(state.adversary + 1, self.gst)
+
+
+_LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique
+
+
+@lru_cache(maxsize=1 << 18)
+def _dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
+    """Whether delivering `message` to honest `replica` is a no-op now and forever (por.py's test)."""
+    from .por import MONOTONE_LOCK, MONOTONE_QC_HIGH, _stale_at
+
+    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    if not _stale_at(replica, message, config, monotone):
+        return False
+    try:
+        after, effects = replica_step(config, rules, replica, Receive(sender, message, via))
+    except InvalidMessage:
+        return False  # rejected now; it might be accepted later
+    return after == replica and not effects
 
 
 NETWORK_ADVERSARIES.setdefault("gst", GlobalStabilisation)
@@ -337,9 +400,11 @@ class HotStuffReport:
         }
 
 
-def liveness_scenario(scenario: Scenario, horizon: int, gst: int = 0) -> Scenario:
-    """The scenario with the GST adversary and a view horizon (what liveness is judged under)."""
-    return replace(scenario, adversary={"name": "gst", "params": {"gst": gst, "horizon": horizon}})
+def liveness_scenario(scenario: Scenario, horizon: int, gst: int = 0, dead_first: bool = False) -> Scenario:
+    """The scenario with the GST adversary and a view horizon (what liveness is judged under);
+    `dead_first` turns on its dead-deliveries-first reduction (see GlobalStabilisation)."""
+    params = {"gst": gst, "horizon": horizon} | ({"dead_first": True} if dead_first else {})
+    return replace(scenario, adversary={"name": "gst", "params": params})
 
 
 def check_hotstuff(
