@@ -54,6 +54,14 @@ class GlobalStabilisation:
     timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
     Its state is the number of steps taken, saturating at `gst`.
 
+    The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
+    synchronous views lie between GST and the horizon; early timeouts before GST eat into them
+    (n=4, a silent replica, GST after 3 steps: the spec "fails" at horizon v8 because one replica
+    timed out to v3 before GST, and passes at v10; see tests/model_check/test_liveness_horizon.py).
+    Hence the liveness corpus takes GST at step 0 and puts the asynchrony into a Byzantine leader
+    of an early view (explicit leaders), so the views from its last one to the horizon are the
+    honest-leader window the spec is held to.
+
     dead_first: after GST, a delivery that is dead (a no-op at its receiver now and in every state
     the receiver can still reach: anything sent to a silent node, or at an honest replica what
     model_check/por.py calls stale) is admitted first and alone. This prunes interleavings only,
