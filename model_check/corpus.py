@@ -123,5 +123,7 @@ CORPUS: dict[str, CorpusEntry] = {
 
 # Mutants bounded BFS does not catch within the CI budget, and why (the fuzzer and Twins cover them).
 NOT_CAUGHT: dict[str, str] = {
-    "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, partitions and ~10 views: far beyond exhaustive reach",
+    "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, partitions and ~10 views: far beyond exhaustive reach "
+                                   "(the directed schedule in corpus/fuzz needs 8 views, a view gap opened by timeouts and a "
+                                   "partition; 6 views without timeouts already take 1.5M states with the reduction)",
 }

@@ -114,13 +114,18 @@ def handle(args: argparse.Namespace) -> int:
         bounds = replace(bounds, max_view=bounds.max_view + 1)
     if note:
         print(note)
+    por = args.reduce in ("por", "all")
+    if note is not None:  # the mutant's corpus entry: use the reduction it was checked with
+        from model_check.corpus import CORPUS
+
+        por = por or CORPUS[args.mutant].por
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     try:
         cluster = executor_from_args(args) if args.dask else None
         with cluster or contextlib.nullcontext():
             report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
-                                    symmetry=args.reduce in ("symmetry", "all"), por=args.reduce in ("por", "all"),
+                                    symmetry=args.reduce in ("symmetry", "all"), por=por,
                                     cluster=cluster)
     except (ScenarioError, ValueError) as error:
         raise UsageError(str(error)) from None
