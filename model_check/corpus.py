@@ -3,7 +3,10 @@
 `caught_by` is the property the bounded BFS reports first (not always the one the mutant is
 named for: a smaller property can fail earlier on the way, e.g. a quorum of 2f shows up as a
 QC with too few voters long before two conflicting commits). Entries with `caught_by=None`
-are mutants that bounded BFS does not catch within the CI budget; `note` says why.
+are mutants that bounded BFS does not catch within the CI budget; `note` says why. An entry with
+`por` is checked (by its test, `hotswarm check --mutant` and the audit) with the partial-order
+reduction of model_check/por.py, without which it does not fit in memory; its pinned length is the
+shortest counterexample in the reduced graph.
 """
 
 from __future__ import annotations
