@@ -108,7 +108,7 @@ CORPUS: dict[str, CorpusEntry] = {
              "leader's own core lock b1) and a fork b3' on genesis to 0 and 1, certified with the leader's vote. "
              "Shortest run: 3 locks b1 just after voting for b4 (on QC(b3')), so b5 gets only two votes and view 5 "
              "is lost; had 3 locked b1 before forming QC(b3'), no proposal of the b3' branch would ever get a "
-             "quorum. The spec votes past the older lock and commits b3' on QC(b5) (197,459 states, ~16 CPU-s; "
+             "quorum (argued, not checked: horizon v7 is past 1.2M states). The spec votes past the older lock and commits b3' on QC(b5) (197,459 states, ~16 CPU-s; "
              "the spec on the same bounds: 1,029,594 states, ~100 CPU-s, 4.2 GB)"),
     "lock-one-chain": _liveness(
         "lock-one-chain", 5, "EveryHonestCommits", 48, in_ci=False, max_in_flight=7, dead_first=True,
