@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, replace
-from functools import lru_cache
 
 import adversaries.network  # noqa: F401  (registers the network adversaries schedules may name)
 import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, even when `adversaries` is a namespace import)
@@ -13,8 +12,6 @@ from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
-from hotstuff_spec.replica import Receive, ReplicaState
-from hotstuff_spec.replica import step as replica_step
 from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
 
 from .engine import CheckResult, Property, Violation, check
@@ -123,8 +120,10 @@ class GlobalStabilisation:
                 if isinstance(behaviour, Silent):
                     dead = True
                 elif type(behaviour) is HonestReplica:
-                    dead = _dead_at(model.config, model.rules, state.nodes[envelope.dst], model.identities[envelope.src],
-                                    envelope.src, envelope.message)
+                    from .por import dead_at  # por.py builds on this module
+
+                    dead = dead_at(model.config, model.rules, state.nodes[envelope.dst], model.identities[envelope.src],
+                                   envelope.src, envelope.message)
                 else:
                     dead = False  # a Byzantine strategy may react to anything
                 if dead:
@@ -139,21 +138,6 @@ class GlobalStabilisation:
 
 
 _LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique
-
-
-@lru_cache(maxsize=1 << 18)
-def _dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
-    """Whether delivering `message` to honest `replica` is a no-op now and forever (por.py's test)."""
-    from .por import MONOTONE_LOCK, MONOTONE_QC_HIGH, _stale_at
-
-    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
-    if not _stale_at(replica, message, config, monotone):
-        return False
-    try:
-        after, effects = replica_step(config, rules, replica, Receive(sender, message, via))
-    except InvalidMessage:
-        return False  # rejected now; it might be accepted later
-    return after == replica and not effects
 
 
 NETWORK_ADVERSARIES.setdefault("gst", GlobalStabilisation)

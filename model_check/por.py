@@ -22,8 +22,8 @@ message first and passes through the same node states (the conditions of Peled's
   the count), so the reduction waits until GST; other network adversaries, duplicating networks
   and liveness checks are not reduced.
 
-Dead, for sure: anything delivered to a `Silent` node; at an honest replica, a message that is a
-no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
+Dead, for sure: anything delivered to a `Silent` node; at an honest replica, a message that is
+accepted and a no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
 lock and committed log never go back):
 - a proposal of a view below the replica's view (it will never vote for it, and observing its
   QC is a no-op now, so it stays one as qc_high and the lock only grow);
@@ -36,8 +36,12 @@ part of the vote rule and silent receivers are used.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 from adversaries.mutants import keep_genesis_qc, lock_one_chain
-from hotstuff_spec.replica import ReplicaState
+from hotstuff_spec.errors import InvalidMessage
+from hotstuff_spec.replica import Receive, ReplicaState
+from hotstuff_spec.replica import step as replica_step
 from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
 from hotstuff_spec.system import HonestReplica, Silent
 from hotstuff_spec.types import NewView, Proposal, Vote
@@ -51,8 +55,9 @@ MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
 MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
 
 
-def _stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
-    """Whether `message` can never again change `replica` given that it changes nothing now."""
+def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
+    """Whether `message` can never again change `replica` given that it changes nothing now
+    (and is not rejected now: a message rejected as too far ahead may be accepted later)."""
     if isinstance(message, Vote):
         if config.leader(message.block.view + 1) != replica.identity:
             return True
@@ -67,6 +72,20 @@ def _stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
     return False
 
 
+@lru_cache(maxsize=1 << 18)
+def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
+    """Whether delivering `message` (from `sender`, via node `via`) to the honest `replica` is a
+    no-op now and in every state it can still reach: accepted, changing nothing, and stale."""
+    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    if not stale_at(replica, message, config, monotone):
+        return False
+    try:
+        after, effects = replica_step(config, rules, replica, Receive(sender, message, via))
+    except InvalidMessage:
+        return False  # rejected now; it might be accepted later
+    return after == replica and not effects
+
+
 def dead_delivery_reduction(model: PackedHotStuffModel):
     """reduction(state, actions) -> actions for the engine, or None where it does not apply."""
     system = model.system
@@ -77,8 +96,7 @@ def dead_delivery_reduction(model: PackedHotStuffModel):
         return None
     horizon = None if adversary is None else adversary.horizon
     gst = 0 if adversary is None else adversary.gst
-    rules, config = system.rules, system.config
-    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    rules, config, identities = system.rules, system.config, system.identities
     kinds = []  # per node: "silent", "honest" or None (never reduced)
     for behaviour in system.behaviours:
         if isinstance(behaviour, Silent):
@@ -90,7 +108,7 @@ def dead_delivery_reduction(model: PackedHotStuffModel):
     if not any(kinds):
         return None
     flight_at, adversary_at = model._flight, model._adversary
-    dst, deliver_of, drop_of, steps = model._dst, model._deliver_of, model._drop_of, model._steps
+    dst, deliver_of, drop_of = model._dst, model._deliver_of, model._drop_of
     nodes, envelopes, adversaries = model.node_table.objects, model.envelope_table.objects, model.adversary_table.objects
     dead: dict = {}  # (node number, envelope number) -> bool
 
@@ -105,14 +123,8 @@ def dead_delivery_reduction(model: PackedHotStuffModel):
         key = (number, envelope)
         verdict = dead.get(key)
         if verdict is None:
-            action = deliver_of[envelope]
-            step = steps.get((number, action))
-            if step is None:
-                step = steps[(number, action)] = model._local_step(node, number, action, state[model._signatures])
-            after, added, signatures = step
-            verdict = after == number and not added and signatures is None and _stale_at(
-                nodes[number], envelopes[envelope].message, config, monotone)
-            dead[key] = verdict
+            sent = envelopes[envelope]
+            verdict = dead[key] = dead_at(config, rules, nodes[number], identities[sent.src], sent.src, sent.message)
         return verdict
 
     def reduction(state: tuple, actions: list) -> list:
