@@ -126,7 +126,10 @@ CORPUS: dict[str, CorpusEntry] = {
 
 # Mutants bounded BFS does not catch within the CI budget, and why (the fuzzer and Twins cover them).
 NOT_CAUGHT: dict[str, str] = {
-    "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, partitions and ~10 views: far beyond exhaustive reach "
-                                   "(the directed schedule in corpus/fuzz needs 8 views, a view gap opened by timeouts and a "
-                                   "partition; 6 views without timeouts already take 1.5M states with the reduction)",
+    "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, two forks growing in alternate views and view gaps "
+                                   "opened by timeouts (the Twins fork sampler's 7-view pattern); with partitions, drops and "
+                                   "timeouts at any moment that is beyond exhaustive reach (that very 7-view Twins scenario "
+                                   "passed 3M states unfinished; 6 views without timeouts take 1.5M states with the reduction). "
+                                   "`hotswarm fuzz` finds it in about 1.4 s and `hotswarm twins --sampler forks` after 157 "
+                                   "scenarios",
 }
