@@ -79,7 +79,7 @@ def scenario_and_bounds(args: argparse.Namespace):
     """The corpus entry of --mutant when no scenario flag is given, else a scenario from flags."""
     from adversaries.mutants import MUTANTS
     from adversaries.scenario import Scenario
-    from model_check.corpus import CORPUS
+    from model_check.corpus import CORPUS, NOT_CAUGHT
     from model_check.hotstuff import Bounds
 
     if args.mutant is not None and args.mutant not in MUTANTS:
@@ -87,6 +87,9 @@ def scenario_and_bounds(args: argparse.Namespace):
     flags = (args.n, args.f, args.views, args.byzantine, args.twins, args.leaders, args.network, args.timeouts, args.max_in_flight)
     rules = args.mutant or "hotstuff"
     if args.mutant is not None and all(flag is None for flag in flags):
+        if args.mutant not in CORPUS:
+            raise UsageError(f"{args.mutant} has no bounded check scenario: {NOT_CAUGHT[args.mutant]}; give the "
+                             "scenario flags (--views, --twins, ...) to check it anyway")
         entry = CORPUS[args.mutant]
         liveness = args.liveness or entry.liveness
         return entry.scenario, entry.bounds, liveness, f"corpus scenario for {args.mutant}: {entry.summary}"

@@ -53,6 +53,8 @@ def test_memory_limit_stops_the_search_incomplete(tmp_path, capsys):
 
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["check", "--mutant", "no-such-mutant"]) == 2
+    assert main(["check", "--mutant", "commit-no-consecutive-check"]) == 2  # no bounded scenario: says what finds it
+    assert "hotswarm fuzz" in capsys.readouterr().err
     assert main(["check", "--network", "carrier-pigeon"]) == 2
     (tmp_path / "junk.json").write_text("{}")
     assert main(["replay", str(tmp_path / "junk.json")]) == 2
