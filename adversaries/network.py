@@ -83,6 +83,8 @@ class FaultyNetwork:
     (it arrives late, after a timeout: reordering across views).
     gst: first view of reliable delivery (default: right after the partitioned views).
     early_timeouts: before GST a timer may fire while messages are still deliverable.
+    timers: before GST, only these (node, view) timers may fire (a directed scenario's view
+    changes, e.g. the ones a Twins run took); None lets every timer fire.
     """
 
     partitions: tuple = ()
@@ -91,9 +93,12 @@ class FaultyNetwork:
     seed: int = 0
     gst: int | None = None
     early_timeouts: bool = False
+    timers: tuple | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "partitions", _normalise_partitions(self.partitions))
+        if self.timers is not None:
+            object.__setattr__(self, "timers", frozenset((int(node), int(view)) for node, view in self.timers))
         if self.gst is None:
             object.__setattr__(self, "gst", len(self.partitions) + 1)
         for name in ("drop_rate", "delay_rate"):
@@ -115,9 +120,13 @@ class FaultyNetwork:
         if isinstance(event, Drop):
             return self._droppable(event.envelope)
         if isinstance(event, FireTimeout):
+            node = event.node
+            if self.timers is not None and not self._after_gst(model, state):
+                view = model.behaviours[node].timer_view(state.nodes[node])
+                if (node, view) not in self.timers:
+                    return False
             if self.early_timeouts and not self._after_gst(model, state):
                 return True
-            node = event.node
             return not any(e.dst == node and self._deliverable(model, state, e) for e in state.in_flight)
         return True
 

@@ -123,9 +123,15 @@ class CheckResult:
         return self.distinct_states / self.seconds if self.seconds > 0 else float("inf")
 
 
-def peak_memory_mb() -> float:
-    """This process's peak resident memory (ru_maxrss is in KiB on Linux)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+def resident_memory_mb() -> float:
+    """This process's resident memory now (/proc/self/statm), or its peak where /proc is absent
+    (ru_maxrss, KiB on Linux): what a memory limit compares, so earlier searches in the same
+    process do not count against a later one."""
+    try:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except (OSError, ValueError, IndexError):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def default_memory_limit_mb(share: float = 0.8) -> float | None:
@@ -224,8 +230,8 @@ def check(
     may return a subset of the actions (partial-order reduction); `canonical(state)` maps a state
     to the representative of its symmetry class. Both are counted in `pruned`. `observe(state)`
     is collected over every visited state into `result.outcomes` (what reductions must preserve).
-    `max_memory_mb` stops the search (incomplete, `stopped="memory"`) once the process's peak
-    resident memory passes it, rather than letting the machine run out.
+    `max_memory_mb` stops the search (incomplete, `stopped="memory"`) once the process's resident
+    memory passes it, rather than letting the machine run out.
     """
     if strategy not in ("bfs", "dfs"):
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
@@ -359,7 +365,7 @@ def check(
         expansions += 1
         if not expansions & 1023:
             progress.update(len(parents), len(frontier), depth)
-            if max_memory_mb is not None and peak_memory_mb() > max_memory_mb:
+            if max_memory_mb is not None and resident_memory_mb() > max_memory_mb:
                 result.complete, result.stopped = False, "memory"
                 break
     result.transitions, result.max_depth = transitions, deepest

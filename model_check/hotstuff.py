@@ -423,7 +423,7 @@ def check_hotstuff(
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
     times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
     `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
-    `max_memory_mb` stops the search, incomplete, when the process's peak memory passes it."""
+    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness and EVERY_HONEST_COMMITS not in chosen:
         chosen += (EVERY_HONEST_COMMITS,)

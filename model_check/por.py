@@ -19,8 +19,11 @@ message first and passes through the same node states (the conditions of Peled's
 - C3 (no ignoring): an ample step strictly shrinks the set of messages in flight and changes
   nothing else, so every cycle of the reduced graph contains a fully expanded state.
 - Pre-GST steps are counted by the GST adversary (every step is dependent on every other through
-  the count), so the reduction waits until GST; other network adversaries, duplicating networks
-  and liveness checks are not reduced.
+  the count), so the reduction waits until GST. The partitions/drops/delays adversary
+  (`FaultyNetwork`) keeps no state, and what it lets through stays let through (cuts and doomed
+  messages are fixed per message, a held message is released once its receiver has left the
+  message's view, for good), so the reduction applies under it unchanged. Other network
+  adversaries, duplicating networks and liveness checks are not reduced.
 
 Dead, for sure: anything delivered to a `Silent` node; at an honest replica, a message that is
 accepted and a no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
@@ -39,6 +42,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 from adversaries.mutants import keep_genesis_qc, lock_one_chain
+from adversaries.network import FaultyNetwork
 from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.replica import Receive, ReplicaState
 from hotstuff_spec.replica import step as replica_step
@@ -92,10 +96,11 @@ def dead_delivery_reduction(model: PackedHotStuffModel):
     adversary = system.adversary
     if system.network.duplicating:
         return None
-    if adversary is not None and type(adversary) is not GlobalStabilisation:
+    if adversary is not None and type(adversary) not in (GlobalStabilisation, FaultyNetwork):
         return None
-    horizon = None if adversary is None else adversary.horizon
-    gst = 0 if adversary is None else adversary.gst
+    gst_adversary = type(adversary) is GlobalStabilisation
+    horizon = adversary.horizon if gst_adversary else None
+    gst = adversary.gst if gst_adversary else 0  # FaultyNetwork keeps no state: nothing counts steps
     rules, config, identities = system.rules, system.config, system.identities
     kinds = []  # per node: "silent", "honest" or None (never reduced)
     for behaviour in system.behaviours:

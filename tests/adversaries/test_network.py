@@ -78,3 +78,17 @@ def test_scenario_json_round_trip_keeps_the_adversary():
                              adversary={"name": "faulty", "params": {"partitions": [[0, 1, 1, 0]], "drop_rate": 0.25, "seed": 9}})
     again = Scenario.from_json(scenario.to_json())
     assert again.model().adversary == scenario.model().adversary
+
+
+def test_only_the_listed_timers_fire_before_gst():
+    allowed = {(0, 1), (1, 1), (2, 2)}
+    model = _model({"partitions": [[0, 0, 1, 1], [0, 1, 1, 1]], "timers": sorted(allowed), "early_timeouts": True})
+    fired = set()
+    for seed in range(8):
+        trace = _walk(model, seed)
+        state = trace.initial
+        for event in trace.events:
+            if isinstance(event, FireTimeout) and not model.adversary._after_gst(model, state):
+                fired.add((event.node, model.behaviours[event.node].timer_view(state.nodes[event.node])))
+            state, _ = model.apply(state, event)
+    assert fired and fired <= allowed

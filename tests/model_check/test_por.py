@@ -73,8 +73,25 @@ def test_reduction_is_refused_or_off_where_it_is_not_shown_sound():
         check_hotstuff(liveness_scenario(SILENT, 8), Bounds(max_view=9), liveness=True, por=True)
     duplicating = PackedHotStuffModel(Scenario.make(4, network={"duplicating": True}), Bounds(max_view=1))
     assert dead_delivery_reduction(duplicating) is None
-    partitioned = Scenario.make(4, adversary={"name": "drops", "params": {"seed": 1}})
-    assert dead_delivery_reduction(PackedHotStuffModel(partitioned, Bounds(max_view=1))) is None
+    byzantine_only = PackedHotStuffModel(Scenario.make(4, byzantine={1: "equivocating-leader"}, twins=(1,)), Bounds(max_view=1))
+    assert dead_delivery_reduction(byzantine_only) is not None  # honest receivers are still reduced
+
+
+TWINS_PARTITIONS = {  # a Twins-style partition schedule, the timers a directed scenario allows
+    "partitions": [[0, 0, 0, 1, 1], [0, 1, 1, 1, 1]],
+    "timers": [[1, 1], [2, 1], [3, 1], [4, 1], [0, 2], [1, 2], [3, 2]],
+}
+
+
+@pytest.mark.parametrize("rules", ["hotstuff", "commit-no-consecutive-check", "no-lock-check"])
+def test_reduction_under_partitions_reaches_the_same_node_states(rules):
+    scenario = Scenario.make(4, rules=rules, twins=(0,), leaders=(1, 0, 2, 3), network={"timeouts": "always"},
+                             adversary={"name": "faulty", "params": TWINS_PARTITIONS})
+    full, full_verdicts = explore(scenario, Bounds(max_view=2, max_states=200_000), por=False)
+    reduced, reduced_verdicts = explore(scenario, Bounds(max_view=2), por=True)
+    assert full.complete
+    assert reduced.outcomes == full.outcomes and reduced_verdicts == full_verdicts
+    assert reduced.distinct_states < full.distinct_states
 
 
 def _reachable_qcs_and_blocks():
