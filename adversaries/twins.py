@@ -343,6 +343,17 @@ def batches(space: TwinsSpace, scenarios, rules: str, sync_views: int, size: int
         yield TwinsBatch(space, rules, sync_views, tuple(chunk), remember_steps)
 
 
+def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -> tuple[int | None, bool]:
+    """(horizon, whether the run is over): the horizon is set, sync_views views after the first
+    honest view past the scenario's; the run is over once every honest replica has passed it (not
+    live) or has committed a block of a view after the scenario's (live)."""
+    if horizon is None and any(nodes[i].view > views for i in honest):
+        horizon = max(nodes[i].view for i in honest) + sync_views
+    if horizon is not None and all(nodes[i].view > horizon for i in honest):
+        return horizon, True
+    return horizon, all(nodes[i].committed and nodes[i].committed[-1].view > views for i in honest)
+
+
 def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10,
             max_steps: int | None = None, keep_events: bool = False, properties=SAFETY) -> TwinsResult:
     """Run one Twins scenario on the spec and judge it. The run stops at a safety violation, once
@@ -362,12 +373,8 @@ def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff
     steps = 0
     violation = None
     while steps < budget:
-        nodes = state.nodes
-        if horizon is None and any(nodes[i].view > views for i in honest):
-            horizon = max(nodes[i].view for i in honest) + sync_views
-        if horizon is not None and all(nodes[i].view > horizon for i in honest):
-            break
-        if all(nodes[i].committed and nodes[i].committed[-1].view > views for i in honest):
+        horizon, finished = _run_over(state.nodes, honest, views, sync_views, horizon)
+        if finished:
             break
         event = _next_event(engine, network, state, memo)
         if event is None:
@@ -656,11 +663,8 @@ class TwinsExecutor:
         violation = None
         while steps < budget:
             nodes = state.nodes
-            if horizon is None and any(nodes[i].view > views for i in honest):
-                horizon = max(nodes[i].view for i in honest) + sync_views
-            if horizon is not None and all(nodes[i].view > horizon for i in honest):
-                break
-            if all(nodes[i].committed and nodes[i].committed[-1].view > views for i in honest):
+            horizon, finished = _run_over(nodes, honest, views, sync_views, horizon)
+            if finished:
                 break
             reach = schedule.reach
             heap = queue.heap
