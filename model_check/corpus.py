@@ -49,6 +49,9 @@ class CorpusEntry:
             parts.append("leaders " + ",".join(map(str, self.scenario.leaders)))
         if self.scenario.network:
             parts.append(",".join(f"{k}={v}" for k, v in sorted(self.scenario.network.items())))
+        adversary = self.scenario.adversary or {}
+        if adversary and adversary.get("name") != "gst":
+            parts.append(f"network adversary {adversary['name']} ({', '.join(sorted(adversary.get('params', {})))})")
         if self.liveness:
             params = (self.scenario.adversary or {}).get("params", {})
             parts.append(f"liveness after GST={params.get('gst', 0)}, horizon v{params.get('horizon')}")
@@ -98,6 +101,23 @@ CORPUS: dict[str, CorpusEntry] = {
              "votes for b4', b5, b6, and the leader of view 7 commits b4' (1,538,394 states with the partial-order "
              "reduction, ~23 CPU-s; without it more than 4.5M states; the spec on the same bounds: 159,566 states "
              "with it, 497,918 without)"),
+    # relab #249 on a Twins schedule: one twin (replica 0 as nodes 0 and 4), the leaders and per-view
+    # partitions of the Twins fork sampler's 7-view scenario, and, before GST, only the 21 timers
+    # that scenario's Twins run let fire; every interleaving of deliveries and those timeouts.
+    "commit-no-consecutive-check": _safety(
+        "commit-no-consecutive-check", 7, "Agreement", 79, in_ci=False, por=True, twins=(0,),
+        leaders=(1, 0, 0, 0, 0, 2, 0, 1, 2, 3, 1, 2, 3, 1, 2, 3, 1), network={"timeouts": "always"},
+        adversary={"name": "faulty", "params": {
+            "partitions": [[0, 0, 0, 1, 1], [0, 1, 1, 1, 1], [0, 0, 0, 1, 1], [0, 0, 1, 1, 1], [0, 0, 0, 1, 1],
+                           [0, 0, 1, 0, 0], [0, 1, 0, 1, 1]],
+            "timers": [[0, 2], [0, 4], [0, 5], [0, 6], [1, 1], [1, 2], [1, 4], [1, 5], [1, 6], [2, 1], [2, 2], [2, 3],
+                       [2, 4], [2, 6], [3, 1], [3, 3], [3, 5], [3, 6], [4, 3], [4, 5], [4, 6]]}},
+        note="two forks grow in alternate views, A(v1) <- B(v3) <- C(v5) on node 0's side and Z(v2) <- Y(v4) on its "
+             "twin's, each leader unaware of the other side's newer QC; in view 6 replica 2 forms QC(C) and, with no "
+             "consecutive-view check, commits A; QC(Y) is newer than every other honest lock, so view 7 commits Z "
+             "(3,754,192 states with the partial-order reduction, ~330 CPU-s, 8 GB; the spec on the same bounds: "
+             "3,793,038 states, ~340 CPU-s, 8.1 GB). `hotswarm fuzz` finds it in about 1.4 s and `hotswarm twins "
+             "--sampler forks` after 157 scenarios"),
     # Liveness under a Byzantine leader: it leads one early view only (explicit leaders), then honest
     # leaders follow, synchronously from the start (GST at step 0). The horizon is what the spec
     # needs: it commits at every honest replica by then in every run (checked exhaustively below).
@@ -124,12 +144,7 @@ CORPUS: dict[str, CorpusEntry] = {
     "never-update-qc-high": _liveness("never-update-qc-high", 8, "EveryHonestCommits", 63, byzantine={3: "silent"}),
 }
 
-# Mutants bounded BFS does not catch within the CI budget, and why (the fuzzer and Twins cover them).
+# Mutants bounded BFS does not catch, and why (empty now: every mutant has a bounded check above;
+# `hotswarm check --mutant` names what catches one listed here instead).
 NOT_CAUGHT: dict[str, str] = {
-    "commit-no-consecutive-check": "relab #249 needs n=4 plus a twin, two forks growing in alternate views and view gaps "
-                                   "opened by timeouts (the Twins fork sampler's 7-view pattern); with partitions, drops and "
-                                   "timeouts at any moment that is beyond exhaustive reach (that very 7-view Twins scenario "
-                                   "passed 3M states unfinished; 6 views without timeouts take 1.5M states with the reduction). "
-                                   "`hotswarm fuzz` finds it in about 1.4 s and `hotswarm twins --sampler forks` after 157 "
-                                   "scenarios",
 }

@@ -51,10 +51,19 @@ def test_memory_limit_stops_the_search_incomplete(tmp_path, capsys):
     assert main(["check", "--max-memory", "0"]) == 2
 
 
+def test_a_mutant_without_a_bounded_scenario_is_a_usage_error(monkeypatch, capsys):
+    from model_check import corpus
+
+    entries = dict(corpus.CORPUS)
+    del entries["quorum-2f"]
+    monkeypatch.setattr(corpus, "CORPUS", entries)
+    monkeypatch.setattr(corpus, "NOT_CAUGHT", {"quorum-2f": "found by `hotswarm fuzz` only"})
+    assert main(["check", "--mutant", "quorum-2f"]) == 2
+    assert "no bounded check scenario: found by `hotswarm fuzz` only" in capsys.readouterr().err
+
+
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["check", "--mutant", "no-such-mutant"]) == 2
-    assert main(["check", "--mutant", "commit-no-consecutive-check"]) == 2  # no bounded scenario: says what finds it
-    assert "hotswarm fuzz" in capsys.readouterr().err
     assert main(["check", "--network", "carrier-pigeon"]) == 2
     (tmp_path / "junk.json").write_text("{}")
     assert main(["replay", str(tmp_path / "junk.json")]) == 2
