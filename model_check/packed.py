@@ -14,7 +14,9 @@ envelopes and signatures; what it does is a function of that node's state and th
 (the system model's contract for behaviours), so it is computed once by the spec's own
 `SystemModel.apply` on a one-message state and remembered as (new node, envelopes added,
 signatures added). The global successor is the union of that delta with the rest of the state,
-exactly what `apply` computes. A network adversary is asked through a lazily decoded view of the
+exactly what `apply` computes. (A Byzantine node's forgery check runs on the step's first
+occurrence: a strategy may send only signatures it has seen, and what it has seen is in its
+state, so the check's outcome is the same wherever the step recurs.) A network adversary is asked through a lazily decoded view of the
 state, so any adversary works unchanged. Properties are evaluated on fully decoded states and
 their verdicts remembered per the part of the state they read (`hotstuff._READS`).
 
