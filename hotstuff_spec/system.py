@@ -363,23 +363,23 @@ class SystemModel:
         if envelope not in state.in_flight:
             raise InvalidEvent(f"cannot deliver {envelope}: not in flight")
         in_flight = state.in_flight if self.network.duplicating else state.in_flight - {envelope}
-        state = replace(state, in_flight=in_flight)
         node = envelope.dst
         receive = Receive(sender=self.identities[envelope.src], message=envelope.message, via=envelope.src)
         try:
             node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], receive)
         except InvalidMessage as error:
-            return state, Outcome(node, (), error)
-        state = self._set_node(state, node, node_state)
-        return self._emit(state, node, effects), Outcome(node, effects)
+            return SystemState(state.nodes, in_flight, state.signatures, state.submitted, state.sent, state.adversary), \
+                Outcome(node, (), error)
+        # A delivery always yields a new state object, even when nothing changed (drivers tell a
+        # stuck timer, which yields the very same state, by identity).
+        return self._stepped(state, node, node_state, effects, in_flight, fresh=True), Outcome(node, effects)
 
     def _timeout(self, state: SystemState, node: NodeId):
         view = self.behaviours[node].timer_view(state.nodes[node])
         if view is None:
             raise InvalidEvent(f"node {node} has no running timer")
         node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], Timeout(view))
-        state = self._set_node(state, node, node_state)
-        return self._emit(state, node, effects), Outcome(node, effects)
+        return self._stepped(state, node, node_state, effects, state.in_flight), Outcome(node, effects)
 
     def _submit(self, state: SystemState, command: Command):
         state = replace(state, submitted=state.submitted | {command})
@@ -393,24 +393,32 @@ class SystemModel:
     def _act(self, state: SystemState, node: NodeId, choice: Hashable):
         behaviour = self.behaviours[node]
         node_state, effects = behaviour.act(self.config, self.rules, state.nodes[node], choice)
-        state = self._set_node(state, node, node_state)
-        return self._emit(state, node, effects), Outcome(node, effects)
+        return self._stepped(state, node, node_state, effects, state.in_flight), Outcome(node, effects)
 
     # -- effects to messages
 
-    @staticmethod
-    def _set_node(state: SystemState, node: NodeId, node_state: Hashable) -> SystemState:
-        if state.nodes[node] is node_state:
+    def _stepped(self, state: SystemState, node: NodeId, node_state: Hashable, effects: tuple[Effect, ...],
+                 in_flight: frozenset[Envelope], fresh: bool = False) -> SystemState:
+        """`state` with node's new state, `in_flight` and the messages of its effects, built in one
+        go; the very same `state` when nothing changed (unless `fresh`)."""
+        nodes = state.nodes
+        if nodes[node] is not node_state:
+            nodes = nodes[:node] + (node_state,) + nodes[node + 1 :]
+        envelopes, signatures, sent = self._messages(node, effects, state.signatures, state.sent)
+        if envelopes:
+            in_flight = in_flight | envelopes
+        if not fresh and nodes is state.nodes and in_flight is state.in_flight and signatures is state.signatures:
             return state
-        nodes = state.nodes[:node] + (node_state,) + state.nodes[node + 1 :]
-        return replace(state, nodes=nodes)
+        return SystemState(nodes, in_flight, signatures, state.submitted, sent, state.adversary)
 
     def _emit(self, state: SystemState, node: NodeId, effects: tuple[Effect, ...]) -> SystemState:
+        """`state` with the messages of node's effects in flight (and their signatures recorded)."""
+        return self._stepped(state, node, state.nodes[node], effects, state.in_flight)
+
+    def _messages(self, node: NodeId, effects: tuple[Effect, ...], signatures: frozenset[Signature], sent: int):
         """Turn Send/Broadcast effects into envelopes, recording (and, for non-honest nodes,
-        checking) every signature they carry."""
+        checking) every signature they carry: (envelopes, signatures, sent)."""
         envelopes = []
-        signatures = state.signatures
-        sent = state.sent
         honest = self.behaviours[node].honest
         identity = self.identities[node]
         for effect in effects:
@@ -429,9 +437,7 @@ class SystemModel:
                 envelopes.append(Envelope(node, target, sent if self.network.ordered else 0, message))
                 if self.network.ordered:
                     sent += 1
-        if not envelopes and signatures is state.signatures:
-            return state
-        return replace(state, in_flight=state.in_flight | frozenset(envelopes), signatures=signatures, sent=sent)
+        return frozenset(envelopes), signatures, sent
 
 
 def _votes_in(message: object) -> list[Vote]:
