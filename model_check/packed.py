@@ -451,26 +451,8 @@ class PackedHotStuffModel:
                     verdict = verdicts[key] = prop.check(system, decode(before), decode(after)) is None
                 return verdict
 
-            condition = by_projection
-            if reads == "honest-each":
-                honest = frozenset(self.system.honest_nodes)
-                pairs: dict = {}
-
-                def condition(before, after) -> bool:
-                    if after is not self._last_after or before is not self._last_before:
-                        return by_projection(before, after)
-                    node = self._last_node
-                    if node is None:  # several nodes changed (a client submission)
-                        return by_projection(before, after)
-                    if node not in honest or before[node] == after[node]:
-                        return True
-                    key = (before[node], after[node])
-                    verdict = pairs.get(key)
-                    if verdict is None:
-                        verdict = pairs[key] = by_projection(before, after)
-                    return verdict
-
-            return Property(prop.name, prop.expectation, condition, "transition",
+            # The common case (a step that changed one honest node) is answered by all_hold_on_step.
+            return Property(prop.name, prop.expectation, by_projection, "transition",
                             lambda a, b: prop.check(system, decode(a), decode(b)) or "")
 
         def holds_in(state) -> bool:
