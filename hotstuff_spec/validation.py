@@ -6,6 +6,9 @@ strictly decreasing down to genesis), because the rules walk it: quorums deeper 
 by the honest voters of each QC, and signatures cannot be forged in the system model (see
 system.check_unforged). Structural validity of a block is a fact about its content, so blocks
 found well-formed are remembered by id: each ancestry is walked once, not once per message.
+A block or QC object found valid is remembered (by identity, with the replicas and quorum it was
+checked against): one broadcast proposal reaches every replica, and the votes and NEW-VIEWs after
+it carry the same block and QC objects, so each is checked in full once.
 """
 
 from __future__ import annotations
@@ -22,6 +25,20 @@ def is_int(value: object) -> bool:
 
 _WELL_FORMED: dict[str, None] = {}  # ids of blocks whose ancestry is well-formed (a memo only)
 _MEMO_LIMIT = 1 << 16
+# id(value) -> (value, replicas, quorum) for blocks (quorum None) and QCs found valid (a memo
+# only); holding the value keeps its id from being reused while the entry exists.
+_VALID: dict[int, tuple[object, tuple, int | None]] = {}
+
+
+def _known_valid(value: object, replicas: tuple, quorum: int | None) -> bool:
+    entry = _VALID.get(id(value))
+    return entry is not None and entry[0] is value and entry[2] == quorum and (entry[1] is replicas or entry[1] == replicas)
+
+
+def _remember_valid(value: object, replicas: tuple, quorum: int | None) -> None:
+    if len(_VALID) > _MEMO_LIMIT:
+        _VALID.clear()
+    _VALID[id(value)] = (value, replicas, quorum)
 
 
 def check_ancestry(block: Block) -> None:
@@ -49,6 +66,8 @@ def check_ancestry(block: Block) -> None:
 def check_block_shape(config: Config, block: object) -> None:
     """A non-genesis block: int view >= 1, a tuple of commands, a known proposer, and a justify QC
     for a lower view whose block is exactly the parent."""
+    if _known_valid(block, config.replicas, None):
+        return
     if not isinstance(block, Block):
         raise MalformedMessage(f"expected a Block, got {type(block).__name__}")
     if not is_int(block.view) or block.view < 1:
@@ -70,11 +89,15 @@ def check_block_shape(config: Config, block: object) -> None:
     if not is_int(justify.view) or justify.view >= block.view:
         raise MalformedMessage(f"block v{block.view} is justified by a QC of view {justify.view!r}, not an earlier one")
     check_ancestry(block.parent)
+    _remember_valid(block, config.replicas, None)
 
 
 def check_qc(config: Config, rules: Rules, qc: object) -> None:
     """A QC: the genesis QC, or n-f (rules.quorum_size) distinct, known, sorted voters for a
     well-formed block of the same view."""
+    quorum = rules.quorum_size(config.n, config.f)
+    if _known_valid(qc, config.replicas, quorum):
+        return
     if not isinstance(qc, QC):
         raise MalformedMessage(f"expected a QC, got {type(qc).__name__}")
     if not is_int(qc.view) or qc.view < 0:
@@ -98,13 +121,13 @@ def check_qc(config: Config, rules: Rules, qc: object) -> None:
         raise InvalidQC(f"QC of view {qc.view} has duplicate voters {duplicates}", view=qc.view, voters=voters)
     if list(voters) != sorted(voters):
         raise InvalidQC(f"QC of view {qc.view} voters are not in canonical (sorted) order", view=qc.view, voters=voters)
-    quorum = rules.quorum_size(config.n, config.f)
     if len(voters) < quorum:
         raise InvalidQC(
             f"QC of view {qc.view} has {len(voters)} voters, fewer than the quorum of {quorum}",
             view=qc.view, voters=voters, quorum=quorum,
         )
     check_block_shape(config, qc.block)
+    _remember_valid(qc, config.replicas, quorum)
 
 
 def check_view_in_range(config: Config, view: object, current: View) -> None:
