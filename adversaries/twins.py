@@ -426,12 +426,21 @@ def _key(event):
 # (verdict, reason, liveness, step count) while sharing work between the scenarios of one space,
 # rules and sync_views, in two exact ways:
 #
-# - Prefix sharing. A run is a deterministic function of the scenario, and until it first reads
-#   view k+1's leader or partition it depends on the first k views only (views after V are the
-#   same for every scenario of V views). The executor notes the highest scenario view each run has
-#   read (leaders through the config's schedule, partitions in its event choice) and remembers the
-#   run's position (system state, judge, step count) just before its first read of view k+1, under
-#   the prefix scenario[:k]. A later scenario with that prefix resumes there.
+# - A trie of the questions a run asks. A run is a deterministic function of the answers to the
+#   questions it asks about its scenario: the leader of a scenario view (asked by the spec through
+#   the config's schedule) and whether the partition of a scenario view cuts a link (asked by the
+#   driver as each message is sent); views after V are the same for every scenario of V views.
+#   Every run of V views follows, from one root, a path of the first-time questions it asks,
+#   branching on their answers; the run's result is kept at the path's end, and resumable
+#   positions (system state, judge, step count, admitted deliveries) at some points along it. A
+#   new scenario walks the trie answering each question itself: if it reaches a result, that is
+#   its result (it asked nothing any earlier run did not, and answered alike); otherwise it resumes
+#   from the last position on its path and runs on, extending the trie. Positions are kept at the
+#   start of the iteration that asks a question when a second answer to it turns up (a branch), or
+#   that first asks about a higher view on a path walked before (a view boundary, as prefix
+#   sharing would); a path no earlier run took gets none (for uniform samples, most paths).
+#   This subsumes sharing by scenario prefix: scenarios that differ only in what no message ever
+#   asked (a leader never consulted, a link never used) share the whole run.
 # - Remembered node steps. An honest node's step is a pure function of (config, rules, node state,
 #   event); within one space and rules the config differs between scenarios only in its leaders, so
 #   a step is remembered with the leaders it asked for and reused when the current scenario names
@@ -439,24 +448,25 @@ def _key(event):
 
 
 class _LeaderLog:
-    """A scenario's leader schedule (ExplicitSchedule's semantics) that notes the highest scenario
-    view it was asked about, and, while `asked` is a list, every view asked."""
+    """A scenario's leader schedule (ExplicitSchedule's semantics) that reports each question about
+    a scenario view's leader to the current run, and, while `asked` is a list, notes every view
+    asked (for remembered steps)."""
 
-    __slots__ = ("inner", "leaders", "views", "reach", "asked")
+    __slots__ = ("inner", "leaders", "views", "run", "asked")
 
     def __init__(self, leaders: tuple[int, ...], views: int) -> None:
         self.inner = ExplicitSchedule(leaders)
         self.leaders = leaders
         self.views = views  # views past the scenario's are led alike in every scenario of its length
-        self.reach = 0
+        self.run: _Run | None = None
         self.asked: list | None = None
 
     def leader(self, replicas, view):
         if self.asked is not None:
             self.asked.append(view)
-        if self.reach < view <= self.views:
-            self.reach = view
         if 1 <= view <= len(self.leaders):  # ExplicitSchedule.leader, inlined (a test compares them)
+            if view <= self.views and self.run is not None:
+                self.run.ask((view, -1, -1))
             return self.leaders[view - 1]
         return replicas[(view - 1) % len(replicas)]
 
@@ -558,6 +568,22 @@ class _RememberedSteps:
         return self.inner.timer_view(state)
 
 
+
+
+class _Node:
+    """A point of the question trie: the first-time question asked next (None until known, and
+    at a run's end), the points after each answer, a position to resume from here (a run standing
+    at the start of the iteration that asks `question` first), and the result of a run ending here."""
+
+    __slots__ = ("question", "children", "position", "result")
+
+    def __init__(self) -> None:
+        self.question: tuple | None = None
+        self.children: dict = {}
+        self.position: _Position | None = None
+        self.result: tuple | None = None
+
+
 @dataclass(frozen=True)
 class _Position:
     """Where a run stood at the start of a driver iteration: enough to resume it."""
@@ -566,53 +592,127 @@ class _Position:
     judge: Judge
     steps: int
     horizon: int | None
-    reach: int
     queue: tuple  # the admitted deliveries in flight, as a heap of (sort key, envelope)
-    top: int  # the highest view of any message in flight so far
 
 
-class _Deliveries:
-    """The admitted (not cut) deliveries in flight, kept as a heap by the driver's sort key and
-    updated from the difference between consecutive in-flight sets, so that choosing the next
-    event does not rescan every message. Sort keys are unique among messages in flight (a node
-    sends at most one message of a kind per view and block), so the heap's least entry is exactly
-    `_next_event`'s choice."""
+class _Trie:
+    """The question trie of scenarios of one length, with its size; `TwinsExecutor` starts a new
+    one when it outgrows its limits (which costs only sharing)."""
 
-    __slots__ = ("heap", "top", "partitions")
+    __slots__ = ("root", "nodes", "positions")
 
-    def __init__(self, partitions: tuple) -> None:
-        self.partitions = partitions
-        self.heap: list = []
-        self.top = 0
+    def __init__(self) -> None:
+        self.root = _Node()
+        self.nodes = 1
+        self.positions = 0
 
-    def add(self, envelopes) -> None:
-        partitions, heap = self.partitions, self.heap
-        for envelope in envelopes:
-            view = message_view(envelope.message)
-            if view > self.top:
-                self.top = view
-            if 1 <= view <= len(partitions):
-                labels = partitions[view - 1]
-                if labels[envelope.src] != labels[envelope.dst]:
-                    continue  # cut: it stays in flight and is never delivered
-            heapq.heappush(heap, ((view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message)), envelope))
+
+def _answer(scenario_parts: tuple, leaders: tuple, question: tuple):
+    view, a, b = question
+    if a < 0:
+        return leaders[view - 1]
+    labels = scenario_parts[view - 1]
+    return labels[a] != labels[b]
+
+
+class _Run:
+    """One scenario's run on the trie: answers its questions, follows (and grows) the trie with
+    them, and keeps a position where the trie asks for one. The driver notes the start of every
+    iteration (`begin`) before anything in it may ask a question."""
+
+    __slots__ = ("trie", "parts", "leaders", "answered", "cursor", "top", "judge",
+                 "start_node", "start_state", "start_steps", "start_horizon", "start_heap")
+
+    def __init__(self, trie: _Trie, parts: tuple, leaders: tuple, node: _Node, answered: dict) -> None:
+        self.trie = trie
+        self.parts = parts
+        self.leaders = leaders
+        self.answered = answered
+        self.cursor = node
+        self.top = max((q[0] for q in answered), default=0)  # the highest view asked about so far
+        self.judge: Judge | None = None
+        self.start_node: _Node | None = None  # None while initialising: the root resumes from scratch
+        self.start_state = self.start_steps = self.start_horizon = self.start_heap = None
+
+    def begin(self, state, steps: int, horizon, heap: list) -> None:
+        self.start_node, self.start_state, self.start_steps = self.cursor, state, steps
+        self.start_horizon, self.start_heap = horizon, heap
+
+    def ask(self, question: tuple):
+        answered = self.answered
+        if question in answered:
+            return answered[question]
+        answer = answered[question] = _answer(self.parts, self.leaders, question)
+        node = self.cursor
+        if node.question is None:
+            node.question = question
+        elif node.question != question:
+            raise RuntimeError(f"Twins trie: a run asked {question} where an earlier one asked {node.question} (a nondeterministic run)")
+        children = node.children
+        child = children.get(answer)
+        if child is None:
+            if children:  # a second answer: a branch, which later scenarios may take too
+                self._keep_position()
+            child = children[answer] = _Node()
+            self.trie.nodes += 1
+        elif question[0] > self.top >= 1:  # a new view's first question, on a path walked before
+            self._keep_position()
+        if question[0] > self.top:
+            self.top = question[0]
+        self.cursor = child
+        return answer
+
+    def _keep_position(self) -> None:
+        # Questions are asked before the iteration touches the judge or the delivery heap, so both
+        # still hold what they held at the iteration's start.
+        node = self.start_node
+        if node is not None and node.position is None:
+            node.position = _Position(self.start_state, self.judge.copy(), self.start_steps, self.start_horizon,
+                                      tuple(self.start_heap))
+            self.trie.positions += 1
+
+
+def _admitted(run: _Run, views: int, envelopes) -> list:
+    """The heap entries (sort key, envelope) of the `envelopes` their view's partition does not
+    cut (a cut message stays in flight and is never delivered). Every question about a cut is asked
+    first, in a canonical order: a set's iteration order must not shape the trie."""
+    entries = []
+    questions = set()
+    for envelope in envelopes:
+        view = message_view(envelope.message)
+        question = None
+        if 1 <= view <= views and envelope.src != envelope.dst:
+            a, b = envelope.src, envelope.dst
+            question = (view, a, b) if a < b else (view, b, a)
+            questions.add(question)
+        entries.append((question, view, envelope))
+    cut = {question: run.ask(question) for question in sorted(questions)}
+    return [((view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message)), envelope)
+            for question, view, envelope in entries if question is None or not cut[question]]
 
 
 class TwinsExecutor:
     """Runs scenarios of one (space, rules, sync_views), sharing work between them (see above).
-    `run(scenario)` equals `execute(space, scenario, rules, sync_views)` in every field."""
+    `run(scenario)` equals `execute(space, scenario, rules, sync_views)` in every field.
 
-    def __init__(self, space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10, positions: int = 1024,
-                 remember_steps: bool = True) -> None:
+    A trie grown past `max_nodes` points or `max_positions` kept positions is dropped and regrown
+    (memory is bounded; only sharing is lost)."""
+
+    def __init__(self, space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10, max_nodes: int = 400_000,
+                 max_positions: int = 20_000, remember_steps: bool = True) -> None:
         self.space = space
         self.rules = rules
         self.sync_views = sync_views
-        self.capacity = positions
-        self.positions: OrderedDict[tuple[int, ...], _Position] = OrderedDict()
+        self.max_nodes = max_nodes
+        self.max_positions = max_positions
         self.steps = _RememberedSteps() if remember_steps else HONEST
         self._bases: dict[int, SystemModel] = {}  # views -> model of a scenario with that many views
-        self.resumed_steps = 0  # steps not re-executed thanks to prefix sharing (a figure, not a result)
+        self._tries: dict[int, _Trie] = {}  # views -> the question trie of scenarios of that length
+        # Figures, not results: steps not re-executed thanks to the trie, steps executed, and
+        # scenarios whose whole run was found in the trie.
+        self.resumed_steps = 0
         self.executed_steps = 0
+        self.reused_results = 0
 
     def _engine(self, scenario: tuple[int, ...]) -> tuple[SystemModel, _LeaderLog]:
         views = len(scenario)
@@ -624,84 +724,91 @@ class TwinsExecutor:
         schedule = _LeaderLog(self.space.scenario_leaders(scenario, self.sync_views), views)
         return replace(base, config=replace(base.config, leader_schedule=schedule)), schedule
 
-    def _remember(self, scenario, lengths: range, position: _Position) -> None:
-        for length in lengths:
-            prefix = scenario[:length]
-            self.positions[prefix] = position
-            self.positions.move_to_end(prefix)
-        while len(self.positions) > self.capacity:
-            self.positions.popitem(last=False)
-
-    def _resume(self, scenario) -> _Position | None:
-        for length in range(len(scenario) - 1, 0, -1):
-            position = self.positions.get(scenario[:length])
-            if position is not None:
-                self.positions.move_to_end(scenario[:length])
-                return position
-        return None
+    def _trie(self, views: int) -> _Trie:
+        trie = self._tries.get(views)
+        if trie is None or trie.nodes > self.max_nodes or trie.positions > self.max_positions:
+            trie = self._tries[views] = _Trie()
+        return trie
 
     def run(self, scenario: tuple[int, ...]) -> TwinsResult:
         views = len(scenario)
+        trie = self._trie(views)
         engine, schedule = self._engine(scenario)
-        queue = _Deliveries(tuple(self.space.elements[x][1] for x in scenario))
+        leaders, parts = schedule.leaders, tuple(self.space.elements[x][1] for x in scenario)
+
+        # Walk the trie as far as this scenario's answers lead; resume from the last position on
+        # the way (the root resumes from scratch), or take the result of a run that ended there.
+        node, resume, path, resume_at = trie.root, trie.root, [], 0
+        while node is not None:
+            if node.result is not None:
+                safety, reason, live, steps = node.result
+                self.reused_results += 1
+                self.resumed_steps += steps
+                return TwinsResult(scenario, safety, reason, live, steps)
+            if node.position is not None:
+                resume, resume_at = node, len(path)
+            if node.question is None:
+                break
+            answer = _answer(parts, leaders, node.question)
+            path.append((node.question, answer))
+            node = node.children.get(answer)
+        run = schedule.run = _Run(trie, parts, leaders, resume, dict(path[:resume_at]))
+
         honest = engine.honest_nodes
         behaviours = engine.behaviours
         sync_views = self.sync_views
         budget = 40 * (views + sync_views) * self.space.node_count + 200
-        position = self._resume(scenario)
-        if position is None:
+        if resume.position is None:
+            run.judge = judge = Judge(engine, SAFETY)
             state = engine.initial_state()
-            judge = Judge(engine, SAFETY)
+            heap = _admitted(run, views, state.in_flight)
+            heapq.heapify(heap)
             steps, horizon = 0, None
-            queue.add(state.in_flight)
         else:
-            state, judge, steps, horizon = position.state, position.judge.copy(), position.steps, position.horizon
-            schedule.reach = position.reach
-            queue.heap, queue.top = list(position.queue), position.top
+            position = resume.position
+            state, steps, horizon, heap = position.state, position.steps, position.horizon, list(position.queue)
+            run.judge = judge = position.judge.copy()
             self.resumed_steps += steps
         first = steps
         violation = None
+        # The heap holds the admitted deliveries in flight by the driver's sort key, updated from
+        # the difference between consecutive in-flight sets; sort keys are unique among messages in
+        # flight (a node sends at most one message of a kind per view and block), so its least
+        # entry is exactly `_next_event`'s choice.
         while steps < budget:
             nodes = state.nodes
             horizon, finished = _run_over(nodes, honest, views, sync_views, horizon)
             if finished:
                 break
-            reach = schedule.reach
-            heap = queue.heap
+            run.begin(state, steps, horizon, heap)
             if heap:
-                read = heap[0][0][0]  # every lower key was cut: partitions up to this view were read
                 event = Deliver(heap[0][1])
             else:
-                read = queue.top  # nothing admitted: every message's partition was read
                 timer = None
-                for node, behaviour in enumerate(behaviours):
-                    view = behaviour.timer_view(nodes[node])
-                    if view is not None and (timer is None or (view, node) < timer):
-                        timer = (view, node)
+                for node_id, behaviour in enumerate(behaviours):
+                    view = behaviour.timer_view(nodes[node_id])
+                    if view is not None and (timer is None or (view, node_id) < timer):
+                        timer = (view, node_id)
                 if timer is None:
                     break
                 event = FireTimeout(timer[1])
-            if schedule.reach < read:
-                schedule.reach = min(read, views)
             after, outcome = engine.apply(state, event)
-            if schedule.reach > reach and reach < views - 1:
-                # This iteration read view reach+1 for the first time: its start is the last point
-                # the run shares with every scenario that has the same first `reach` views.
-                self._remember(scenario, range(max(reach, 1), min(schedule.reach, views)),
-                               _Position(state, judge.copy(), steps, horizon, reach, tuple(heap), queue.top))
             if after is state:
                 break
-            if heap and event.envelope is heap[0][1]:
-                heapq.heappop(heap)
             before, now = state.in_flight, after.in_flight
             sent = now - before
-            if len(now) != len(before) + len(sent) - (event.__class__ is Deliver):
+            delivered = event.__class__ is Deliver
+            if len(now) != len(before) + len(sent) - delivered:
                 # Not "the chosen message delivered, some sent" (say, one re-sent equal to the
-                # message just delivered): rebuild the queue from the in-flight set.
-                queue.heap = []
-                queue.add(now)
+                # message just delivered): rebuild the heap from the in-flight set.
+                heap = _admitted(run, views, now)
+                heapq.heapify(heap)
             else:
-                queue.add(sent)
+                entries = _admitted(run, views, sent)  # asks before the heap changes (see _Run)
+                if delivered:
+                    heapq.heappop(heap)
+                for entry in entries:
+                    heapq.heappush(heap, entry)
             steps += 1
             violation = judge.step(state, after, outcome)
             state = after
@@ -709,7 +816,9 @@ class TwinsExecutor:
                 break
         self.executed_steps += steps - first
         live = all(state.nodes[i].committed and state.nodes[i].committed[-1].view > views for i in honest)
-        return TwinsResult(scenario, violation and violation[0], violation and violation[1], live, steps)
+        result = TwinsResult(scenario, violation and violation[0], violation and violation[1], live, steps)
+        run.cursor.result = (result.safety, result.reason, result.live, result.steps)
+        return result
 
 
 _EXECUTORS: OrderedDict = OrderedDict()

@@ -6,7 +6,7 @@
 - Twins scenarios/s, n=4, one twin, two partitions, 8 views (sampled classes), on one core and
   with J worker processes; wall-clock and per CPU-second figures (the machine may be shared);
 - Twins shared execution against execution from scratch, in the same process and interleaved
-  (the machine may be shared): `TwinsExecutor` (view-prefix positions, remembered node steps,
+  (the machine may be shared): `TwinsExecutor` (the question trie, remembered node steps,
   incremental event choice) against `execute`, on uniform samples, samples biased toward forking
   twins, and classes enumerated in order below random 6-view prefixes, n=4, one twin, two
   partitions, 8 views; per CPU-second figures, their ratio, and whether every result was equal;
@@ -79,7 +79,7 @@ def _shared_against_scratch(workload: str, seconds: float, views: int = 8) -> No
         if time.monotonic() - wall >= 2 * seconds:
             break
     emit(figure="twins_shared_execution", workload=workload, n=4, twins=1, partitions=2, views=views, scenarios=scenarios,
-         steps_per_scenario=round(steps / scenarios, 1), resumed_step_fraction=round(shared.resumed_steps / steps, 3),
+         steps_per_scenario=round(steps / scenarios, 1), resumed_step_fraction=round(shared.resumed_steps / steps, 3), reused_results=shared.reused_results,
          scratch_per_cpu_second=round(scenarios / cpu["scratch"], 1), shared_per_cpu_second=round(scenarios / cpu["shared"], 1),
          ratio=round(cpu["scratch"] / cpu["shared"], 2), cpu_seconds=round(cpu["scratch"] + cpu["shared"], 2),
          wall_seconds=round(time.monotonic() - wall, 2), identical_results=identical, load_average=os.getloadavg()[0])

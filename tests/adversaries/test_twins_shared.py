@@ -1,4 +1,4 @@
-"""TwinsExecutor (prefix sharing, remembered node steps, incremental event choice) gives exactly
+"""TwinsExecutor (the question trie, remembered node steps, incremental event choice) gives exactly
 `execute`'s result for every scenario: verdict, violated property and reason, liveness, steps."""
 
 from __future__ import annotations
@@ -45,13 +45,31 @@ def test_shared_execution_equals_execution_from_scratch(rules, scenarios, rememb
         assert got.to_json() == expected.to_json(), scenario
 
 
-def test_prefix_sharing_skips_work_and_unsafe_scenarios_are_still_found():
-    scenarios = CASES[3][1]
+def test_the_trie_skips_work_and_unsafe_scenarios_are_still_found():
+    scenarios = CASES[3][1]  # one 7-view prefix, every last view
     executor = TwinsExecutor(SPACE, "commit-two-chain", 10)
     results = [executor.run(s) for s in scenarios]
     assert [r.scenario[-1] for r in results if r.safety is not None] == list(range(64))  # broken before view 8
-    assert (executor.resumed_steps, executor.executed_steps) == (2835, 1225)
+    # Sharing by scenario prefix alone re-executed 1,225 of these steps; the trie resumes each
+    # scenario where its answers first differ from an earlier one's.
+    assert (executor.resumed_steps, executor.executed_steps) == (3766, 294)
     assert executor.executed_steps + executor.resumed_steps == sum(r.steps for r in results)
+
+
+def test_a_scenario_that_asks_nothing_new_takes_an_earlier_result_without_running():
+    rules, scenarios = CASES[9]
+    executor = TwinsExecutor(SPACE, rules, 10)
+    results = [executor.run(s) for s in scenarios]
+    assert executor.reused_results == 45
+    assert [r.to_json() for r in results] == [execute(SPACE, s, rules).to_json() for s in scenarios]
+
+
+def test_a_trie_that_outgrows_its_limits_is_regrown_and_results_stay_exact():
+    rules, scenarios = CASES[1]
+    executor = TwinsExecutor(SPACE, rules, 10, max_nodes=40, max_positions=5)
+    results = [executor.run(s) for s in scenarios]
+    assert [r.to_json() for r in results] == [execute(SPACE, s, rules).to_json() for s in scenarios]
+    assert executor._tries[len(scenarios[0])].nodes <= 40 + 30  # dropped when over, then one run's growth
 
 
 def test_run_batch_keeps_the_batch_order():
@@ -67,7 +85,6 @@ def test_leader_log_names_the_explicit_schedules_leaders():
     log, explicit = _LeaderLog(leaders, 4), ExplicitSchedule(leaders)
     replicas = (0, 1, 2, 3)
     assert [log.leader(replicas, v) for v in range(0, 30)] == [explicit.leader(replicas, v) for v in range(0, 30)]
-    assert log.reach == 4  # only scenario views count as read
 
 
 def test_enumeration_under_a_prefix_is_that_part_of_the_enumeration():
