@@ -347,11 +347,17 @@ def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -
     """(horizon, whether the run is over): the horizon is set, sync_views views after the first
     honest view past the scenario's; the run is over once every honest replica has passed it (not
     live) or has committed a block of a view after the scenario's (live)."""
-    if horizon is None and any(nodes[i].view > views for i in honest):
-        horizon = max(nodes[i].view for i in honest) + sync_views
-    if horizon is not None and all(nodes[i].view > horizon for i in honest):
+    if horizon is None:
+        top = max(nodes[i].view for i in honest)
+        if top > views:
+            horizon = top + sync_views
+    if horizon is not None and min(nodes[i].view for i in honest) > horizon:
         return horizon, True
-    return horizon, all(nodes[i].committed and nodes[i].committed[-1].view > views for i in honest)
+    for i in honest:
+        committed = nodes[i].committed
+        if not committed or committed[-1].view <= views:
+            return horizon, False
+    return horizon, True
 
 
 def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10,
@@ -452,7 +458,7 @@ class _LeaderLog:
     a scenario view's leader to the current run, and, while `asked` is a list, notes every view
     asked (for remembered steps)."""
 
-    __slots__ = ("inner", "leaders", "views", "run", "asked")
+    __slots__ = ("inner", "leaders", "views", "run", "asked", "questions")
 
     def __init__(self, leaders: tuple[int, ...], views: int) -> None:
         self.inner = ExplicitSchedule(leaders)
@@ -460,13 +466,16 @@ class _LeaderLog:
         self.views = views  # views past the scenario's are led alike in every scenario of its length
         self.run: _Run | None = None
         self.asked: list | None = None
+        self.questions = tuple((view, -1, -1) for view in range(views + 1))  # "who leads view v?"
 
     def leader(self, replicas, view):
         if self.asked is not None:
             self.asked.append(view)
         if 1 <= view <= len(self.leaders):  # ExplicitSchedule.leader, inlined (a test compares them)
             if view <= self.views and self.run is not None:
-                self.run.ask((view, -1, -1))
+                question = self.questions[view]
+                if question not in self.run.answered:
+                    self.run.ask(question)
             return self.leaders[view - 1]
         return replicas[(view - 1) % len(replicas)]
 
@@ -676,19 +685,23 @@ def _admitted(run: _Run, views: int, envelopes) -> list:
     """The heap entries (sort key, envelope) of the `envelopes` their view's partition does not
     cut (a cut message stays in flight and is never delivered). Every question about a cut is asked
     first, in a canonical order: a set's iteration order must not shape the trie."""
+    answered = run.answered
     entries = []
-    questions = set()
+    new = []
     for envelope in envelopes:
-        view = message_view(envelope.message)
+        message = envelope.message
+        view = message_view(message)
+        src, dst = envelope.src, envelope.dst
         question = None
-        if 1 <= view <= views and envelope.src != envelope.dst:
-            a, b = envelope.src, envelope.dst
-            question = (view, a, b) if a < b else (view, b, a)
-            questions.add(question)
-        entries.append((question, view, envelope))
-    cut = {question: run.ask(question) for question in sorted(questions)}
-    return [((view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message)), envelope)
-            for question, view, envelope in entries if question is None or not cut[question]]
+        if 1 <= view <= views and src != dst:
+            question = (view, src, dst) if src < dst else (view, dst, src)
+            if question not in answered:
+                new.append(question)
+        entries.append((question, (view, dst, src, envelope.seq, message_key(message)), envelope))
+    if new:
+        for question in sorted(set(new)):
+            run.ask(question)
+    return [(key, envelope) for question, key, envelope in entries if question is None or not answered[question]]
 
 
 class TwinsExecutor:
