@@ -35,7 +35,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from math import factorial
 
-from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, InvalidMessage, SystemModel
+from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, SystemModel, SystemState
 from hotstuff_spec.system import message_key
 
 from .fastcheck import Judge
@@ -447,16 +447,17 @@ def _key(event):
 #   sharing would); a path no earlier run took gets none (for uniform samples, most paths).
 #   This subsumes sharing by scenario prefix: scenarios that differ only in what no message ever
 #   asked (a leader never consulted, a link never used) share the whole run.
-# - Remembered node steps. An honest node's step is a pure function of (config, rules, node state,
-#   event); within one space and rules the config differs between scenarios only in its leaders, so
-#   a step is remembered with the leaders it asked for and reused when the current scenario names
-#   the same leaders for those views (as model_check's MemoizedBehaviour does for one model).
+# - Remembered transitions. A delivery to an honest node, or its timeout, changes only that node's
+#   state and adds what it sent: a pure function of (config, rules, node state, message). Within
+#   one space and rules the config differs between scenarios only in its leaders, so a transition
+#   is remembered with the leaders it asked for and reused when the current scenario names the same
+#   leaders for those views (model_check's packed states do the same for one model).
 
 
 class _LeaderLog:
     """A scenario's leader schedule (ExplicitSchedule's semantics) that reports each question about
     a scenario view's leader to the current run, and, while `asked` is a list, notes every view
-    asked (for remembered steps)."""
+    asked (for remembered transitions)."""
 
     __slots__ = ("inner", "leaders", "views", "run", "asked", "questions")
 
@@ -483,53 +484,31 @@ class _LeaderLog:
         return self.inner.named_leaders()
 
 
-class _RememberedSteps:
-    """An honest node whose steps (and initial states) are remembered together with the leaders
-    they asked for; a remembered step whose leaders differ from the current scenario's is
-    recomputed (and the newer one kept). Rejections are remembered and raised again.
+class _RememberedTransitions:
+    """Transitions of honest nodes (a delivery to a node, a node's timeout), each computed once by
+    the spec's own `SystemModel.apply` on a state holding only that message in flight and no
+    signatures, and remembered by (node state, envelope) together with the leaders the step asked
+    for; reused when the current scenario names the same leaders for those views. The system
+    successor is then rebuilt from what the step did: the node's new state, the envelopes it sent
+    (added to those in flight, less the one delivered) and the signatures they carry (added to the
+    ledger). That is exactly `apply` on the whole state, because a node's step reads only its own
+    state and the message, and (unordered, non-duplicating network, no adversary: the Twins
+    driver's) the system adds only what the step sent. Rejections and no-op timeouts are
+    remembered alike.
 
     Node states are numbered by identity first, then by value (sibling scenarios reach equal
     states along different paths, so identity alone misses most repeats); each numbered state is
     kept alive, so an `id()` cannot be reused while the table exists. Cleared wholesale when
     full, which only costs recomputation."""
 
-    __slots__ = ("inner", "honest", "name", "limit", "_steps", "_inits", "hits", "_by_id", "_by_value")
+    __slots__ = ("limit", "hits", "_steps", "_by_id", "_by_value")
 
-    def __init__(self, inner=HONEST, limit: int = 300_000) -> None:
-        self.inner = inner
-        self.honest = inner.honest
-        self.name = inner.name
+    def __init__(self, limit: int = 300_000) -> None:
         self.limit = limit
-        self._steps: dict = {}
-        self._inits: dict = {}
         self.hits = 0
+        self._steps: dict = {}
         self._by_id: dict = {}
         self._by_value: dict = {}
-
-    def _recorded(self, config, compute):
-        schedule = config.leader_schedule
-        schedule.asked = asked = []
-        try:
-            outcome = compute()
-        except InvalidMessage as error:
-            outcome = error
-        finally:
-            schedule.asked = None
-        read = tuple((view, schedule.inner.leader(config.replicas, view)) for view in dict.fromkeys(asked))
-        return read, outcome
-
-    @staticmethod
-    def _valid(config, read) -> bool:
-        for view, leader in read:
-            if config.leader(view) != leader:  # also notes the view as read
-                return False
-        return True
-
-    def init(self, config, rules, identity):
-        hit = self._inits.get(identity)
-        if hit is None or not self._valid(config, hit[0]):
-            hit = self._inits[identity] = self._recorded(config, lambda: self.inner.init(config, rules, identity))
-        return hit[1]
 
     def _number(self, state) -> int:
         hit = self._by_id.get(id(state))
@@ -539,44 +518,50 @@ class _RememberedSteps:
         self._by_id[id(state)] = (state, number)
         return number
 
-    def receive(self, config, rules, state, event):
-        key = (self._number(state), event)
+    def apply(self, engine: SystemModel, schedule: _LeaderLog, state, event):
+        """`engine.apply(state, event)`, for a Deliver or FireTimeout of an honest node."""
+        delivery = event.__class__ is Deliver
+        node = event.envelope.dst if delivery else event.node
+        key = (self._number(state.nodes[node]), event.envelope if delivery else node)  # twins' states may be equal
         hit = self._steps.get(key)
-        if hit is not None and self._valid(config, hit[0]):
+        if hit is not None:
+            for view, leader in hit[0]:
+                if engine.config.leader(view) != leader:  # also asks the trie, as the step did
+                    hit = None
+                    break
+        if hit is None:
+            if len(self._steps) > self.limit:
+                self._steps.clear()
+                self._by_id.clear()
+                self._by_value.clear()
+                key = (self._number(state.nodes[node]), key[1])
+            alone = SystemState(state.nodes, frozenset((event.envelope,)) if delivery else frozenset(), frozenset(),
+                                state.submitted, state.sent, state.adversary)
+            schedule.asked = asked = []
+            try:
+                after, outcome = engine.apply(alone, event)
+            finally:
+                schedule.asked = None
+            read = tuple((view, schedule.inner.leader(engine.config.replicas, view)) for view in dict.fromkeys(asked))
+            if after is alone:
+                hit = (read, None, None, None, outcome)  # a no-op timeout: the system state itself
+            else:
+                changed = after.nodes[node] is not state.nodes[node]
+                hit = (read, after.nodes[node] if changed else None, after.in_flight, after.signatures, outcome)
+            self._steps[key] = hit
+        else:
             self.hits += 1
-            read, outcome, unchanged = hit
-            if isinstance(outcome, InvalidMessage):
-                raise outcome.with_traceback(None)
-            # The system model tells a no-op step by identity (`node_state is state`: a stale
-            # timeout leaves the system state itself unchanged), so a remembered step hands back
-            # this very state when the step left its state alone, and a new object otherwise.
-            if unchanged:
-                return state, outcome[1]
-            if outcome[0] is state:
-                return replace(state), outcome[1]
-            return outcome
-        if len(self._steps) > self.limit:
-            self._steps.clear()
-            self._by_id.clear()
-            self._by_value.clear()
-            key = (self._number(state), event)
-        read, outcome = self._recorded(config, lambda: self.inner.receive(config, rules, state, event))
-        unchanged = not isinstance(outcome, InvalidMessage) and outcome[0] is state
-        self._steps[key] = (read, outcome, unchanged)
-        if isinstance(outcome, InvalidMessage):
-            raise outcome.with_traceback(None)
-        return outcome
-
-    def choices(self, config, rules, state):
-        return ()
-
-    def act(self, config, rules, state, choice):
-        return self.inner.act(config, rules, state, choice)
-
-    def timer_view(self, state):
-        return self.inner.timer_view(state)
-
-
+        read, node_state, sent, signed, outcome = hit
+        if sent is None:
+            return state, outcome
+        nodes = state.nodes
+        if node_state is not None:
+            nodes = nodes[:node] + (node_state,) + nodes[node + 1 :]
+        in_flight = state.in_flight - {event.envelope} if delivery else state.in_flight
+        if sent:
+            in_flight = in_flight | sent
+        signatures = state.signatures | signed if signed else state.signatures
+        return SystemState(nodes, in_flight, signatures, state.submitted, state.sent, state.adversary), outcome
 
 
 class _Node:
@@ -718,7 +703,7 @@ class TwinsExecutor:
         self.sync_views = sync_views
         self.max_nodes = max_nodes
         self.max_positions = max_positions
-        self.steps = _RememberedSteps() if remember_steps else HONEST
+        self.transitions = _RememberedTransitions() if remember_steps else None
         self._bases: dict[int, SystemModel] = {}  # views -> model of a scenario with that many views
         self._tries: dict[int, _Trie] = {}  # views -> the question trie of scenarios of that length
         # Figures, not results: steps not re-executed thanks to the trie, steps executed, and
@@ -732,8 +717,9 @@ class TwinsExecutor:
         base = self._bases.get(views)
         if base is None:
             model = self.space.scenario(scenario, self.rules, self.sync_views).model()
-            behaviours = tuple(self.steps if b == HONEST else b for b in model.behaviours)
-            base = self._bases[views] = replace(model, adversary=None, behaviours=behaviours)
+            if model.network.ordered or model.network.duplicating or not all(b == HONEST for b in model.behaviours):
+                raise ValueError("the Twins executor runs honest nodes on an unordered, non-duplicating network")
+            base = self._bases[views] = replace(model, adversary=None)
         schedule = _LeaderLog(self.space.scenario_leaders(scenario, self.sync_views), views)
         return replace(base, config=replace(base.config, leader_schedule=schedule)), schedule
 
@@ -769,6 +755,7 @@ class TwinsExecutor:
 
         honest = engine.honest_nodes
         behaviours = engine.behaviours
+        transitions = self.transitions
         sync_views = self.sync_views
         budget = 40 * (views + sync_views) * self.space.node_count + 200
         if resume.position is None:
@@ -805,7 +792,7 @@ class TwinsExecutor:
                 if timer is None:
                     break
                 event = FireTimeout(timer[1])
-            after, outcome = engine.apply(state, event)
+            after, outcome = engine.apply(state, event) if transitions is None else transitions.apply(engine, schedule, state, event)
             if after is state:
                 break
             before, now = state.in_flight, after.in_flight

@@ -32,6 +32,9 @@ CASES = [
     # A disabled timeout leaves the system state itself unchanged (the run stops there), so a step
     # remembered from an equal state of an earlier scenario must still hand back this one.
     ("no-timeout-view-change", sorted(SPACE.sample(6, 40, seed=1)) + _subtree((23, 36, 10, 3), 2, 40)),
+    # Two twin nodes reach equal states; a timeout remembered for one must not be reused for the
+    # other (it sends from a different node).
+    ("hotstuff", [(16, 19, 13, 57, 33, 10, 0, 23), (16, 19, 13, 57, 33, 10, 0, 25)]),
 ]
 
 
