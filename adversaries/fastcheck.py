@@ -32,7 +32,7 @@ class Judge:
 
     def copy(self) -> Judge:
         """An independent judge in the same position (what it has seen so far), so that a run can
-        be resumed from a remembered state more than once (Twins prefix sharing)."""
+        be resumed from a remembered state more than once (Twins shared execution)."""
         twin = Judge.__new__(Judge)
         twin.__dict__.update(self.__dict__)
         twin.ledger = list(self.ledger)

@@ -187,12 +187,30 @@ class TwinsSpace:
     def enumerate_raw(self, views: int) -> Iterator[tuple[int, ...]]:
         return itertools.product(range(len(self.elements)), repeat=views)
 
+    def shard_chunk(self, views: int, shards: int, symmetry: bool = True) -> int:
+        """How many consecutive scenarios a shard takes at a time: long stretches of neighbours
+        (which share most of their runs), yet at least 64 stretches per shard, for balance."""
+        total = self.count_classes(views) if symmetry else self.count_raw(views)
+        return max(1, min(4096, total // (64 * shards)))
+
+    def shard_size(self, views: int, shard: tuple[int, int], symmetry: bool = True) -> int:
+        """How many scenarios `scenarios(views, symmetry, shard)` yields, without enumerating."""
+        i, k = shard
+        total = self.count_classes(views) if symmetry else self.count_raw(views)
+        chunk = self.shard_chunk(views, k, symmetry)
+        cycles, rest = divmod(total, chunk * k)
+        return cycles * chunk + min(max(rest - i * chunk, 0), chunk)
+
     def scenarios(self, views: int, symmetry: bool = True, shard: tuple[int, int] = (0, 1)) -> Iterator[tuple[int, ...]]:
-        """The classes (or all raw scenarios), restricted to shard i of k: the i-th of every k in
-        enumeration order, so shards are disjoint and together complete."""
+        """The classes (or all raw scenarios), restricted to shard i of k: the enumeration is cut
+        into chunks of `shard_chunk` consecutive scenarios, dealt to the shards in turn, so shards
+        are disjoint and together complete, and each runs neighbours together."""
         i, k = shard
         source = self.enumerate_classes(views) if symmetry else self.enumerate_raw(views)
-        return itertools.islice(source, i, None, k)
+        if k == 1:
+            return source
+        chunk = self.shard_chunk(views, k, symmetry)
+        return (scenario for x, scenario in enumerate(source) if (x // chunk) % k == i)
 
     def sample(self, views: int, count: int, seed: int, symmetry: bool = True) -> Iterator[tuple[int, ...]]:
         """`count` scenarios drawn uniformly from the raw space with random.Random(seed), each

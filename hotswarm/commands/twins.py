@@ -67,11 +67,7 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     shard = _shard(args.shard)
     if args.count:
-        total = space.count_raw(args.views) if args.no_symmetry else space.count_classes(args.views)
-        if shard != (0, 1):
-            i, k = shard
-            total = len(range(i, total, k))
-        print(total)
+        print(space.shard_size(args.views, shard, not args.no_symmetry))
         return EXIT_OK
     try:
         rules_named(args.mutant)

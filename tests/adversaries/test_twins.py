@@ -51,6 +51,19 @@ def test_shards_are_disjoint_and_complete():
     assert [len(s) for s in shards] == [170, 170, 170]
 
 
+def test_shards_take_runs_of_neighbours_and_are_counted_without_enumerating():
+    full = list(SPACE.enumerate_classes(3))
+    shards = [list(SPACE.scenarios(3, shard=(i, 5))) for i in range(5)]
+    assert sorted(s for shard in shards for s in shard) == full
+    assert [len(s) for s in shards] == [SPACE.shard_size(3, (i, 5)) for i in range(5)]
+    chunk = SPACE.shard_chunk(3, 5)
+    assert chunk == len(full) // 320 > 1
+    assert shards[1][:chunk] == full[chunk : 2 * chunk]  # consecutive in enumeration order
+    assert SPACE.shard_size(8, (0, 1)) == SPACE.count_classes(8)
+    assert sum(SPACE.shard_size(8, (i, 7)) for i in range(7)) == SPACE.count_classes(8)
+    assert sum(SPACE.shard_size(3, (i, 4), symmetry=False) for i in range(4)) == 64**3
+
+
 def test_sampling_is_seeded_and_canonical():
     a = list(SPACE.sample(6, 20, seed=5))
     assert a == list(SPACE.sample(6, 20, seed=5))
