@@ -97,3 +97,9 @@ def test_enumeration_under_a_prefix_is_that_part_of_the_enumeration():
     assert list(SPACE.enumerate_classes(3, (63,))) == []  # not canonical: no class starts with it
     assert list(SPACE.enumerate_classes(2, (3, 7, 6))) == []
     assert len(list(SPACE.enumerate_classes(3, (19, 15)))) == 64
+
+
+def test_one_executor_serves_scenarios_of_different_lengths_interleaved():
+    scenarios = [s for group in zip(CASES[0][1][:30], CASES[1][1][:30], sorted(SPACE.sample(6, 30, seed=2))) for s in group]
+    executor = TwinsExecutor(SPACE, "hotstuff", 10)
+    assert [executor.run(s).to_json() for s in scenarios] == [execute(SPACE, s).to_json() for s in scenarios]
