@@ -10,7 +10,7 @@ the caller keeps the state it had: handlers validate everything before they buil
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from .config import Config
 from .encoding import UnencodableError, encode_canonical
@@ -163,11 +163,13 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         and rules.safe_node(block, block.justify, state.locked)
     )
     state, effects = _observe_qc(config, rules, state, block.justify)  # line 19: update(b_new)
-    state, entered = _enter_view(state, block.view)  # the pacemaker follows the view's leader
+    view, entered = _enter_view(state.view, block.view)  # the pacemaker follows the view's leader
     effects += entered
     if votes_now:
-        state = replace(state, last_voted_view=block.view, last_vote=block)  # line 17
+        state = _evolve(state, view=view, last_voted_view=block.view, last_vote=block)  # line 17
         effects += (Send(config.leader(block.view + 1), Vote(block, state.identity)),)  # line 18
+    elif entered:
+        state = _evolve(state, view=view)
     return state, effects
 
 
@@ -208,9 +210,9 @@ def _collect_vote(config: Config, rules: Rules, state: ReplicaState, via: int | 
     votes = frozenset(e for e in state.votes if e[0].view > state.qc_high.view) | {entry}  # line 22
     for_block = [e for e in votes if e[0] == block]
     if len({e[1] for e in for_block}) < rules.quorum_size(config.n, config.f):  # line 23
-        return replace(state, votes=votes), (), False
+        return _evolve(state, votes=votes), (), False
     qc = QC(view=block.view, block=block, voters=tuple(sorted({e[2] for e in for_block})))  # line 24
-    state = replace(state, votes=frozenset(e for e in votes if e[0].view > block.view))
+    state = _evolve(state, votes=frozenset(e for e in votes if e[0].view > block.view))
     state, effects = _observe_qc(config, rules, state, qc)  # line 25: updateQCHigh(qc)
     return state, effects, True
 
@@ -243,10 +245,10 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     if entry in state.new_views:
         return state, effects
     new_views = frozenset(e for e in state.new_views if e[0] >= state.view) | {entry}
-    state = replace(state, new_views=new_views)
+    state = _evolve(state, new_views=new_views)
     if sum(1 for e in new_views if e[0] == view) < rules.quorum_size(config.n, config.f):
         return state, effects
-    state = replace(state, new_views=frozenset(e for e in new_views if e[0] > view))
+    state = _evolve(state, new_views=frozenset(e for e in new_views if e[0] > view))
     state, proposed = _propose(config, state, view, state.qc_high)
     return state, effects + proposed
 
@@ -258,7 +260,7 @@ def on_timeout(config: Config, rules: Rules, state: ReplicaState, view: object):
         raise MalformedMessage(f"timeout view must be an integer, got {view!r}")
     if view != state.view or not rules.advance_on_timeout:
         return state, ()
-    state, effects = _enter_view(state, view + 1)
+    state, effects = _evolve(state, view=view + 1), (SetTimer(view + 1),)
     vote = None
     if rules.new_view_carries_vote and state.last_vote is not None and state.last_voted_view > state.qc_high.view:
         vote = Vote(state.last_vote, state.identity)
@@ -275,30 +277,57 @@ def on_submit(config: Config, rules: Rules, state: ReplicaState, command: object
         raise MalformedMessage(str(error)) from None
     if command in state.mempool:
         return state, ()
-    return replace(state, mempool=state.mempool + (command,)), ()
+    return _evolve(state, mempool=state.mempool + (command,)), ()
 
 
 # ----------------------------------------------------------------------------- internals
 
 
+def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: View | None = None,
+            last_vote: Block | None = None, locked: Block | None = None, qc_high: QC | None = None,
+            committed: tuple[Block, ...] | None = None, votes: frozenset | None = None,
+            new_views: frozenset | None = None, proposed_view: View | None = None,
+            mempool: tuple[Command, ...] | None = None) -> ReplicaState:
+    """`dataclasses.replace(state, ...)` for the fields given (handlers never set one to None),
+    without replace's generic per-field overhead: the one construction a handler step makes."""
+    return ReplicaState(
+        state.identity,
+        state.view if view is None else view,
+        state.last_voted_view if last_voted_view is None else last_voted_view,
+        state.last_vote if last_vote is None else last_vote,
+        state.locked if locked is None else locked,
+        state.qc_high if qc_high is None else qc_high,
+        state.committed if committed is None else committed,
+        state.votes if votes is None else votes,
+        state.new_views if new_views is None else new_views,
+        state.proposed_view if proposed_view is None else proposed_view,
+        state.mempool if mempool is None else mempool,
+    )
+
+
 def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     """Alg. 4 lines 1-10, update: updateQCHigh (one-chain), lock b' (two-chain), commit b
-    (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended)."""
+    (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended).
+    The very same state when the QC changes none of these."""
     locked = rules.lock_update(state.locked, qc)
-    state = replace(state, qc_high=rules.update_qc_high(state.qc_high, qc), locked=locked)
-    effects: tuple[Effect, ...] = ()
+    qc_high = rules.update_qc_high(state.qc_high, qc)
+    committed, mempool, effects = state.committed, state.mempool, ()
     target = rules.commit_rule(qc)
     if target is not None:
-        state, effects = _commit(state, target)
-    state, entered = _enter_view(state, qc.view + 1)
+        committed, mempool, effects = _commit(state, target)
+    view, entered = _enter_view(state.view, qc.view + 1)
+    if locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered:
+        return state, effects
+    state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool)
     return state, effects + entered
 
 
 def _commit(state: ReplicaState, target: Block):
-    """Alg. 4 lines 11-14, onCommit: commit `target` and its uncommitted ancestors, oldest first."""
+    """Alg. 4 lines 11-14, onCommit: commit `target` and its uncommitted ancestors, oldest first.
+    Returns the new (committed, mempool) and the Commit effects."""
     last = state.last_committed
     if target.view <= last.view:
-        return state, ()
+        return state.committed, state.mempool, ()
     newly = []
     for block in target.ancestors():
         if block.view <= last.view:
@@ -307,14 +336,15 @@ def _commit(state: ReplicaState, target: Block):
     newly.reverse()
     done = {command for block in newly for command in block.commands}
     mempool = tuple(c for c in state.mempool if c not in done) if done else state.mempool
-    state = replace(state, committed=state.committed + tuple(newly), mempool=mempool)
-    return state, tuple(Commit(block) for block in newly)
+    return state.committed + tuple(newly), mempool, tuple(Commit(block) for block in newly)
 
 
-def _enter_view(state: ReplicaState, view: View):
-    if view <= state.view:
-        return state, ()
-    return replace(state, view=view), (SetTimer(view),)
+def _enter_view(current: View, view: View) -> tuple[View, tuple[Effect, ...]]:
+    """The pacemaker's view after entering `view` from `current` (it only moves forward), and the
+    timer that starts when it moves."""
+    if view <= current:
+        return current, ()
+    return view, (SetTimer(view),)
 
 
 def _pending_commands(state: ReplicaState, parent: Block) -> tuple[Command, ...]:
@@ -335,6 +365,6 @@ def _propose(config: Config, state: ReplicaState, view: View, qc: QC):
         return state, ()
     commands = _pending_commands(state, qc.block)[: config.batch_size]
     block = Block(parent=qc.block, view=view, commands=commands, justify=qc, proposer=state.identity)
-    state, effects = _enter_view(state, view)
-    state = replace(state, proposed_view=view)
+    view_now, effects = _enter_view(state.view, view)
+    state = _evolve(state, view=view_now, proposed_view=view)
     return state, effects + (Broadcast(Proposal(block)),)
