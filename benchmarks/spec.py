@@ -15,12 +15,13 @@ from hotstuff_spec import Config, NetworkSemantics, SystemModel
 from hotstuff_spec.runner import run
 
 
-def timed(function, repeat: int = 3) -> float:
+def timed(function, repeat: int = 5) -> float:
+    """Best CPU time of `repeat` runs (CPU time, not wall time: the machine may be shared)."""
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         function()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return best
 
 

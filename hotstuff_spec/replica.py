@@ -11,6 +11,7 @@ the caller keeps the state it had: handlers validate everything before they buil
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import filterfalse
 
 from .config import Config
 from .encoding import UnencodableError, encode_canonical
@@ -335,7 +336,7 @@ def _commit(state: ReplicaState, target: Block):
         newly.append(block)
     newly.reverse()
     done = {command for block in newly for command in block.commands}
-    mempool = tuple(c for c in state.mempool if c not in done) if done else state.mempool
+    mempool = tuple(filterfalse(done.__contains__, state.mempool)) if done else state.mempool
     return state.committed + tuple(newly), mempool, tuple(Commit(block) for block in newly)
 
 
@@ -355,7 +356,7 @@ def _pending_commands(state: ReplicaState, parent: Block) -> tuple[Command, ...]
         if block.view <= floor:
             break
         in_chain.update(block.commands)
-    return tuple(c for c in state.mempool if c not in in_chain)
+    return tuple(filterfalse(in_chain.__contains__, state.mempool))
 
 
 def _propose(config: Config, state: ReplicaState, view: View, qc: QC):
