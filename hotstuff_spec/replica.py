@@ -290,7 +290,8 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
             new_views: frozenset | None = None, proposed_view: View | None = None,
             mempool: tuple[Command, ...] | None = None) -> ReplicaState:
     """`dataclasses.replace(state, ...)` for the fields given (handlers never set one to None),
-    without replace's generic per-field overhead: the one construction a handler step makes."""
+    without replace's generic per-field overhead; handlers gather a step's changes into as few
+    of these as they can."""
     return ReplicaState(
         state.identity,
         state.view if view is None else view,
