@@ -39,6 +39,7 @@ from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout
 from hotstuff_spec.system import message_key
 
 from .fastcheck import Judge
+from .gc_pause import cyclic_gc_paused
 from .network import FaultyNetwork, message_view, semantics
 from .scenario import Scenario
 
@@ -337,6 +338,7 @@ class TwinsBatch:
     remember_steps: bool = True
 
 
+@cyclic_gc_paused
 def run_batch(batch: TwinsBatch) -> list[TwinsResult]:
     """The batch's results in its order, computed by this process's shared executor in
     lexicographic order (neighbours share the longest prefixes); each result is exactly
@@ -378,6 +380,7 @@ def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -
     return horizon, True
 
 
+@cyclic_gc_paused
 def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10,
             max_steps: int | None = None, keep_events: bool = False, properties=SAFETY) -> TwinsResult:
     """Run one Twins scenario on the spec and judge it. The run stops at a safety violation, once
@@ -561,6 +564,8 @@ class _RememberedTransitions:
             finally:
                 schedule.asked = None
             read = tuple((view, schedule.inner.leader(engine.config.replicas, view)) for view in dict.fromkeys(asked))
+            if outcome.rejected is not None:
+                outcome.rejected.with_traceback(None)  # kept for good: let it not hold the frames alive
             if after is alone:
                 hit = (read, None, None, None, outcome)  # a no-op timeout: the system state itself
             else:
@@ -747,6 +752,7 @@ class TwinsExecutor:
             trie = self._tries[views] = _Trie()
         return trie
 
+    @cyclic_gc_paused
     def run(self, scenario: tuple[int, ...]) -> TwinsResult:
         views = len(scenario)
         trie = self._trie(views)

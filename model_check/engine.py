@@ -16,8 +16,6 @@ collide is at most N(N-1)/2 / 2**128, below 1.5e-27 for N = 10**9. The engine tr
 
 from __future__ import annotations
 
-import functools
-import gc
 import os
 import resource
 import sys
@@ -26,6 +24,8 @@ from collections import deque
 from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
+
+from adversaries.gc_pause import cyclic_gc_paused
 
 ALWAYS, SOMETIMES, EVENTUALLY = "always", "sometimes", "eventually"
 
@@ -191,24 +191,7 @@ def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | 
     return Trace(states, actions)
 
 
-def _cyclic_gc_paused(function):
-    """The search allocates millions of acyclic tuples; the cyclic collector would rescan them all
-    again and again (about a quarter of the run) and can never free any, so it waits until the end."""
-
-    @functools.wraps(function)
-    def paused(*args, **kwargs):
-        collecting = gc.isenabled()
-        gc.disable()
-        try:
-            return function(*args, **kwargs)
-        finally:
-            if collecting:
-                gc.enable()
-
-    return paused
-
-
-@_cyclic_gc_paused
+@cyclic_gc_paused
 def check(
     model: Model,
     strategy: str = "bfs",
