@@ -71,15 +71,29 @@ def _rgs(labels) -> tuple[int, ...]:
     return tuple(names.setdefault(label, len(names)) for label in labels)
 
 
+RESTRICTIONS = ("all", "twin-leads", "forks")
+
+
 @dataclass(frozen=True)
 class TwinsSpace:
+    """The space; `restrict` keeps only some views (elements) in every position, the way the
+    Twins paper prunes its generator: "twin-leads", views led by a twinned replica; "forks", those
+    whose partition moreover splits the leader's two nodes (see `fork_elements`). Both are closed
+    under the symmetries, so classes, counts and canonical forms stay those of the whole space,
+    and element indices stay the whole space's (scenarios of a restricted space run unchanged)."""
+
     n: int = 4
     twins: int = 1
     partitions: int = 2
+    restrict: str = "all"
 
     def __post_init__(self) -> None:
         if self.n < 1 or not 0 <= self.twins <= self.n or self.partitions < 1:
             raise ValueError(f"need n >= 1, 0 <= twins <= n, partitions >= 1; got n={self.n}, twins={self.twins}, partitions={self.partitions}")
+        if self.restrict not in RESTRICTIONS:
+            raise ValueError(f"restrict must be one of {', '.join(RESTRICTIONS)}; got {self.restrict!r}")
+        if self.restrict != "all" and not self.alphabet:
+            raise ValueError(f"restrict={self.restrict!r} leaves no views: it needs twins (and, for forks, partitions >= 2)")
 
     @property
     def node_count(self) -> int:
@@ -92,6 +106,15 @@ class TwinsSpace:
     def elements(self) -> tuple[tuple[int, tuple[int, ...]], ...]:
         parts = set_partitions(self.node_count, self.partitions)
         return tuple((leader, part) for leader in range(self.n) for part in parts)
+
+    @cached_property
+    def alphabet(self) -> tuple[int, ...]:
+        """The element indices a scenario may use in any view, ascending."""
+        if self.restrict == "all":
+            return tuple(range(len(self.elements)))
+        if self.restrict == "forks":
+            return self.fork_elements
+        return tuple(i for i, (leader, _) in enumerate(self.elements) if leader < self.twins)
 
     @cached_property
     def index(self) -> dict:
@@ -134,13 +157,14 @@ class TwinsSpace:
     # -- counting and enumeration
 
     def count_raw(self, views: int) -> int:
-        return len(self.elements) ** views
+        return len(self.alphabet) ** views
 
     def count_classes(self, views: int) -> int:
         """Burnside: the average, over the group, of the scenarios each element fixes."""
         total = 0
+        alphabet = self.alphabet
         for row in self.action:
-            fixed = sum(1 for x, y in enumerate(row) if x == y)
+            fixed = sum(1 for x in alphabet if row[x] == x)
             total += fixed**views
         assert total % len(self.action) == 0
         return total // len(self.action)
@@ -150,14 +174,16 @@ class TwinsSpace:
 
     def enumerate_classes(self, views: int, prefix: tuple[int, ...] = ()) -> Iterator[tuple[int, ...]]:
         """Each canonical scenario once, in lexicographic order (orderly generation); with
-        `prefix`, only those that start with it (none if the prefix is not canonical)."""
-        size = len(self.elements)
+        `prefix`, only those that start with it (none if the prefix is not canonical, or leaves
+        the alphabet)."""
+        alphabet = self.alphabet
+        allowed = frozenset(alphabet)
         action = self.action
         undecided = tuple(range(1, len(action)))
         if len(prefix) > views:
             return
         for x in prefix:  # the symmetries that still fix the prefix, as `extend` keeps them
-            if any(action[g][x] < x for g in undecided):
+            if x not in allowed or any(action[g][x] < x for g in undecided):
                 return
             undecided = tuple(g for g in undecided if action[g][x] == x)
         if len(prefix) == views:
@@ -167,7 +193,7 @@ class TwinsSpace:
 
         def extend(undecided: tuple[int, ...]) -> Iterator[tuple[int, ...]]:
             last = len(prefix) + 1 == views
-            for x in range(size):
+            for x in alphabet:
                 still = []
                 for g in undecided:
                     y = action[g][x]
@@ -186,7 +212,7 @@ class TwinsSpace:
         yield from extend(undecided)
 
     def enumerate_raw(self, views: int) -> Iterator[tuple[int, ...]]:
-        return itertools.product(range(len(self.elements)), repeat=views)
+        return itertools.product(self.alphabet, repeat=views)
 
     def shard_chunk(self, views: int, shards: int, symmetry: bool = True) -> int:
         """How many consecutive scenarios a shard takes at a time: long stretches of neighbours
@@ -217,9 +243,10 @@ class TwinsSpace:
         """`count` scenarios drawn uniformly from the raw space with random.Random(seed), each
         mapped to its canonical form (so a class is drawn in proportion to its orbit size)."""
         rng = random.Random(seed)
-        size = len(self.elements)
+        alphabet = self.alphabet
+        size = len(alphabet)
         for _ in range(count):
-            raw = tuple(rng.randrange(size) for _ in range(views))
+            raw = tuple(alphabet[rng.randrange(size)] for _ in range(views))
             yield self.canonical(raw) if symmetry else raw
 
     @cached_property
@@ -251,8 +278,8 @@ class TwinsSpace:
 
     def draw_forks(self, rng: random.Random, views: int, fork_rate: float = 0.7) -> tuple[int, ...]:
         """One raw scenario of `sample_forks`, drawn from `rng`."""
-        forks, size = self.fork_elements, len(self.elements)
-        return tuple(forks[rng.randrange(len(forks))] if rng.random() < fork_rate else rng.randrange(size)
+        forks, alphabet = self.fork_elements, self.alphabet
+        return tuple(forks[rng.randrange(len(forks))] if rng.random() < fork_rate else alphabet[rng.randrange(len(alphabet))]
                      for _ in range(views))
 
     # -- scenarios as data

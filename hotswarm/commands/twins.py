@@ -24,6 +24,10 @@ def register(subparsers) -> None:
     parser.add_argument("--views", type=int, default=4, help="views per scenario (default 4)")
     parser.add_argument("--count", action="store_true", help="print the number of scenarios (classes, or raw with --no-symmetry) and exit")
     parser.add_argument("--no-symmetry", action="store_true", help="all raw scenarios instead of one per equivalence class")
+    parser.add_argument("--restrict", choices=("all", "twin-leads", "forks"), default="all",
+                        help="only views led by a twinned replica (twin-leads), or those whose partition also splits "
+                             "its two nodes (forks), in every position: a pruned space, as the Twins paper prunes "
+                             "(default all)")
     parser.add_argument("--shard", default="0/1", metavar="I/K", help="run only shard I of K (0 <= I < K; disjoint, together complete)")
     parser.add_argument("--sample", type=int, default=None, metavar="N", help="run N scenarios sampled with --seed instead of enumerating")
     parser.add_argument("--seed", type=int, default=0, help="seed for --sample (default 0)")
@@ -62,7 +66,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.views < 1:
         raise UsageError(f"--views must be at least 1, got {args.views}")
     try:
-        space = TwinsSpace(args.n, args.twins, args.partitions)
+        space = TwinsSpace(args.n, args.twins, args.partitions, args.restrict)
     except ValueError as error:
         raise UsageError(str(error)) from None
     shard = _shard(args.shard)
@@ -102,7 +106,8 @@ def _run(args, space, shard) -> int:
         source = space.scenarios(args.views, symmetry, shard)
         total = space.count_classes(args.views) if symmetry else space.count_raw(args.views)
         what = f"{'classes' if symmetry else 'raw scenarios'} of {total}, shard {shard[0]}/{shard[1]}"
-    print(f"hotswarm twins: n={space.n}, twins={space.twins}, partitions<={space.partitions}, views={args.views}, "
+    restricted = "" if space.restrict == "all" else f" ({space.restrict} views only)"
+    print(f"hotswarm twins: n={space.n}, twins={space.twins}, partitions<={space.partitions}, views={args.views}{restricted}, "
           f"rules {args.mutant}: {what}")
     start = time.monotonic()
     last = start

@@ -111,3 +111,42 @@ def test_corpus_schedule_breaks_agreement_and_the_same_events_are_safe_under_hot
     # enabled under the unmutated rules, which commit nothing conflicting.
     unmutated = Schedule(replace(schedule.scenario, rules="hotstuff"), schedule.events, None)
     assert replay(unmutated).violated is None
+
+
+FORKS = TwinsSpace(4, 1, 2, restrict="forks")
+
+
+def test_restricted_spaces_are_the_full_spaces_classes_that_use_only_their_views():
+    twin_leads = TwinsSpace(4, 1, 2, restrict="twin-leads")
+    assert FORKS.alphabet == SPACE.fork_elements and len(twin_leads.alphabet) == 16
+    for space in (FORKS, twin_leads):
+        allowed = set(space.alphabet)
+        for views in (1, 2, 3):
+            classes = list(space.enumerate_classes(views))
+            assert len(classes) == space.count_classes(views)
+            assert classes == [s for s in SPACE.enumerate_classes(views) if allowed.issuperset(s)]
+        assert all(allowed.issuperset(s) for s in space.sample(6, 30, seed=1))
+        assert space.count_raw(3) == len(allowed) ** 3
+    assert [FORKS.count_classes(v) for v in (1, 2, 3, 7)] == [2, 10, 60, 178880]
+    assert list(FORKS.enumerate_classes(3, (2,))) == []  # element 2 is no fork view
+    with pytest.raises(ValueError, match="leaves no views"):
+        TwinsSpace(4, 0, 2, restrict="forks")
+    with pytest.raises(ValueError, match="restrict must be one of"):
+        TwinsSpace(4, 1, 2, restrict="some")
+
+
+def test_the_enumerator_over_fork_views_finds_the_mutant_in_order():
+    # Every class of 7 fork views, in enumeration order, until the first unsafe one: what
+    # `hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check` runs.
+    executor = TwinsExecutor(FORKS, MUTANT)
+    results = (executor.run(s) for s in FORKS.enumerate_classes(7))
+    count, result = next((i, r) for i, r in enumerate(results, 1) if r.safety is not None)
+    assert (count, result.scenario, result.safety, result.steps) == (3101, (1, 1, 7, 1, 7, 1, 11), "Agreement", 98)
+    scenario = result.scenario
+    assert execute(SPACE, scenario, "hotstuff").safety is None
+
+
+def test_restricted_count_cli(capsys):
+    assert main(["twins", "--views", "2", "--restrict", "forks", "--count"]) == 0
+    assert capsys.readouterr().out.strip() == "10"
+    assert main(["twins", "--views", "2", "--twins", "0", "--restrict", "forks", "--count"]) == 2
