@@ -461,7 +461,7 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
     if not confirmed.violated:
         return None
     shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
-    origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions,
+    origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
               "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
     schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
     name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
