@@ -141,7 +141,7 @@ def _run(args, space, shard) -> int:
     print(f"scenarios {runs} in {seconds:.2f} s: {rate:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
     summary = {"n": space.n, "twins": space.twins, "partitions": space.partitions, "views": args.views, "rules": args.mutant,
                "symmetry": symmetry, "shard": list(shard), "sample": args.sample, "seed": args.seed,
-               "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
+               "restrict": space.restrict, "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
                "seconds": round(seconds, 3), "scenarios_per_second": round(rate, 1), "unsafe": unsafe, "not_live": not_live,
                "violation": None}
     status = EXIT_OK
