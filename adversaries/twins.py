@@ -395,7 +395,7 @@ def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -
     honest view past the scenario's; the run is over once every honest replica has passed it (not
     live) or has committed a block of a view after the scenario's (live)."""
     if horizon is None:
-        top = max(nodes[i].view for i in honest)
+        top = max((nodes[i].view for i in honest), default=0)
         if top > views:
             horizon = top + sync_views
     if horizon is not None and min(nodes[i].view for i in honest) > horizon:
