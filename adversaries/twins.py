@@ -311,6 +311,12 @@ class TwinsSpace:
 # ----------------------------------------------------------------------------- execution
 
 
+def _delivery_key(envelope, view: int) -> tuple:
+    """The Twins driver's order of deliveries: lowest view first, then the deterministic event
+    order (unique among messages in flight: a node sends one message of a kind per view and block)."""
+    return (view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message))
+
+
 def _next_event(model: SystemModel, network: FaultyNetwork, state, memo: dict):
     """The Twins driver's choice, computed straight from the in-flight set (the same choice as
     filtering `enabled_events` through the partition adversary, minus the pointless drops): the
@@ -325,7 +331,7 @@ def _next_event(model: SystemModel, network: FaultyNetwork, state, memo: dict):
             key = entry[1]
         else:
             view = message_view(envelope.message)
-            key = None if network._cut(envelope, view) else (view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message))
+            key = None if network._cut(envelope, view) else _delivery_key(envelope, view)
             memo[id(envelope)] = (envelope, key)
         if key is not None and (best_key is None or key < best_key):
             best, best_key = envelope, key
@@ -724,15 +730,14 @@ def _admitted(run: _Run, views: int, envelopes) -> list:
     entries = []
     new = []
     for envelope in envelopes:
-        message = envelope.message
-        view = message_view(message)
+        view = message_view(envelope.message)
         src, dst = envelope.src, envelope.dst
         question = None
         if 1 <= view <= views and src != dst:
             question = (view, src, dst) if src < dst else (view, dst, src)
             if question not in answered:
                 new.append(question)
-        entries.append((question, (view, dst, src, envelope.seq, message_key(message)), envelope))
+        entries.append((question, _delivery_key(envelope, view), envelope))
     if new:
         for question in sorted(set(new)):
             run.ask(question)
@@ -822,10 +827,9 @@ class TwinsExecutor:
             self.resumed_steps += steps
         first = steps
         violation = None
-        # The heap holds the admitted deliveries in flight by the driver's sort key, updated from
-        # the difference between consecutive in-flight sets; sort keys are unique among messages in
-        # flight (a node sends at most one message of a kind per view and block), so its least
-        # entry is exactly `_next_event`'s choice.
+        # The heap holds the admitted deliveries in flight by `_delivery_key`, updated from the
+        # difference between consecutive in-flight sets, so its least entry is exactly
+        # `_next_event`'s choice without rescanning every message.
         while steps < budget:
             nodes = state.nodes
             horizon, finished = _run_over(nodes, honest, views, sync_views, horizon)
