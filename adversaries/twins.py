@@ -40,6 +40,7 @@ from hotstuff_spec.system import message_key
 
 from .fastcheck import Judge
 from .gc_pause import cyclic_gc_paused
+from .interning import Interner
 from .network import FaultyNetwork, message_view, semantics
 from .scenario import Scenario
 
@@ -550,27 +551,17 @@ class _RememberedTransitions:
     driver's) the system adds only what the step sent. Rejections and no-op timeouts are
     remembered alike.
 
-    Node states are numbered by identity first, then by value (sibling scenarios reach equal
-    states along different paths, so identity alone misses most repeats); each numbered state is
-    kept alive, so an `id()` cannot be reused while the table exists. Cleared wholesale when
-    full, which only costs recomputation."""
+    Node states are numbered by an `Interner` (by value, identity first: sibling scenarios reach
+    equal states along different paths, so identity alone would miss most repeats). Cleared
+    wholesale when full, which only costs recomputation."""
 
-    __slots__ = ("limit", "hits", "_steps", "_by_id", "_by_value")
+    __slots__ = ("limit", "hits", "_steps", "_number")
 
     def __init__(self, limit: int = 300_000) -> None:
         self.limit = limit
         self.hits = 0
         self._steps: dict = {}
-        self._by_id: dict = {}
-        self._by_value: dict = {}
-
-    def _number(self, state) -> int:
-        hit = self._by_id.get(id(state))
-        if hit is not None and hit[0] is state:
-            return hit[1]
-        number = self._by_value.setdefault(state, len(self._by_value))
-        self._by_id[id(state)] = (state, number)
-        return number
+        self._number = Interner()
 
     def apply(self, engine: SystemModel, schedule: _LeaderLog, state, event):
         """`engine.apply(state, event)`, for a Deliver or FireTimeout of an honest node."""
@@ -586,8 +577,7 @@ class _RememberedTransitions:
         if hit is None:
             if len(self._steps) > self.limit:
                 self._steps.clear()
-                self._by_id.clear()
-                self._by_value.clear()
+                self._number.clear()
                 key = (self._number(state.nodes[node]), key[1])
             alone = SystemState(state.nodes, frozenset((event.envelope,)) if delivery else frozenset(), frozenset(),
                                 state.submitted, state.sent, state.adversary)

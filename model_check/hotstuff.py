@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 
 import adversaries.network  # noqa: F401  (registers the network adversaries schedules may name)
 import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, even when `adversaries` is a namespace import)
+from adversaries.interning import Interner
 from adversaries.registry import NETWORK_ADVERSARIES
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.errors import InvalidMessage
@@ -141,31 +142,6 @@ _LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope)
 
 
 NETWORK_ADVERSARIES.setdefault("gst", GlobalStabilisation)
-
-
-class Interner:
-    """Numbers node states: equal states get one number, found by object identity first.
-
-    Memoized steps hand out the very same successor objects again and again, so most lookups are
-    an `id()` hit and no state is hashed twice. Every interned object is kept alive, so an `id()`
-    is never reused for another object while the table exists; equal states with different
-    identities meet in `by_value`, which keeps the numbering exact (no collisions).
-    """
-
-    __slots__ = ("by_id", "by_value", "alive")
-
-    def __init__(self):
-        self.by_id: dict[int, int] = {}
-        self.by_value: dict = {}
-        self.alive: list = []
-
-    def __call__(self, obj) -> int:
-        number = self.by_id.get(id(obj))
-        if number is None:
-            number = self.by_value.setdefault(obj, len(self.by_value))
-            self.by_id[id(obj)] = number
-            self.alive.append(obj)
-        return number
 
 
 class MemoizedBehaviour:

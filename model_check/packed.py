@@ -31,6 +31,7 @@ from collections.abc import Hashable, Sequence
 from dataclasses import replace
 from operator import itemgetter
 
+from adversaries.interning import Interner
 from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import (
@@ -51,37 +52,6 @@ from .hotstuff import _READS, Bounds, quiet_end_kind
 
 DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
 _UNKNOWN = object()
-
-
-class Table:
-    """Numbers objects by value in discovery order; a lookup tries object identity first (the
-    remembered steps hand back the same objects again and again). Objects looked up by identity
-    are kept alive, so an id() is never reused while the table exists."""
-
-    __slots__ = ("by_id", "by_value", "objects", "alive")
-
-    def __init__(self):
-        self.by_id: dict[int, int] = {}
-        self.by_value: dict = {}
-        self.objects: list = []
-        self.alive: list = []
-
-    def number(self, obj) -> int:
-        found = self.by_id.get(id(obj))
-        if found is not None:
-            return found
-        found = self.by_value.get(obj)
-        if found is None:
-            found = len(self.objects)
-            self.by_value[obj] = found
-            self.objects.append(obj)
-        else:
-            self.alive.append(obj)
-        self.by_id[id(obj)] = found
-        return found
-
-    def __len__(self) -> int:
-        return len(self.objects)
 
 
 class _LazyState:
@@ -141,9 +111,9 @@ class PackedHotStuffModel:
         self._local = replace(self.system, adversary=None)  # one node's step, without the adversary's bookkeeping
         self.k = k = self.system.node_count
         self._flight, self._signatures, self._submitted, self._adversary = k, k + 1, k + 2, k + 3
-        self.node_table, self.envelope_table = Table(), Table()
-        self.signature_table, self.submitted_table, self.adversary_table = Table(), Table(), Table()
-        self._event_table = Table()
+        self.node_table, self.envelope_table = Interner(), Interner()
+        self.signature_table, self.submitted_table, self.adversary_table = Interner(), Interner(), Interner()
+        self._event_table = Interner()
         self._kind: list[int] = []
         self._arg: list = []
         self._deliver_of: list[int] = []  # envelope number -> action number
