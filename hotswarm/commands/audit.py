@@ -6,9 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..audit import PROFILES, AuditInputError, run_audit
+from model_check.audit import PROFILES, AuditInputError, run_audit
+from model_check.audit_reports import behavioural_diff, json_report, junit_xml, markdown, terminal_table
+
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from ..reports import behavioural_diff, json_report, junit_xml, markdown, terminal_table, write_atomically
+from ..reports import write_atomically
 
 
 def register(subparsers) -> None:

@@ -3,11 +3,13 @@
 Each check returns a CheckOutcome; `observed` records what a behavioural diff compares against a
 baseline audit: distinct-state counts, the set of reachable observable outcomes (which views each
 honest replica has committed, a signature independent of block encodings), counterexample
-lengths, and the figures of the seeded campaigns.
+lengths, and the figures of the seeded campaigns. A group that finds nothing to run is one failed
+check saying so, never a silent pass. `hotswarm audit` parses arguments and prints; this runs.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import inspect
@@ -17,16 +19,17 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import hotswarm_corpus
+
 import hotstuff_spec
 from adversaries.mutants import MUTANTS, register_rules, rules_named
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Rules
 from hotstuff_spec.replica import ReplicaState
 
-from .reports import CheckOutcome
+from .audit_reports import CheckOutcome
 
-REPOSITORY = Path(__file__).resolve().parent.parent
-CORPUS_DIRECTORIES = ("corpus/model_check", "corpus/fuzz", "corpus/twins")
+CORPUS_DIRECTORIES = ("model_check", "fuzz", "twins")  # folders of the corpus root whose schedules are replayed
 
 
 @dataclass(frozen=True)
@@ -147,9 +150,28 @@ def _timed(group: str, name: str, body: Callable[[], tuple[bool, str, dict, dict
     return CheckOutcome(group, name, passed, round(time.perf_counter() - start, 3), message, figures, observed, counterexample)
 
 
+def _never_empty(group: str, nothing: str):
+    """Make a check group yield one failed check when it finds nothing to run: a vanished group must not pass."""
+
+    def decorate(checks: Callable[..., Iterator[CheckOutcome]]) -> Callable[..., Iterator[CheckOutcome]]:
+        @functools.wraps(checks)
+        def checks_or_failure(*args, **kwargs) -> Iterator[CheckOutcome]:
+            ran = False
+            for outcome in checks(*args, **kwargs):
+                ran = True
+                yield outcome
+            if not ran:
+                yield CheckOutcome(group, "nothing to run", False, 0.0, f"nothing to run: {nothing}")
+
+        return checks_or_failure
+
+    return decorate
+
+
 # ----------------------------------------------------------------------------- groups
 
 
+@_never_empty("proofs", "no proof selected")
 def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
     """Quorum intersection for all n >= 3f+1; the SMT encoding agrees with the audited Rules on
     sampled inputs (else the bounded proofs are not about them); bounded symbolic Agreement."""
@@ -160,12 +182,12 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
             {"proven": result.proven}, None
 
     def quorum():
-        from model_check import proofs
+        from . import proofs
 
         return proof_outcome(proofs.prove_quorum_intersection())
 
     def differential():
-        from model_check import proofs
+        from . import proofs
 
         try:
             agreed = proofs.differential_check(samples=1000, seed=0, rules=rules)
@@ -178,15 +200,16 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
     yield _timed("proofs", "smt-encoding-matches-rules", differential)
     for n, f, views in profile.bounded_proof_sizes:
         def bounded(n=n, f=f, views=views):
-            from model_check import proofs
+            from . import proofs
 
             return proof_outcome(proofs.prove_bounded_safety(n, f, views))
 
         yield _timed("proofs", f"bounded-agreement n={n} f={f} views={views}", bounded)
 
 
+@_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
-    from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
+    from .hotstuff import Bounds, check_hotstuff, liveness_scenario
 
     for label, kwargs, max_view, horizon, por in profile.exhaustive:
         def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon, por=por):
@@ -214,8 +237,9 @@ def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[
         yield _timed("exhaustive", label, body)
 
 
+@_never_empty("mutants", "no mutant of model_check/corpus.py is selected (caught by a bounded check, in CI if the profile says so)")
 def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
-    from model_check.corpus import CORPUS
+    from .corpus import CORPUS
 
     for name in MUTANTS:
         entry = CORPUS.get(name)
@@ -236,6 +260,7 @@ def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
         yield _timed("mutants", name, body)
 
 
+@_never_empty("fuzz", "no fuzz campaign selected")
 def fuzz_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckOutcome]:
     from adversaries import fuzz
 
@@ -251,6 +276,7 @@ def fuzz_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckO
     yield _timed("fuzz", f"walk+byzzfuzz seed {seed}", body)
 
 
+@_never_empty("twins", "no Twins sample selected")
 def twins_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckOutcome]:
     from adversaries import twins
 
@@ -272,12 +298,22 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[Check
     yield _timed("twins", f"n=4 twins=1 partitions=2 views={profile.twins_views} sample", body)
 
 
-def corpus_checks() -> Iterator[CheckOutcome]:
+@_never_empty("corpus", "no corpus folder to replay")
+def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
+    """Replay every schedule of the corpus (by default the installed package's, hotswarm_corpus.root());
+    a folder without schedules is a failed check, so a corpus missing from an install cannot pass."""
     from adversaries.fuzz import shows_violation
-    from model_check.replaying import replay_schedule
 
+    from . import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
+    from .replaying import replay_schedule
+
+    root = hotswarm_corpus.root() if corpus is None else Path(corpus)
     for directory in CORPUS_DIRECTORIES:
-        for path in sorted((REPOSITORY / directory).glob("*.json")):
+        paths = sorted((root / directory).glob("*.json"))
+        if not paths:
+            yield CheckOutcome("corpus", f"{directory}/*.json", False, 0.0,
+                               f"nothing to replay: no schedule in {root / directory} (is the corpus installed?)")
+        for path in paths:
             def body(path=path):
                 schedule = Schedule.load(path)
                 expected = (schedule.expect or {}).get("property")
@@ -290,7 +326,7 @@ def corpus_checks() -> Iterator[CheckOutcome]:
                 return ok, summary if ok else f"no longer shows {expected}: {summary}", {}, \
                     {"violated": expected if ok else None}, None if ok else str(path)
 
-            yield _timed("corpus", f"{directory.split('/')[-1]}/{path.stem}", body)
+            yield _timed("corpus", f"{directory}/{path.stem}", body)
 
 
 # ----------------------------------------------------------------------------- driver
@@ -301,8 +337,10 @@ def _slug(text: str) -> str:
 
 
 def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Path | None = None, seed: int = 0,
-              on_outcome: Callable[[CheckOutcome], None] | None = None) -> tuple[list[CheckOutcome], dict]:
-    """Run every group in order; return the outcomes and the summary figures of the run."""
+              on_outcome: Callable[[CheckOutcome], None] | None = None,
+              corpus: Path | None = None) -> tuple[list[CheckOutcome], dict]:
+    """Run every group in order; return the outcomes and the summary figures of the run. `corpus` is the
+    folder whose schedules are replayed (default: the installed corpus, hotswarm_corpus.root())."""
     if profile_name not in PROFILES:
         raise AuditInputError(f"unknown profile {profile_name!r}; known: {', '.join(PROFILES)}")
     profile = PROFILES[profile_name]
@@ -317,7 +355,7 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
         mutant_checks(profile, out),
         fuzz_checks(profile, rules_spec, seed),
         twins_checks(profile, rules_spec, seed),
-        corpus_checks(),
+        corpus_checks(corpus),
     )
     for group in groups:
         for outcome in group:
