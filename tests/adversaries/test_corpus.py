@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
+import hotswarm_corpus
 import pytest
 
 from adversaries.fuzz import shows_violation
 from adversaries.mutants import MUTANTS
 from adversaries.scenario import Schedule
 
-ROOT = Path(__file__).resolve().parents[2]
-FILES = sorted((ROOT / "corpus" / "fuzz").glob("*.json")) + sorted((ROOT / "corpus" / "twins").glob("*.json"))
+ROOT = hotswarm_corpus.root()
+FILES = sorted((ROOT / "fuzz").glob("*.json")) + sorted((ROOT / "twins").glob("*.json"))
 
 
 def test_corpus_is_not_empty():

@@ -1,0 +1,43 @@
+"""The audit library: a check group that finds nothing to run fails, saying so, instead of passing silently."""
+
+import shutil
+from dataclasses import replace
+
+import hotswarm_corpus
+
+from model_check import corpus
+from model_check.audit import CORPUS_DIRECTORIES, PROFILES, corpus_checks, exhaustive_checks, mutant_checks
+
+
+def test_an_empty_corpus_folder_is_a_failed_check_per_folder(tmp_path):
+    outcomes = list(corpus_checks(tmp_path))
+    assert [o.key for o in outcomes] == [f"corpus/{folder}/*.json" for folder in CORPUS_DIRECTORIES]
+    assert not any(o.passed for o in outcomes)
+    assert all(o.message.startswith("nothing to replay: no schedule in ") for o in outcomes)
+
+
+def test_a_corpus_with_one_folder_filled_replays_it_and_fails_the_empty_others(tmp_path):
+    source = sorted((hotswarm_corpus.root() / "fuzz").glob("quorum-2f-*.json"))[0]
+    (tmp_path / "fuzz").mkdir()
+    shutil.copy(source, tmp_path / "fuzz")
+    outcomes = {o.key: o for o in corpus_checks(tmp_path)}
+    assert outcomes[f"corpus/fuzz/{source.stem}"].passed
+    assert not outcomes["corpus/model_check/*.json"].passed and not outcomes["corpus/twins/*.json"].passed
+
+
+def test_the_installed_corpus_replays_every_folder():
+    outcomes = list(corpus_checks())
+    assert {o.name.split("/")[0] for o in outcomes} == set(CORPUS_DIRECTORIES)
+    assert all(o.passed for o in outcomes), [o.message for o in outcomes if not o.passed]
+
+
+def test_no_mutant_selected_is_a_failed_check(monkeypatch, tmp_path):
+    monkeypatch.setattr(corpus, "CORPUS", {})
+    [outcome] = mutant_checks(PROFILES["quick"], tmp_path)
+    assert outcome.key == "mutants/nothing to run" and not outcome.passed
+    assert outcome.message.startswith("nothing to run: no mutant")
+
+
+def test_a_profile_without_exhaustive_checks_is_a_failed_check(tmp_path):
+    [outcome] = exhaustive_checks(replace(PROFILES["quick"], exhaustive=()), "hotstuff", tmp_path)
+    assert outcome.key == "exhaustive/nothing to run" and not outcome.passed
