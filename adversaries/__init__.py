@@ -1,7 +1,4 @@
 """Byzantine strategies, network adversaries, the mutant corpus and replayable schedules.
 
-Importing the package registers every strategy in `registry.BEHAVIOURS` and every network
-adversary in `registry.NETWORK_ADVERSARIES`.
+Importing the package does nothing else: `registry.py` names every strategy and network adversary.
 """
-
-from . import strategies  # noqa: F401  (registers the Byzantine strategies)

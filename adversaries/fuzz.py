@@ -25,6 +25,7 @@ deadlocks), else "ok" (or "undecided" when the step budget ran out first).
 
 from __future__ import annotations
 
+import os
 import random
 import time
 from collections.abc import Callable, Sequence
@@ -36,8 +37,9 @@ from hotstuff_spec.system import event_key
 from .fastcheck import Judge
 from .mutants import rules_named
 from .network import message_view, semantics
-from .scenario import Scenario, Schedule
+from .scenario import Scenario, Schedule, replay
 from .strategies import STRATEGIES
+from .twins import TwinsSpace, execute
 
 CAMPAIGNS = ("walk", "byzzfuzz", "twins", "rotation")
 LIVENESS = "EveryHonestCommits"
@@ -195,8 +197,6 @@ def plan_byzzfuzz(rules: str, rng: random.Random, strategies: Sequence[str], n: 
 
 
 def plan_twins(rules: str, rng: random.Random, strategies: Sequence[str], n: int = 4) -> Plan:
-    from .twins import TwinsSpace
-
     space = TwinsSpace(n, 1, 2)
     views = rng.randrange(3, 11)
     forks = rng.random() < 0.5  # half the draws favour forking twins (TwinsSpace.sample_forks: #249 needs them)
@@ -474,7 +474,7 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
     """Run batches round-robin over the campaign kinds until `runs` runs or `budget` seconds; stop
     at the first batch (in batch order) that holds a violation. Results are independent of the
     executor: batch i always covers the same runs."""
-    from .executors import SerialExecutor
+    from infrastructure.executors import SerialExecutor
 
     executor = executor or SerialExecutor()
     rules_named(rules)  # KeyError early for an unknown mutant
@@ -519,6 +519,26 @@ def reproduce(violation: dict, rules: str, seed: int, strategies: Sequence[str] 
     return run_one(violation["campaign"], rules, seed, violation["index"], strategies)
 
 
+# ----------------------------------------------------------------------------- Twins counterexamples
+
+
+def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str, sync_views: int, out_dir: str,
+                        shrink_budget: float = 20.0):
+    """Re-execute the Twins scenario keeping its events, shrink them, and save a Schedule to `out_dir`.
+    Returns (path, raw length, shrunk length), or None if the generic replay does not confirm it."""
+    result = execute(space, scenario, rules, sync_views, keep_events=True)
+    plan = Plan(space.scenario(scenario, rules, sync_views), len(scenario), "sync", sync_views)
+    confirmed = execute_plan(plan, script=[event_key(e) for e in result.events])
+    if not confirmed.violated:
+        return None
+    shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
+    origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
+              "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
+    schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
+    name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
+    return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
+
+
 # ----------------------------------------------------------------------------- checking a saved schedule
 
 
@@ -527,8 +547,6 @@ def shows_violation(schedule: Schedule) -> tuple[bool, str]:
     that property's violation at the recorded step. Liveness ("EveryHonestCommits" with a
     `liveness` record): after the replay, every honest node has passed `after_view + sync_views`
     (or no event is enabled) and some honest node committed no block of a view after `after_view`."""
-    from .scenario import replay
-
     expect = schedule.expect or {}
     wanted = expect.get("property")
     if wanted != LIVENESS or "liveness" not in expect:

@@ -1,5 +1,5 @@
 """Network adversaries: per-view partitions, drops, delays and premature timeouts before GST;
-reliable delivery after GST. Each is a `NetworkAdversary` value registered by name.
+reliable delivery after GST. Each is a `NetworkAdversary` value; `registry.py` names them.
 
 The system model gives the adversary one power: filtering which events are enabled. So the
 network these adversaries run on must offer everything they may want to allow; `semantics()`
@@ -24,8 +24,6 @@ from functools import lru_cache
 
 from hotstuff_spec import NetworkSemantics, NewView, Proposal, Vote
 from hotstuff_spec.system import Deliver, Drop, FireTimeout, message_key
-
-from .registry import NETWORK_ADVERSARIES
 
 ADVERSARIAL_NETWORK = NetworkSemantics(lossy=True, duplicating=False, ordered=False, timeouts="always")
 
@@ -74,7 +72,7 @@ def _normalise_partitions(partitions) -> tuple[tuple[int, ...] | None, ...]:
 
 @dataclass(frozen=True)
 class FaultyNetwork:
-    """The general adversary; the registered ones below are presets of it.
+    """The general adversary; the named ones below are presets of it.
 
     partitions[v-1]: the partition of view v as node labels (nodes with different labels cannot
     reach each other), or None; views past the list are fully connected.
@@ -183,11 +181,3 @@ def lossy_before_gst(seed: int = 0, drop_rate: float = 0.3, gst: int = 6, early_
 def delaying_before_gst(seed: int = 0, delay_rate: float = 0.3, gst: int = 6) -> FaultyNetwork:
     """Random delays (late, reordered arrival across views) before GST."""
     return FaultyNetwork(delay_rate=delay_rate, seed=seed, gst=gst)
-
-
-NETWORK_ADVERSARIES.update({
-    "faulty": FaultyNetwork,
-    "partitions": partitioned,
-    "drops": lossy_before_gst,
-    "delays": delaying_before_gst,
-})

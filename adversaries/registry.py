@@ -1,7 +1,9 @@
 """Names for behaviours and network adversaries, so that scenarios and CLI flags can refer to them.
 
-Strategy modules register themselves here; a scenario file names a behaviour as
-{"strategy": NAME, "params": {...}} and gets `BEHAVIOURS[NAME](**params)`.
+The tables are literal: built here from the modules that define the behaviours and network
+adversaries, which know nothing of this module, so a name resolves whatever was imported before.
+A scenario file names a behaviour as {"strategy": NAME, "params": {...}} and gets
+`BEHAVIOURS[NAME](**params)`.
 """
 
 from __future__ import annotations
@@ -11,8 +13,18 @@ from collections.abc import Callable
 from hotstuff_spec import HonestReplica, Silent
 from hotstuff_spec.system import Behaviour, NetworkAdversary
 
-BEHAVIOURS: dict[str, Callable[..., Behaviour]] = {"honest": HonestReplica, "silent": Silent}
-NETWORK_ADVERSARIES: dict[str, Callable[..., NetworkAdversary]] = {}
+from .gst import GlobalStabilisation
+from .network import FaultyNetwork, delaying_before_gst, lossy_before_gst, partitioned
+from .strategies import STRATEGIES
+
+BEHAVIOURS: dict[str, Callable[..., Behaviour]] = {"honest": HonestReplica, "silent": Silent, **STRATEGIES}
+NETWORK_ADVERSARIES: dict[str, Callable[..., NetworkAdversary]] = {
+    "faulty": FaultyNetwork,
+    "partitions": partitioned,
+    "drops": lossy_before_gst,
+    "delays": delaying_before_gst,
+    "gst": GlobalStabilisation,
+}
 
 
 def _make(table: dict, kind: str, name: str, params: dict | None):
@@ -30,10 +42,3 @@ def make_behaviour(name: str, params: dict | None = None) -> Behaviour:
 
 def make_network_adversary(name: str, params: dict | None = None) -> NetworkAdversary:
     return _make(NETWORK_ADVERSARIES, "network adversary", name, params)
-
-
-# Register the strategies and network adversaries whenever the registry is imported (they import
-# BEHAVIOURS / NETWORK_ADVERSARIES from this module, defined above): an editable install may treat
-# `adversaries` as a namespace package outside the checkout, so adversaries/__init__.py cannot be
-# relied on to run.
-from . import network, strategies  # noqa: E402, F401, I001

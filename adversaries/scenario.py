@@ -9,12 +9,11 @@ so keys are stable across processes). Replaying re-executes the spec and re-chec
 from the fuzzers and Twins add {"liveness": {"after_view": A, "sync_views": S, "progress": bool}}: the
 events end once every honest replica has passed S views after GST (the first honest view > A) or the
 run is stuck, and some honest replica (with "progress": every honest replica) has committed no block
-of a view after A. `shows_violation(schedule)` checks either kind.
+of a view after A. `adversaries.fuzz.shows_violation(schedule)` checks either kind.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,6 +23,8 @@ from hotstuff_spec.properties import Property
 from hotstuff_spec.runner import Trace, run
 from hotstuff_spec.system import SystemEvent, SystemState, event_key
 from hotstuff_spec.types import message_view
+from infrastructure.errors import InputError
+from infrastructure.json_files import read_json, write_json
 
 from .mutants import rules_named
 from .registry import make_behaviour, make_network_adversary
@@ -31,18 +32,8 @@ from .registry import make_behaviour, make_network_adversary
 SCHEDULE_FORMAT = "hotswarm-schedule/1"
 
 
-class ScenarioError(ValueError):
-    """A scenario or schedule file that cannot be built or read; the message names the field."""
-
-
-def read_json(path: str | Path, what: str, error: type[Exception] = ScenarioError):
-    """The JSON document in `path`; an unreadable or malformed file raises `error` naming `what`."""
-    try:
-        return json.loads(Path(path).read_text())
-    except OSError as problem:
-        raise error(f"cannot read {what} {path}: {problem.strerror}") from None
-    except json.JSONDecodeError as problem:
-        raise error(f"{what} {path} is not JSON: {problem}") from None
+class ScenarioError(InputError):
+    """A scenario or schedule file that cannot be built, read or written; the message names the field or file."""
 
 
 class ReplayError(RuntimeError):
@@ -181,16 +172,12 @@ class Schedule:
                 "lasso_start": self.lasso_start, "origin": self.origin, "events": self.events, "notes": self.notes}
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_suffix(path.suffix + ".tmp")
-        temporary.write_text(json.dumps(self.to_json(), indent=1) + "\n")
-        temporary.replace(path)  # never a half-written schedule
-        return path
+        """Write the schedule, whole or not at all; ScenarioError when `path` cannot be written."""
+        return write_json(path, self.to_json(), "schedule", ScenarioError, indent=1)
 
     @staticmethod
     def load(path: str | Path) -> Schedule:
-        data = read_json(path, "schedule")
+        data = read_json(path, "schedule", ScenarioError)
         if not isinstance(data, dict) or data.get("format") != SCHEDULE_FORMAT:
             raise ScenarioError(f"schedule {path} is not a {SCHEDULE_FORMAT} file")
         if not isinstance(data.get("events"), list):
@@ -234,11 +221,3 @@ def replay(schedule: Schedule, properties: tuple[Property, ...] = ALL_PROPERTIES
         start = trace.initial if schedule.lasso_start == 0 else trace.states[schedule.lasso_start - 1]
         closed = trace.final == start
     return Replay(trace, model, closed)
-
-
-def shows_violation(schedule: Schedule) -> tuple[bool, str]:
-    """(True, detail) when replaying the schedule still shows its recorded violation, safety or
-    bounded liveness (see the module docstring); the detail says what the replay showed."""
-    from .fuzz import shows_violation as check
-
-    return check(schedule)

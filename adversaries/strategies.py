@@ -26,8 +26,6 @@ from hotstuff_spec import GENESIS, QC, Block, Broadcast, Config, NewView, Propos
 from hotstuff_spec.replica import initial_state, step
 from hotstuff_spec.types import extends
 
-from .registry import BEHAVIOURS
-
 
 @dataclass(frozen=True, slots=True)
 class ByzState:
@@ -405,4 +403,3 @@ STRATEGIES = {
     "view-jumper": ViewJumper,
     "mutator": SmallScopeMutator,
 }
-BEHAVIOURS.update(STRATEGIES)

@@ -37,10 +37,10 @@ from math import factorial
 
 from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, SystemModel, SystemState
 from hotstuff_spec.system import message_key
+from infrastructure.gc_pause import cyclic_gc_paused
+from infrastructure.interning import Interner
 
 from .fastcheck import Judge
-from .gc_pause import cyclic_gc_paused
-from .interning import Interner
 from .network import FaultyNetwork, message_view, semantics
 from .scenario import Scenario
 
@@ -452,33 +452,6 @@ def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff
             break
     live = all(state.nodes[i].committed and state.nodes[i].committed[-1].view > views for i in honest)
     return TwinsResult(scenario, violation and violation[0], violation and violation[1], live, steps, applied)
-
-
-def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str, sync_views: int, out_dir: str,
-                        shrink_budget: float = 20.0):
-    """Re-execute the scenario keeping its events, shrink them, and save a Schedule to `out_dir`.
-    Returns (path, raw length, shrunk length), or None if the generic replay does not confirm it."""
-    import os
-
-    from .fuzz import Plan, execute_plan, schedule_of, shrink
-
-    result = execute(space, scenario, rules, sync_views, keep_events=True)
-    plan = Plan(space.scenario(scenario, rules, sync_views), len(scenario), "sync", sync_views)
-    confirmed = execute_plan(plan, script=[_key(e) for e in result.events])
-    if not confirmed.violated:
-        return None
-    shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
-    origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
-              "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
-    schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
-    name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
-    return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
-
-
-def _key(event):
-    from hotstuff_spec.system import event_key
-
-    return event_key(event)
 
 
 # ----------------------------------------------------------------------------- shared execution

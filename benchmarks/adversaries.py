@@ -24,9 +24,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from adversaries.executors import make_executor  # noqa: E402
 from adversaries.fuzz import FuzzTask, run_batch  # noqa: E402
 from adversaries.twins import TwinsExecutor, TwinsSpace, execute  # noqa: E402
+from infrastructure.executors import make_executor  # noqa: E402
 
 
 def emit(**figures) -> None:

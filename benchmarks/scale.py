@@ -22,7 +22,7 @@ from pathlib import Path
 # this directory holds benchmarks/adversaries.py, which would shadow the package
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from adversaries.executors import DaskExecutor, SerialExecutor  # noqa: E402
+from infrastructure.executors import DaskExecutor, SerialExecutor  # noqa: E402
 
 
 def _noop(task):

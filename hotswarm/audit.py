@@ -186,7 +186,8 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
 
 
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
-    from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
+    from model_check.checking import check_hotstuff
+    from model_check.hotstuff import Bounds, liveness_scenario
 
     for label, kwargs, max_view, horizon, por in profile.exhaustive:
         def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon, por=por):

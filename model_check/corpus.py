@@ -15,7 +15,8 @@ from dataclasses import dataclass, replace
 
 from adversaries.scenario import Scenario
 
-from .hotstuff import Bounds, check_hotstuff, liveness_scenario
+from .checking import check_hotstuff
+from .hotstuff import Bounds, liveness_scenario
 
 
 @dataclass(frozen=True)

@@ -362,7 +362,7 @@ def _for_workers(model: Model) -> Model:
 
 
 def _client_of(target):
-    """A distributed.Client from a Client or an adversaries.executors.DaskExecutor."""
+    """A distributed.Client from a Client or an infrastructure.executors.DaskExecutor."""
     return getattr(target, "client", target)
 
 
@@ -464,7 +464,7 @@ def distributed_check(
     """`engine.check(model, "bfs", ...)` on a Dask cluster, with the same result (counts, verdict,
     violations and traces, witnesses, completeness); `seconds` is the wall time here.
 
-    client: a distributed.Client or an adversaries.executors.DaskExecutor. partitions: how many
+    client: a distributed.Client or an infrastructure.executors.DaskExecutor. partitions: how many
     fingerprint partitions (default: one per worker), spread round-robin over the workers in
     address order. The model, its properties, `reduction` and `canonical` travel to the workers
     by (cloud)pickle, and so does `observe` (its outcomes come back to the client). Liveness (`eventually`, which needs the whole graph) and DFS stay with the

@@ -25,7 +25,7 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from adversaries.gc_pause import cyclic_gc_paused
+from infrastructure.gc_pause import cyclic_gc_paused
 
 ALWAYS, SOMETIMES, EVENTUALLY = "always", "sometimes", "eventually"
 

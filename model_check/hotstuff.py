@@ -1,22 +1,23 @@
-"""The HotStuff model for the engine: a Scenario's very own SystemModel, plus bounds and GST."""
+"""The HotStuff model for the engine: a Scenario's very own SystemModel, its bounds and its properties.
+
+`model_check/checking.py` checks it (`check_hotstuff`); the GST adversary that liveness is judged
+under lives with the other network adversaries, in `adversaries/gst.py`.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable, Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, replace
 
-import adversaries.network  # noqa: F401  (registers the network adversaries schedules may name)
-import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, even when `adversaries` is a namespace import)
-from adversaries.interning import Interner
-from adversaries.registry import NETWORK_ADVERSARIES
-from adversaries.scenario import Scenario, Schedule
+from adversaries.gst import GlobalStabilisation  # noqa: F401  (re-exported: it was defined here)
+from adversaries.scenario import Scenario
 from hotstuff_spec.errors import InvalidMessage
-from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import ALL_PROPERTIES, SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
-from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
+from hotstuff_spec.system import SystemModel, SystemState
+from infrastructure.interning import Interner
 
-from .engine import CheckResult, Property, Violation, check
-from .liveness import check_eventually
+from .engine import Property
 
 
 @dataclass(frozen=True)
@@ -38,110 +39,6 @@ class Bounds:
     def to_json(self) -> dict:
         return {"max_view": self.max_view, "max_in_flight": self.max_in_flight, "max_depth": self.max_depth,
                 "max_states": self.max_states, "byzantine_budget": self.byzantine_budget}
-
-
-@dataclass(frozen=True, slots=True)
-class GlobalStabilisation:
-    """A network adversary for GST: before step `gst` the scenario's network semantics apply as
-    configured (drops, timeouts at any moment); from step `gst` on, nothing is dropped and a timer
-    fires only when no message is deliverable (delivery is reliable and faster than timeouts), and
-    only at a replica in the lowest view (timers run at one rate, so the laggard's expires first;
-    without this, one replica could time out view after view while the others stand still).
-
-    horizon: a replica whose view exceeds it takes no further steps (no deliveries to it, no
-    timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
-    Its state is the number of steps taken, saturating at `gst`.
-
-    The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
-    synchronous views lie between GST and the horizon; early timeouts before GST eat into them
-    (n=4, a silent replica, GST after 3 steps: the spec "fails" at horizon v8 because one replica
-    timed out to v3 before GST, and passes at v10; see tests/model_check/test_liveness_horizon.py).
-    Hence the liveness corpus takes GST at step 0 and puts the asynchrony into a Byzantine leader
-    of an early view (explicit leaders), so the views from its last one to the horizon are the
-    honest-leader window the spec is held to.
-
-    dead_first: after GST, a delivery that is dead (a no-op at its receiver now and in every state
-    the receiver can still reach: anything sent to a silent node, or at an honest replica what
-    model_check/por.py calls stale) is admitted first and alone. This prunes interleavings only,
-    like the partial-order reduction of por.py, and is exact for both the safety verdicts and
-    EveryHonestCommits: a dead delivery changes nothing but the in-flight set; while pending it
-    holds back every timer anyway (after GST a timer waits for all deliverable messages), and
-    only its receiver freezing at the horizon disables it, which leaves the node states, hence
-    every verdict, as they were. Each such step shrinks the in-flight set, so every cycle still
-    passes a fully expanded state. Off for FIFO or duplicating networks (a dead message need not
-    be deliverable there, or stays so).
-    """
-
-    gst: int = 0
-    horizon: int | None = None
-    dead_first: bool = False
-
-    def initial(self, model: SystemModel) -> Hashable:
-        return min(0, self.gst)
-
-    def _frozen(self, model: SystemModel, state: SystemState, node: int) -> bool:
-        if self.horizon is None:
-            return False
-        view = model.behaviours[node].timer_view(state.nodes[node])
-        return view is not None and view > self.horizon
-
-    def admits(self, model: SystemModel, state: SystemState, event: object) -> bool:
-        if isinstance(event, (Deliver, Drop)) and self._frozen(model, state, event.envelope.dst):
-            return False
-        if isinstance(event, FireTimeout) and self._frozen(model, state, event.node):
-            return False
-        if state.adversary < self.gst:
-            return True
-        if isinstance(event, Drop):
-            return False
-        if self.dead_first:
-            dead = self._first_dead(model, state)
-            if dead is not None:
-                return isinstance(event, Deliver) and event.envelope == dead
-        if isinstance(event, FireTimeout):
-            if any(not self._frozen(model, state, e.dst) for e in state.in_flight):
-                return False
-            views = [model.behaviours[i].timer_view(n) for i, n in enumerate(state.nodes)]
-            live = [v for i, v in enumerate(views) if v is not None and not self._frozen(model, state, i)]
-            return views[event.node] == min(live)
-        return True
-
-    def _first_dead(self, model: SystemModel, state: SystemState):
-        """The dead envelope delivered first (lowest event key), or None; remembered for the
-        state last asked about (admits is asked once per enabled event of one state)."""
-        if _LAST_DEAD[0] is state and _LAST_DEAD[1] is model:
-            return _LAST_DEAD[2]
-        found = None
-        if not (model.network.ordered or model.network.duplicating):
-            best = None
-            for envelope in state.in_flight:
-                if self._frozen(model, state, envelope.dst):
-                    continue
-                behaviour = getattr(model.behaviours[envelope.dst], "inner", model.behaviours[envelope.dst])
-                if isinstance(behaviour, Silent):
-                    dead = True
-                elif type(behaviour) is HonestReplica:
-                    from .por import dead_at  # por.py builds on this module
-
-                    dead = dead_at(model.config, model.rules, state.nodes[envelope.dst], model.identities[envelope.src],
-                                   envelope.src, envelope.message)
-                else:
-                    dead = False  # a Byzantine strategy may react to anything
-                if dead:
-                    key = event_key(Deliver(envelope))
-                    if best is None or key < best:
-                        best, found = key, envelope
-        _LAST_DEAD[:] = [state, model, found]
-        return found
-
-    def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
-        return min(state.adversary + 1, self.gst)
-
-
-_LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique
-
-
-NETWORK_ADVERSARIES.setdefault("gst", GlobalStabilisation)
 
 
 class MemoizedBehaviour:
@@ -330,136 +227,9 @@ def spec_property(name: str) -> SpecProperty:
     raise KeyError(f"unknown property {name!r}; known: {', '.join(p.name for p in ALL_PROPERTIES)}")
 
 
-@dataclass
-class HotStuffReport:
-    """The outcome of checking one scenario: the engine's result plus the schedule of a failure."""
-
-    scenario: Scenario
-    bounds: Bounds
-    result: CheckResult
-    violation: Violation | None
-    liveness: bool
-    schedule: Schedule | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.violation is None
-
-    def to_json(self) -> dict:
-        violation = self.violation
-        return {
-            "result": "ok" if self.ok else "violation",
-            "property": None if violation is None else violation.property.name,
-            "reason": None if violation is None else violation.reason,
-            "distinct_states": self.result.distinct_states,
-            "transitions": self.result.transitions,
-            "boundary_states": self.result.boundary_states,
-            "max_depth": self.result.max_depth,
-            "complete": self.result.complete,
-            "stopped": self.result.stopped,
-            "seconds": round(self.result.seconds, 3),
-            "states_per_second": round(self.result.states_per_second) if self.result.seconds > 0 else None,
-            "trace_length": None if violation is None else len(violation.trace),
-            "lasso_start": None if violation is None else violation.trace.lasso_start,
-            "witnesses": {name: (None if trace is None else len(trace)) for name, trace in self.result.witnesses.items()},
-            "pruned": dict(self.result.pruned),
-            "bounds": self.bounds.to_json(),
-            "liveness": self.liveness,
-            "scenario": self.scenario.to_json(),
-        }
-
 
 def liveness_scenario(scenario: Scenario, horizon: int, gst: int = 0, dead_first: bool = False) -> Scenario:
     """The scenario with the GST adversary and a view horizon (what liveness is judged under);
     `dead_first` turns on its dead-deliveries-first reduction (see GlobalStabilisation)."""
     params = {"gst": gst, "horizon": horizon} | ({"dead_first": True} if dead_first else {})
     return replace(scenario, adversary={"name": "gst", "params": params})
-
-
-def check_hotstuff(
-    scenario: Scenario,
-    bounds: Bounds = Bounds(),
-    liveness: bool = False,
-    strategy: str = "bfs",
-    quiet: bool = True,
-    properties: Sequence[SpecProperty] | None = None,
-    symmetry: bool = False,
-    observe: Callable[[SystemState], Hashable] | None = None,
-    cluster=None,
-    packed: bool = True,
-    por: bool = False,
-    max_memory_mb: float | None = None,
-) -> HotStuffReport:
-    """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
-    `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
-    over the visited states is collected in `report.result.outcomes` (what an audit compares); it
-    is given a SystemState, or on packed states a read-only stand-in with the same attributes.
-    `cluster` (a DaskExecutor or distributed.Client) runs the BFS partitioned across its workers,
-    with the same result; liveness, DFS and symmetry reduction need the single-process engine.
-    `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
-    times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
-    `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
-    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
-    chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
-    if liveness and EVERY_HONEST_COMMITS not in chosen:
-        chosen += (EVERY_HONEST_COMMITS,)
-    from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
-
-    packed = packed and cluster is None and packable(scenario)
-    model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
-    canonical = None
-    if symmetry:
-        from .reductions import twin_symmetry
-
-        canonical = packed_twin_symmetry(model) if packed else twin_symmetry(model.system, model.intern, scenario.adversary)
-    reduction = None
-    if por:
-        if liveness:
-            raise ValueError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
-        if not packed:
-            raise ValueError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
-        from .por import dead_delivery_reduction
-
-        reduction = dead_delivery_reduction(model)
-    if observe is not None and packed:
-        observe_system = observe
-
-        def observe(state):  # the observer reads a lazily decoded view (usually just the nodes)
-            return observe_system(model.view(state))
-    if cluster is not None:
-        if liveness or strategy != "bfs" or symmetry:
-            raise ValueError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
-        from .distributed import distributed_check
-
-        result = distributed_check(model, cluster, max_depth=bounds.max_depth, max_states=bounds.max_states, quiet=quiet,
-                                   observe=observe)
-    else:
-        result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
-                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
-                       max_memory_mb=max_memory_mb)
-    violation = result.violations[0] if result.violations else None
-    if violation is None and liveness and result.complete:
-        eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
-        violation = check_eventually(model, result, eventual)
-    if packed:  # what the search returned, back in the spec's objects
-        result.violations = [model.decode_violation(v) for v in result.violations]
-        result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
-        violation = None if violation is None else model.decode_violation(violation)
-    report = HotStuffReport(scenario, bounds, result, violation, liveness)
-    if violation is not None:
-        if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
-            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
-                                  por=por)
-            violation = full.violation
-            report.violation = violation
-        report.schedule = schedule_of(scenario, violation)
-    return report
-
-
-def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:
-    trace = violation.trace
-    lasso = trace.lasso_start
-    expect = {"property": violation.property.name, "step": len(trace) - 1 if lasso is None else None,
-              "reason": violation.reason}
-    return Schedule.from_trace(scenario, list(trace.actions), expect, lasso_start=lasso,
-                               origin={"tool": "model_check", "search": "bfs"})

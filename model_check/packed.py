@@ -31,7 +31,6 @@ from collections.abc import Hashable, Sequence
 from dataclasses import replace
 from operator import itemgetter
 
-from adversaries.interning import Interner
 from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import (
@@ -46,6 +45,7 @@ from hotstuff_spec.system import (
     SystemModel,
     SystemState,
 )
+from infrastructure.interning import Interner
 
 from .engine import Property, Trace, Violation
 from .hotstuff import _READS, Bounds, quiet_end_kind

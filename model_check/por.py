@@ -25,69 +25,25 @@ message first and passes through the same node states (the conditions of Peled's
   message's view, for good), so the reduction applies under it unchanged. Other network
   adversaries, duplicating networks and liveness checks are not reduced.
 
-Dead, for sure: anything delivered to a `Silent` node; at an honest replica, a message that is
-accepted and a no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
+Dead, for sure: anything delivered to a `Silent` node; at an honest replica (`adversaries.gst.dead_at`,
+which the GST adversary's dead-first pruning shares), a message that is accepted and a no-op now and whose staleness is monotone in the replica's state (views, proposed view, qc_high,
 lock and committed log never go back):
 - a proposal of a view below the replica's view (it will never vote for it, and observing its
   QC is a no-op now, so it stays one as qc_high and the lock only grow);
 - a vote not addressed to this replica's next view, or for a block at or below its qc_high;
 - a NEW-VIEW it will never lead on (not its view, a view it left, or one it proposed in).
 The monotonicity of qc_high and of the lock depends on the Rules: it holds for the functions in
-`MONOTONE_QC_HIGH` and `MONOTONE_LOCK` (tested for it); with any other function only the first
+`adversaries.gst.MONOTONE_QC_HIGH` and `MONOTONE_LOCK` (tested for it); with any other function only the first
 part of the vote rule and silent receivers are used.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
-
-from adversaries.mutants import keep_genesis_qc, lock_one_chain
+from adversaries.gst import GlobalStabilisation, dead_at
 from adversaries.network import FaultyNetwork
-from hotstuff_spec.errors import InvalidMessage
-from hotstuff_spec.replica import Receive, ReplicaState
-from hotstuff_spec.replica import step as replica_step
-from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
 from hotstuff_spec.system import HonestReplica, Silent
-from hotstuff_spec.types import NewView, Proposal, Vote
 
-from .hotstuff import GlobalStabilisation
 from .packed import PackedHotStuffModel
-
-# Rules functions whose result never goes back: f(current, qc) is current, or something built
-# from qc with a higher view, and it is current exactly when the latter's view is not higher.
-MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
-MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
-
-
-def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
-    """Whether `message` can never again change `replica` given that it changes nothing now
-    (and is not rejected now: a message rejected as too far ahead may be accepted later)."""
-    if isinstance(message, Vote):
-        if config.leader(message.block.view + 1) != replica.identity:
-            return True
-        return monotone and message.block.view <= replica.qc_high.view
-    if not monotone:
-        return False
-    if isinstance(message, Proposal):
-        return message.block.view < replica.view
-    if isinstance(message, NewView):
-        view = message.view
-        return config.leader(view) != replica.identity or view < replica.view or replica.proposed_view >= view
-    return False
-
-
-@lru_cache(maxsize=1 << 18)
-def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
-    """Whether delivering `message` (from `sender`, via node `via`) to the honest `replica` is a
-    no-op now and in every state it can still reach: accepted, changing nothing, and stale."""
-    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
-    if not stale_at(replica, message, config, monotone):
-        return False
-    try:
-        after, effects = replica_step(config, rules, replica, Receive(sender, message, via))
-    except InvalidMessage:
-        return False  # rejected now; it might be accepted later
-    return after == replica and not effects
 
 
 def dead_delivery_reduction(model: PackedHotStuffModel):

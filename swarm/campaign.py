@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adversaries.executors import make_executor
+from infrastructure.executors import make_executor
 
 from .trial import TrialResult, TrialSpec, derive_seed, run_trial
 
@@ -47,7 +47,7 @@ def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situa
 
 def run_trials(specs: Sequence[TrialSpec], jobs: int | None = None, progress: bool = False,
                runner: Callable[[TrialSpec], TrialResult] = run_trial, executor=None) -> list[TrialResult]:
-    """Run the trials through adversaries.executors (results in spec order, whatever the
+    """Run the trials through infrastructure.executors (results in spec order, whatever the
     executor: `executor` if given, else a local pool of `jobs`)."""
     if executor is None:
         with make_executor(jobs) as local:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import random
 from dataclasses import replace
 
-import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, whatever imported adversaries)
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Act, Broadcast, ClientSubmit, Deliver, FireTimeout, NewView, Proposal, Send, Vote
 from hotstuff_spec.properties import AGREEMENT, COMMIT_MONOTONE, LOCK_MONOTONE, QUORUM_INTEGRITY, SAFETY, violations

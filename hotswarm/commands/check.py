@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from adversaries.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments, executor_from_args
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 
@@ -120,7 +120,8 @@ def handle(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from adversaries.scenario import ScenarioError
-    from model_check.hotstuff import check_hotstuff, liveness_scenario
+    from model_check.checking import check_hotstuff
+    from model_check.hotstuff import liveness_scenario
     from model_check.render import sequence_chart, write_svg
 
     scenario, bounds, liveness, note = scenario_and_bounds(args)

@@ -8,7 +8,7 @@ import os
 import sys
 import time
 
-from adversaries.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments, executor_from_args
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import write_json

@@ -17,7 +17,6 @@ def register(subparsers) -> None:
 
 
 def handle(args: argparse.Namespace) -> int:
-    import model_check.hotstuff  # noqa: F401  (registers every strategy and network adversary a schedule may name)
     from adversaries.scenario import ReplayError, ScenarioError, Schedule
     from model_check.render import sequence_chart, write_svg
     from model_check.replaying import replay_schedule

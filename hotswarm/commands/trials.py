@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from adversaries.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments, executor_from_args
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 

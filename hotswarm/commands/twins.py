@@ -10,7 +10,7 @@ import os
 import sys
 import time
 
-from adversaries.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments, executor_from_args
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import write_json
@@ -88,7 +88,8 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _run(args, space, shard) -> int:
-    from adversaries.twins import batches, run_batch, save_counterexample
+    from adversaries.fuzz import save_counterexample
+    from adversaries.twins import batches, run_batch
 
     try:
         executor = executor_from_args(args)

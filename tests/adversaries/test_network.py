@@ -18,7 +18,7 @@ def _model(params: dict, **fields):
 
 
 def test_registered():
-    assert {"faulty", "partitions", "drops", "delays"} <= set(NETWORK_ADVERSARIES)
+    assert {"faulty", "partitions", "drops", "delays", "gst"} <= set(NETWORK_ADVERSARIES)
     assert make_network_adversary("partitions", {"partitions": [[[0, 1], [2, 3]]]}).partitions == ((0, 0, 1, 1),)
     assert FaultyNetwork(partitions=[[0, 0, 1, 1], None]).gst == 3
 

@@ -6,7 +6,6 @@ import random
 
 import pytest
 
-import adversaries  # noqa: F401  (registers strategies)
 from adversaries.registry import BEHAVIOURS, make_behaviour
 from adversaries.scenario import Scenario
 from adversaries.strategies import STRATEGIES, ByzState, EquivocatingLeader

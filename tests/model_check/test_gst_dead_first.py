@@ -3,7 +3,8 @@
 import pytest
 
 from adversaries.scenario import Scenario
-from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
+from model_check.checking import check_hotstuff
+from model_check.hotstuff import Bounds, liveness_scenario
 
 CASES = {
     # (rules, byzantine, horizon): (distinct states without, with the pruning)

@@ -3,7 +3,8 @@
 import pytest
 
 from adversaries.scenario import Scenario
-from model_check.hotstuff import Bounds, check_hotstuff
+from model_check.checking import check_hotstuff
+from model_check.hotstuff import Bounds
 
 
 @pytest.mark.parametrize(

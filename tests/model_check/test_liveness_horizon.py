@@ -1,7 +1,8 @@
 """Why liveness entries take GST at step 0: pre-GST timeouts shorten the window before an absolute horizon."""
 
 from adversaries.scenario import Scenario
-from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
+from model_check.checking import check_hotstuff
+from model_check.hotstuff import Bounds, liveness_scenario
 
 ASYNCHRONOUS = Scenario.make(byzantine={3: "silent"}, network={"lossy": True, "timeouts": "always"})
 

@@ -4,8 +4,9 @@ import pytest
 
 from adversaries.scenario import Scenario
 from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from model_check.checking import check_hotstuff
 from model_check.engine import check
-from model_check.hotstuff import Bounds, HotStuffModel, check_hotstuff, liveness_scenario
+from model_check.hotstuff import Bounds, HotStuffModel, liveness_scenario
 from model_check.packed import PackedHotStuffModel, packable, packed_twin_symmetry
 from model_check.reductions import twin_symmetry
 

@@ -5,12 +5,14 @@ import itertools
 
 import pytest
 
+from adversaries.gst import MONOTONE_LOCK, MONOTONE_QC_HIGH
 from adversaries.mutants import MUTANTS, rules_named
 from adversaries.scenario import Scenario, replay
+from model_check.checking import check_hotstuff
 from model_check.engine import check
-from model_check.hotstuff import Bounds, check_hotstuff, liveness_scenario
+from model_check.hotstuff import Bounds, liveness_scenario
 from model_check.packed import PackedHotStuffModel
-from model_check.por import MONOTONE_LOCK, MONOTONE_QC_HIGH, dead_delivery_reduction
+from model_check.por import dead_delivery_reduction
 
 
 def node_states_and_ledger(model):
@@ -130,7 +132,7 @@ def test_registered_qc_and_lock_functions_never_go_back():
 
 def test_every_mutant_keeps_registered_qc_and_lock_functions():
     """A mutant with a new qc_high or lock function would silently get the weaker reduction; this
-    makes adding one a decision (register it in por.py if it never goes back)."""
+    makes adding one a decision (register it in adversaries/gst.py if it never goes back)."""
     for name in MUTANTS:
         rules = rules_named(name)
         assert rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK, name

@@ -4,8 +4,9 @@ import pytest
 
 from adversaries.mutants import MUTANTS
 from adversaries.scenario import Scenario
+from model_check.checking import check_hotstuff
 from model_check.engine import check
-from model_check.hotstuff import Bounds, HotStuffModel, check_hotstuff
+from model_check.hotstuff import Bounds, HotStuffModel
 from model_check.reductions import twin_symmetry
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import cloudpickle
 import pytest
 
-from adversaries.executors import (
+from infrastructure.executors import (
     DaskExecutor,
     ProcessExecutor,
     SerialExecutor,
@@ -134,8 +134,8 @@ def test_unreachable_scheduler_is_a_value_error():
         DaskExecutor.connect("tcp://127.0.0.1:9", timeout=1)
 
 
-def test_importing_adversaries_does_not_import_dask():
-    code = "import sys, adversaries, adversaries.executors; print(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules))"
+def test_importing_adversaries_or_the_executors_does_not_import_dask():
+    code = "import sys, adversaries, infrastructure.executors; print(any(m.split('.')[0] in ('dask', 'distributed') for m in sys.modules))"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
 
 

@@ -4,7 +4,7 @@ import gc
 
 import pytest
 
-from adversaries.gc_pause import cyclic_gc_paused
+from infrastructure.gc_pause import cyclic_gc_paused
 
 
 @cyclic_gc_paused

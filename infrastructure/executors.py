@@ -7,7 +7,8 @@ their own seeds, and results come back in task order.
 `--jobs N` picks the local pool (1 = in this process); `--dask local` starts a Dask LocalCluster
 of N single-threaded worker processes; `--dask tcp://HOST:PORT` uses an existing scheduler (see
 `add_executor_arguments` and `executor_from_args`). Dask is imported only when asked for, so
-`import adversaries` stays fast.
+`import adversaries` stays fast. A bad request (jobs < 1, a malformed or unreachable --dask address)
+raises `ExecutorError`, an input error.
 """
 
 from __future__ import annotations
@@ -20,8 +21,14 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from urllib.parse import urlsplit
 
+from .errors import InputError
+
 DASK_SCHEMES = ("tcp", "tls")
 CONNECT_TIMEOUT_SECONDS = 15
+
+
+class ExecutorError(InputError):
+    """An executor that cannot be made as asked: a bad number of jobs, a bad or unreachable Dask address."""
 
 
 def default_jobs() -> int:
@@ -119,7 +126,7 @@ def make_executor(jobs: int | None = None) -> SerialExecutor | ProcessExecutor:
     """jobs=None: one worker per core; jobs=1: run in this process (easiest to debug)."""
     jobs = default_jobs() if jobs is None else jobs
     if jobs < 1:
-        raise ValueError(f"jobs must be at least 1, got {jobs}")
+        raise ExecutorError(f"jobs must be at least 1, got {jobs}")
     return SerialExecutor() if jobs == 1 else ProcessExecutor(jobs)
 
 
@@ -164,7 +171,7 @@ class DaskExecutor(_Closing):
 
         jobs = default_jobs() if jobs is None else jobs
         if jobs < 1:
-            raise ValueError(f"jobs must be at least 1, got {jobs}")
+            raise ExecutorError(f"jobs must be at least 1, got {jobs}")
         # processes: the spec is pure Python, so threads would share one GIL. No dashboard, and the
         # scheduler's HTTP endpoint on a free port, so that clusters on one machine never clash
         cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -184,7 +191,7 @@ class DaskExecutor(_Closing):
         try:
             client = Client(address, timeout=timeout)
         except (OSError, TimeoutError) as error:
-            raise ValueError(f"cannot reach the Dask scheduler at {address}: {error}") from None
+            raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {error}") from None
         return cls(client, owns_client=True)
 
     def workers(self) -> list[str]:
@@ -268,18 +275,18 @@ def _check_picklable(function: Callable) -> None:
 
 
 def parse_dask_address(spec: str) -> str:
-    """'tcp://HOST:PORT' (or tls://) checked for shape; ValueError naming the problem otherwise."""
+    """'tcp://HOST:PORT' (or tls://) checked for shape; ExecutorError naming the problem otherwise."""
     parts = urlsplit(spec)
     if parts.scheme not in DASK_SCHEMES or not parts.netloc:
-        raise ValueError(f"--dask expects 'local' or tcp://HOST:PORT, got {spec!r}")
+        raise ExecutorError(f"--dask expects 'local' or tcp://HOST:PORT, got {spec!r}")
     try:
         port = parts.port
     except ValueError:
         port = None
     if not parts.hostname or port is None or parts.path not in ("", "/") or parts.query or parts.fragment:
-        raise ValueError(f"--dask expects tcp://HOST:PORT with a numeric port, got {spec!r}")
+        raise ExecutorError(f"--dask expects tcp://HOST:PORT with a numeric port, got {spec!r}")
     if not 0 < port < 65536:
-        raise ValueError(f"--dask port must be 1..65535, got {port}")
+        raise ExecutorError(f"--dask port must be 1..65535, got {port}")
     return f"{parts.scheme}://{parts.netloc}"
 
 
@@ -302,12 +309,12 @@ def add_executor_arguments(parser: argparse.ArgumentParser, jobs: int | None = N
 
 
 def executor_from_args(args: argparse.Namespace) -> SerialExecutor | ProcessExecutor | DaskExecutor:
-    """The executor the flags ask for; ValueError (a usage error, exit 2) for a bad --jobs or --dask.
+    """The executor the flags ask for; ExecutorError (an input error, exit 2) for a bad --jobs or --dask.
     Use it as a context manager so that a Dask cluster is shut down."""
     asked = getattr(args, "jobs", None)
     spec = getattr(args, "dask", None)
     if asked is not None and asked < 1:
-        raise ValueError(f"--jobs must be at least 1, got {asked}")
+        raise ExecutorError(f"--jobs must be at least 1, got {asked}")
     jobs = asked if asked is not None else getattr(args, "executor_default_jobs", None)
     if spec is None:
         return make_executor(jobs)
@@ -316,5 +323,5 @@ def executor_from_args(args: argparse.Namespace) -> SerialExecutor | ProcessExec
         return DaskExecutor.local(jobs)
     address = parse_dask_address(spec)
     if asked is not None:
-        raise ValueError("--jobs sizes local workers; with --dask tcp://... the cluster's own workers are used (drop --jobs)")
+        raise ExecutorError("--jobs sizes local workers; with --dask tcp://... the cluster's own workers are used (drop --jobs)")
     return DaskExecutor.connect(address)

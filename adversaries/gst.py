@@ -1,0 +1,158 @@
+"""GST, the network adversary of bounded liveness checks, and the dead deliveries it may admit first.
+
+`GlobalStabilisation` makes delivery reliable and timely from a given step on, and freezes replicas
+past a view horizon so that every bounded run ends in a quiet state. A delivery is *dead* when it is
+a no-op at its receiver now and in every state the receiver can still reach (`dead_at`); the GST
+adversary may admit such deliveries first and alone, as the partial-order reduction of
+model_check/por.py does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable
+from dataclasses import dataclass
+from functools import lru_cache
+
+from hotstuff_spec.errors import InvalidMessage
+from hotstuff_spec.replica import Receive, ReplicaState
+from hotstuff_spec.replica import step as replica_step
+from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
+from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
+from hotstuff_spec.types import NewView, Proposal, Vote
+
+from .mutants import keep_genesis_qc, lock_one_chain
+
+# Rules functions whose result never goes back: f(current, qc) is current, or something built
+# from qc with a higher view, and it is current exactly when the latter's view is not higher.
+MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
+MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
+
+
+def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
+    """Whether `message` can never again change `replica` given that it changes nothing now
+    (and is not rejected now: a message rejected as too far ahead may be accepted later)."""
+    if isinstance(message, Vote):
+        if config.leader(message.block.view + 1) != replica.identity:
+            return True
+        return monotone and message.block.view <= replica.qc_high.view
+    if not monotone:
+        return False
+    if isinstance(message, Proposal):
+        return message.block.view < replica.view
+    if isinstance(message, NewView):
+        view = message.view
+        return config.leader(view) != replica.identity or view < replica.view or replica.proposed_view >= view
+    return False
+
+
+@lru_cache(maxsize=1 << 18)
+def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
+    """Whether delivering `message` (from `sender`, via node `via`) to the honest `replica` is a
+    no-op now and in every state it can still reach: accepted, changing nothing, and stale."""
+    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    if not stale_at(replica, message, config, monotone):
+        return False
+    try:
+        after, effects = replica_step(config, rules, replica, Receive(sender, message, via))
+    except InvalidMessage:
+        return False  # rejected now; it might be accepted later
+    return after == replica and not effects
+
+
+@dataclass(frozen=True, slots=True)
+class GlobalStabilisation:
+    """A network adversary for GST: before step `gst` the scenario's network semantics apply as
+    configured (drops, timeouts at any moment); from step `gst` on, nothing is dropped and a timer
+    fires only when no message is deliverable (delivery is reliable and faster than timeouts), and
+    only at a replica in the lowest view (timers run at one rate, so the laggard's expires first;
+    without this, one replica could time out view after view while the others stand still).
+
+    horizon: a replica whose view exceeds it takes no further steps (no deliveries to it, no
+    timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
+    Its state is the number of steps taken, saturating at `gst`.
+
+    The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
+    synchronous views lie between GST and the horizon; early timeouts before GST eat into them
+    (n=4, a silent replica, GST after 3 steps: the spec "fails" at horizon v8 because one replica
+    timed out to v3 before GST, and passes at v10; see tests/model_check/test_liveness_horizon.py).
+    Hence the liveness corpus takes GST at step 0 and puts the asynchrony into a Byzantine leader
+    of an early view (explicit leaders), so the views from its last one to the horizon are the
+    honest-leader window the spec is held to.
+
+    dead_first: after GST, a delivery that is dead (a no-op at its receiver now and in every state
+    the receiver can still reach: anything sent to a silent node, or at an honest replica what
+    model_check/por.py calls stale) is admitted first and alone. This prunes interleavings only,
+    like the partial-order reduction of por.py, and is exact for both the safety verdicts and
+    EveryHonestCommits: a dead delivery changes nothing but the in-flight set; while pending it
+    holds back every timer anyway (after GST a timer waits for all deliverable messages), and
+    only its receiver freezing at the horizon disables it, which leaves the node states, hence
+    every verdict, as they were. Each such step shrinks the in-flight set, so every cycle still
+    passes a fully expanded state. Off for FIFO or duplicating networks (a dead message need not
+    be deliverable there, or stays so).
+    """
+
+    gst: int = 0
+    horizon: int | None = None
+    dead_first: bool = False
+
+    def initial(self, model: SystemModel) -> Hashable:
+        return min(0, self.gst)
+
+    def _frozen(self, model: SystemModel, state: SystemState, node: int) -> bool:
+        if self.horizon is None:
+            return False
+        view = model.behaviours[node].timer_view(state.nodes[node])
+        return view is not None and view > self.horizon
+
+    def admits(self, model: SystemModel, state: SystemState, event: object) -> bool:
+        if isinstance(event, (Deliver, Drop)) and self._frozen(model, state, event.envelope.dst):
+            return False
+        if isinstance(event, FireTimeout) and self._frozen(model, state, event.node):
+            return False
+        if state.adversary < self.gst:
+            return True
+        if isinstance(event, Drop):
+            return False
+        if self.dead_first:
+            dead = self._first_dead(model, state)
+            if dead is not None:
+                return isinstance(event, Deliver) and event.envelope == dead
+        if isinstance(event, FireTimeout):
+            if any(not self._frozen(model, state, e.dst) for e in state.in_flight):
+                return False
+            views = [model.behaviours[i].timer_view(n) for i, n in enumerate(state.nodes)]
+            live = [v for i, v in enumerate(views) if v is not None and not self._frozen(model, state, i)]
+            return views[event.node] == min(live)
+        return True
+
+    def _first_dead(self, model: SystemModel, state: SystemState):
+        """The dead envelope delivered first (lowest event key), or None; remembered for the
+        state last asked about (admits is asked once per enabled event of one state)."""
+        if _LAST_DEAD[0] is state and _LAST_DEAD[1] is model:
+            return _LAST_DEAD[2]
+        found = None
+        if not (model.network.ordered or model.network.duplicating):
+            best = None
+            for envelope in state.in_flight:
+                if self._frozen(model, state, envelope.dst):
+                    continue
+                behaviour = getattr(model.behaviours[envelope.dst], "inner", model.behaviours[envelope.dst])
+                if isinstance(behaviour, Silent):
+                    dead = True
+                elif type(behaviour) is HonestReplica:
+                    dead = dead_at(model.config, model.rules, state.nodes[envelope.dst], model.identities[envelope.src],
+                                   envelope.src, envelope.message)
+                else:
+                    dead = False  # a Byzantine strategy may react to anything
+                if dead:
+                    key = event_key(Deliver(envelope))
+                    if best is None or key < best:
+                        best, found = key, envelope
+        _LAST_DEAD[:] = [state, model, found]
+        return found
+
+    def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
+        return min(state.adversary + 1, self.gst)
+
+
+_LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique

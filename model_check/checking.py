@@ -1,0 +1,150 @@
+"""Checking a HotStuff scenario end to end: the object or packed model, reductions, one process or a Dask cluster.
+
+`check_hotstuff` sits above every way of exploring a scenario (model_check/hotstuff.py's object
+model, packed states, the partial-order and symmetry reductions, the distributed BFS) and picks
+among them; its report carries the replayable schedule of a failure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
+
+from adversaries.scenario import Scenario, Schedule
+from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import Property as SpecProperty
+from hotstuff_spec.system import SystemState
+
+from .engine import CheckResult, Violation, check
+from .hotstuff import Bounds, HotStuffModel
+from .liveness import check_eventually
+
+DEFAULT_BOUNDS = Bounds()
+
+
+@dataclass
+class HotStuffReport:
+    """The outcome of checking one scenario: the engine's result plus the schedule of a failure."""
+
+    scenario: Scenario
+    bounds: Bounds
+    result: CheckResult
+    violation: Violation | None
+    liveness: bool
+    schedule: Schedule | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.violation is None
+
+    def to_json(self) -> dict:
+        violation = self.violation
+        return {
+            "result": "ok" if self.ok else "violation",
+            "property": None if violation is None else violation.property.name,
+            "reason": None if violation is None else violation.reason,
+            "distinct_states": self.result.distinct_states,
+            "transitions": self.result.transitions,
+            "boundary_states": self.result.boundary_states,
+            "max_depth": self.result.max_depth,
+            "complete": self.result.complete,
+            "stopped": self.result.stopped,
+            "seconds": round(self.result.seconds, 3),
+            "states_per_second": round(self.result.states_per_second) if self.result.seconds > 0 else None,
+            "trace_length": None if violation is None else len(violation.trace),
+            "lasso_start": None if violation is None else violation.trace.lasso_start,
+            "witnesses": {name: (None if trace is None else len(trace)) for name, trace in self.result.witnesses.items()},
+            "pruned": dict(self.result.pruned),
+            "bounds": self.bounds.to_json(),
+            "liveness": self.liveness,
+            "scenario": self.scenario.to_json(),
+        }
+
+
+def check_hotstuff(
+    scenario: Scenario,
+    bounds: Bounds = DEFAULT_BOUNDS,
+    liveness: bool = False,
+    strategy: str = "bfs",
+    quiet: bool = True,
+    properties: Sequence[SpecProperty] | None = None,
+    symmetry: bool = False,
+    observe: Callable[[SystemState], Hashable] | None = None,
+    cluster=None,
+    packed: bool = True,
+    por: bool = False,
+    max_memory_mb: float | None = None,
+) -> HotStuffReport:
+    """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
+    `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
+    over the visited states is collected in `report.result.outcomes` (what an audit compares); it
+    is given a SystemState, or on packed states a read-only stand-in with the same attributes.
+    `cluster` (a DaskExecutor or distributed.Client) runs the BFS partitioned across its workers,
+    with the same result; liveness, DFS and symmetry reduction need the single-process engine.
+    `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
+    times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
+    `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
+    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
+    chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
+    if liveness and EVERY_HONEST_COMMITS not in chosen:
+        chosen += (EVERY_HONEST_COMMITS,)
+    from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
+
+    packed = packed and cluster is None and packable(scenario)
+    model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
+    canonical = None
+    if symmetry:
+        from .reductions import twin_symmetry
+
+        canonical = packed_twin_symmetry(model) if packed else twin_symmetry(model.system, model.intern, scenario.adversary)
+    reduction = None
+    if por:
+        if liveness:
+            raise ValueError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
+        if not packed:
+            raise ValueError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
+        from .por import dead_delivery_reduction
+
+        reduction = dead_delivery_reduction(model)
+    if observe is not None and packed:
+        observe_system = observe
+
+        def observe(state):  # the observer reads a lazily decoded view (usually just the nodes)
+            return observe_system(model.view(state))
+    if cluster is not None:
+        if liveness or strategy != "bfs" or symmetry:
+            raise ValueError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
+        from .distributed import distributed_check
+
+        result = distributed_check(model, cluster, max_depth=bounds.max_depth, max_states=bounds.max_states, quiet=quiet,
+                                   observe=observe)
+    else:
+        result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
+                       record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
+                       max_memory_mb=max_memory_mb)
+    violation = result.violations[0] if result.violations else None
+    if violation is None and liveness and result.complete:
+        eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
+        violation = check_eventually(model, result, eventual)
+    if packed:  # what the search returned, back in the spec's objects
+        result.violations = [model.decode_violation(v) for v in result.violations]
+        result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
+        violation = None if violation is None else model.decode_violation(violation)
+    report = HotStuffReport(scenario, bounds, result, violation, liveness)
+    if violation is not None:
+        if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
+            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
+                                  por=por)
+            violation = full.violation
+            report.violation = violation
+        report.schedule = schedule_of(scenario, violation)
+    return report
+
+
+def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:
+    trace = violation.trace
+    lasso = trace.lasso_start
+    expect = {"property": violation.property.name, "step": len(trace) - 1 if lasso is None else None,
+              "reason": violation.reason}
+    return Schedule.from_trace(scenario, list(trace.actions), expect, lasso_start=lasso,
+                               origin={"tool": "model_check", "search": "bfs"})
