@@ -7,7 +7,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from .trials import _add_mavlink, add_swarm_arguments, base_spec, emit_mavlink
+from .mavlink import add_mavlink_arguments
+from .trials import add_swarm_arguments, base_spec, emit_mavlink
 
 
 def register(subparsers) -> None:
@@ -20,7 +21,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default=None, metavar="PNG", help="map image (default explore-<env>-<situation>-seed<S>.png)")
     parser.add_argument("--schedules", default=".", metavar="DIR", help="where a violation's schedule is saved (default .)")
     add_swarm_arguments(parser)
-    _add_mavlink(parser)
+    add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
 
 

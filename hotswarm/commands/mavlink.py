@@ -1,16 +1,27 @@
-"""`hotswarm mavlink`: fly an example swarm to MAVLink (demo) and check a .tlog read back with pymavlink (inspect)."""
+"""`hotswarm mavlink`: fly an example swarm to MAVLink (demo) and check a .tlog read back with pymavlink (inspect).
+
+Also the MAVLink flags of every command that flies swarms: `add_mavlink_arguments(parser)` adds
+them, `emit_flights(args, flights)` writes or sends what they ask for (`hotswarm trials` uses both).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 
-from swarm.mavlink.cli import add_mavlink_arguments, emit_flights
 from swarm.mavlink.example import example_flight
+from swarm.mavlink.flight import Flight
+from swarm.mavlink.plans import Home, write_plans
+from swarm.mavlink.sinks import GROUND_STATION_PORT, OFFBOARD_BASE_PORT, SinkError, Tally, UdpTarget, send_udp, write_tlog
+from swarm.mavlink.streams import Encoders, StreamError, StreamSettings, flight_duration_us, flight_packets, system_id
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import positive
+
+_FLIGHT_GAP_US = 1_000_000  # between consecutive flights on one live link
+_SCHEME = re.compile(r"^([A-Za-z][A-Za-z0-9+.-]+):")  # two letters at least, so C:\ stays a path
 
 
 def register(subparsers) -> None:
@@ -72,3 +83,168 @@ def handle_inspect(args: argparse.Namespace) -> int:
             armed = " ".join(f"{'armed' if on else 'disarmed'}@{t - source.first_s:.1f}s" for t, on in source.armed_changes)
             print(f"    modes: {' -> '.join(source.modes)}; {armed}")
     return EXIT_VIOLATION if broken else EXIT_OK
+
+# ----------------------------------------------------------------------------- the MAVLink flags of any command
+
+
+def add_mavlink_arguments(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("MAVLink output (PX4-style, MAVLink 2 common dialect)")
+    group.add_argument(
+        "--mavlink", metavar="SPEC", dest="mavlink",
+        help="DIR (one .tlog per flight), tlog:PATH, or udp:HOST[:PORT] (vehicle i -> PORT+i, default 14540+i)")
+    group.add_argument("--realtime", dest="mavlink_realtime", action="store_true",
+                       help="pace udp: output in real time (default: as fast as possible)")
+    group.add_argument("--speedup", dest="mavlink_speedup", type=float, default=None, metavar="X",
+                       help="pace udp: output at X times real time (implies pacing)")
+    group.add_argument("--gcs-port", dest="mavlink_gcs_port", type=int, default=GROUND_STATION_PORT, metavar="PORT",
+                       help=f"udp: also send every vehicle to this ground station port (default {GROUND_STATION_PORT}; 0 = none)")
+    group.add_argument("--allow-remote", dest="mavlink_allow_remote", action="store_true",
+                       help="allow udp: to a host other than loopback")
+    group.add_argument("--plan", dest="mavlink_plan", metavar="DIR", help="write a QGroundControl .plan per vehicle into DIR")
+    group.add_argument("--round-seconds", dest="mavlink_round_seconds", type=float, default=None, metavar="S",
+                       help="simulated duration of one round (default: 1 s per metre of cell)")
+    group.add_argument("--altitude", dest="mavlink_altitude", type=float, default=10.0, metavar="M",
+                       help="flight altitude above the start in metres (default 10)")
+    group.add_argument("--home", dest="mavlink_home", default=None, metavar="LAT,LON[,ALT]",
+                       help="global position of the start cell for .plan files (default PX4 SITL home 47.397742,8.545594,488)")
+
+
+def _parse_home(text: str | None) -> Home:
+    if text is None:
+        return Home()
+    parts = text.split(",")
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        raise UsageError(f"--home expects LAT,LON[,ALT] in degrees and metres, got {text!r}") from None
+    if len(values) not in (2, 3):
+        raise UsageError(f"--home expects LAT,LON[,ALT], got {text!r}")
+    try:
+        return Home(*values).validate()
+    except StreamError as error:
+        raise UsageError(f"--home: {error}") from None
+
+
+def _settings(args: argparse.Namespace) -> StreamSettings:
+    try:
+        return StreamSettings(round_seconds=getattr(args, "mavlink_round_seconds", None),
+                              altitude_m=getattr(args, "mavlink_altitude", 10.0)).validate()
+    except StreamError as error:
+        raise UsageError(f"MAVLink settings: {error}") from None
+
+
+def parse_udp_spec(rest: str, allow_remote: bool, gcs_port: int) -> UdpTarget:
+    """HOST, HOST:PORT, [IPv6], [IPv6]:PORT."""
+    match = re.fullmatch(r"\[([^\]]+)\](?::(\d+))?|([^:\[\]]+)(?::(\d+))?", rest)
+    if not match:
+        raise UsageError(f"--mavlink udp: expects udp:HOST[:PORT], got udp:{rest}")
+    host = match.group(1) or match.group(3)
+    port = match.group(2) or match.group(4)
+    target = UdpTarget(host, int(port) if port else OFFBOARD_BASE_PORT, gcs_port, allow_remote)
+    if not 0 <= gcs_port < 65536:
+        raise UsageError(f"--gcs-port must be in 0..65535, got {gcs_port}")
+    return target
+
+
+def _default_names(flights: list[Flight]) -> list[str]:
+    return ["flight"] if len(flights) == 1 else [f"trial-{i:03d}" for i in range(len(flights))]
+
+
+def _check_names(names: list[str], flights: list[Flight]) -> list[str]:
+    if len(names) != len(flights):
+        raise UsageError(f"{len(names)} names for {len(flights)} flights")
+    for name in names:
+        if not name or os.sep in name or name in (".", "..") or (os.altsep and os.altsep in name):
+            raise UsageError(f"flight name {name!r} cannot be used in a file name")
+    if len(set(names)) != len(names):
+        raise UsageError("flight names must be unique")
+    return names
+
+
+def _tlog_paths(spec_path: str, names: list[str]) -> list[str]:
+    if len(names) == 1:
+        return [spec_path]
+    stem, extension = os.path.splitext(spec_path)
+    return [f"{stem}-{name}{extension or '.tlog'}" for name in names]
+
+
+def _describe(tally: Tally, flights: int, vehicles: int) -> str:
+    return (f"{flights} flight{'s' * (flights != 1)}, {vehicles} vehicle{'s' * (vehicles != 1)}, "
+            f"{tally.total_packets} packets, {tally.total_bytes} bytes")
+
+
+def emit_flights(args: argparse.Namespace, flights: list[Flight], names: list[str] | None = None) -> str:
+    """Write or send what the MAVLink flags ask for; returns a one-line summary ('' when no flag asked for output)."""
+    spec = getattr(args, "mavlink", None)
+    plan_directory = getattr(args, "mavlink_plan", None)
+    if spec is None and plan_directory is None:
+        return ""
+    flights = list(flights)
+    if not flights:
+        raise UsageError("no flights to write as MAVLink")
+    names = _check_names(list(names) if names is not None else _default_names(flights), flights)
+    settings = _settings(args)
+    home = _parse_home(getattr(args, "mavlink_home", None))
+    parts: list[str] = []
+    try:
+        if spec is not None:
+            parts.append(_emit_stream(args, spec, flights, names, settings))
+        if plan_directory is not None:
+            count = sum(len(write_plans(plan_directory, flight, name, home, settings.altitude_m))
+                        for flight, name in zip(flights, names))
+            parts.append(f"{count} .plan files in {plan_directory}")
+    except (StreamError, SinkError) as error:
+        raise UsageError(f"MAVLink: {error}") from None
+    except OSError as error:
+        raise UsageError(f"MAVLink output: {error.strerror or error} ({error.filename or spec})") from None
+    return "MAVLink: " + "; ".join(parts)
+
+
+def _emit_stream(args: argparse.Namespace, spec: str, flights: list[Flight], names: list[str], settings: StreamSettings) -> str:
+    scheme = _SCHEME.match(spec)
+    kind = scheme.group(1).lower() if scheme else None
+    if kind == "udp":
+        return _emit_udp(args, spec[len("udp:"):], flights, settings)
+    if kind == "tlog":
+        path = spec[len("tlog:"):]
+        if not path:
+            raise UsageError("--mavlink tlog: needs a path, e.g. tlog:out/flight.tlog")
+        paths = _tlog_paths(path, names)
+    elif kind is not None:
+        raise UsageError(f"--mavlink: unknown scheme {kind!r} in {spec!r}; use DIR, tlog:PATH or udp:HOST[:PORT]")
+    else:
+        if os.path.isfile(spec):
+            raise UsageError(f"--mavlink {spec}: is a file; give a directory, or tlog:{spec} to write a .tlog")
+        paths = [os.path.join(spec, f"{name}.tlog") for name in names]
+    total = Tally()
+    for flight, path in zip(flights, paths):
+        total.merge(write_tlog(path, flight_packets(flight, settings), settings.epoch_us))
+    where = paths[0] if len(paths) == 1 else f"{len(paths)} .tlog files ({paths[0]} ...)"
+    return f"{_describe(total, len(flights), max(len(f.tracks) for f in flights))} -> {where}"
+
+
+def _emit_udp(args: argparse.Namespace, rest: str, flights: list[Flight], settings: StreamSettings) -> str:
+    target = parse_udp_spec(rest, getattr(args, "mavlink_allow_remote", False),
+                            getattr(args, "mavlink_gcs_port", GROUND_STATION_PORT))
+    systems = sorted({system_id(track.index) for flight in flights for track in flight.tracks})
+    try:
+        target.check(systems)
+    except SinkError as error:
+        raise UsageError(f"--mavlink: {error}") from None
+    speed = getattr(args, "mavlink_speedup", None)
+    if speed is None and getattr(args, "mavlink_realtime", False):
+        speed = 1.0
+    if speed is not None and not speed > 0:
+        raise UsageError(f"--speedup must be positive, got {speed}")
+    encoders = Encoders()  # shared by every flight: one link, so sequence numbers continue
+
+    def packets():
+        start_us = 0
+        for flight in flights:
+            yield from flight_packets(flight, settings, encoders, start_us)
+            start_us += flight_duration_us(flight, settings) + _FLIGHT_GAP_US
+
+    tally = send_udp(packets(), target, speed)
+    ports = f"{target.vehicle_port(systems[0])}..{target.vehicle_port(systems[-1])}"
+    gcs = f" and ground station {target.ground_station_port}" if target.ground_station_port else ""
+    return f"{_describe(tally, len(flights), len(systems))} sent to {target.host} ports {ports}{gcs}"

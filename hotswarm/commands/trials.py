@@ -10,6 +10,7 @@ from pathlib import Path
 from infrastructure.executors import add_executor_arguments, executor_from_args
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
 
@@ -46,27 +47,11 @@ def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
                         help="failure bound in rounds (default: 2 x the cells reachable from the start)")
 
 
-def _add_mavlink(parser: argparse.ArgumentParser) -> None:
-    try:
-        from swarm.mavlink.cli import add_mavlink_arguments
-    except ImportError:  # MAVLINK-HOOK: swarm.mavlink.cli not available; keep the flags parseable
-        group = parser.add_argument_group("MAVLink output (swarm.mavlink.cli not installed)")
-        group.add_argument("--mavlink", metavar="SPEC", help="MAVLink output (unavailable)")
-        group.add_argument("--plan", dest="mavlink_plan", metavar="DIR", help="QGroundControl plans (unavailable)")
-        group.add_argument("--realtime", dest="mavlink_realtime", action="store_true", help="pace live output (unavailable)")
-        return
-    add_mavlink_arguments(parser)
-
-
 def emit_mavlink(args: argparse.Namespace, flights: list, names: list[str]) -> None:
-    """Hand the flights to swarm.mavlink.cli when MAVLink output was asked for."""
-    if not getattr(args, "mavlink", None) and not getattr(args, "mavlink_plan", None):
-        return
-    try:
-        from swarm.mavlink.cli import emit_flights
-    except ImportError:
-        raise UsageError("MAVLink output needs swarm.mavlink.cli, which is not available") from None
-    print(emit_flights(args, flights, names))
+    """Print what the MAVLink flags wrote or sent (nothing when none was given)."""
+    summary = emit_flights(args, flights, names)
+    if summary:
+        print(summary)
 
 
 def base_spec(args: argparse.Namespace):
@@ -152,7 +137,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default="swarm-trials", metavar="DIR", help="output directory (default swarm-trials)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_swarm_arguments(parser)
-    _add_mavlink(parser)
+    add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
 
 

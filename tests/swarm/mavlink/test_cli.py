@@ -7,8 +7,8 @@ import os
 import pytest
 
 from hotswarm.cli import main
+from hotswarm.commands.mavlink import add_mavlink_arguments, emit_flights
 from hotswarm.exits import UsageError
-from swarm.mavlink.cli import add_mavlink_arguments, emit_flights
 from swarm.mavlink.plans import plan_problems
 
 

@@ -7,8 +7,8 @@ import threading
 import pytest
 from pymavlink import mavutil
 
+from hotswarm.commands.mavlink import add_mavlink_arguments, emit_flights
 from hotswarm.exits import UsageError
-from swarm.mavlink.cli import add_mavlink_arguments, emit_flights
 from swarm.mavlink.sinks import SinkError, UdpTarget, is_loopback, send_udp
 from swarm.mavlink.streams import Encoders, StreamSettings, cell_to_ned, flight_duration_us, flight_packets
 
