@@ -477,7 +477,7 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
     from infrastructure.executors import SerialExecutor
 
     executor = executor or SerialExecutor()
-    rules_named(rules)  # KeyError early for an unknown mutant
+    rules_named(rules)  # UnknownRules early for an unknown mutant
     report = CampaignReport(seed, ",".join(campaigns), rules)
     start = time.monotonic()
     jobs = getattr(executor, "jobs", 1)

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 from hotstuff_spec import HOTSTUFF, QC, Block, Rules
 from hotstuff_spec.types import extends
+from infrastructure.errors import InputError
 
 
 def vote_without_lock_check(block: Block, qc: QC, locked: Block) -> bool:
@@ -111,13 +112,20 @@ def register_rules(name: str, rules: Rules) -> None:
     EXTRA_RULES[name] = rules
 
 
+class UnknownRules(InputError, KeyError):
+    """A rules name that is neither the protocol, a mutant nor a registered value. An input error,
+    and still the KeyError of a failed lookup; its message reads as given (not quoted as a key)."""
+
+    __str__ = BaseException.__str__
+
+
 def rules_named(name: str) -> Rules:
-    """HOTSTUFF for "hotstuff", else the mutant's (or a registered value's) rules; KeyError names
-    the known ones."""
+    """HOTSTUFF for "hotstuff", else the mutant's (or a registered value's) rules; UnknownRules
+    (a KeyError) names the known ones."""
     if name == HOTSTUFF.name:
         return HOTSTUFF
     if name in EXTRA_RULES:
         return EXTRA_RULES[name]
     if name not in MUTANTS:
-        raise KeyError(f"unknown rules {name!r}; known: hotstuff, {', '.join([*MUTANTS, *EXTRA_RULES])}")
+        raise UnknownRules(f"unknown rules {name!r}; known: hotstuff, {', '.join([*MUTANTS, *EXTRA_RULES])}")
     return MUTANTS[name].rules

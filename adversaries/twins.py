@@ -37,6 +37,7 @@ from math import factorial
 
 from hotstuff_spec import HONEST, SAFETY, Deliver, ExplicitSchedule, FireTimeout, SystemModel, SystemState
 from hotstuff_spec.system import message_key
+from infrastructure.errors import InputError
 from infrastructure.gc_pause import cyclic_gc_paused
 from infrastructure.interning import Interner
 
@@ -90,11 +91,11 @@ class TwinsSpace:
 
     def __post_init__(self) -> None:
         if self.n < 1 or not 0 <= self.twins <= self.n or self.partitions < 1:
-            raise ValueError(f"need n >= 1, 0 <= twins <= n, partitions >= 1; got n={self.n}, twins={self.twins}, partitions={self.partitions}")
+            raise InputError(f"need n >= 1, 0 <= twins <= n, partitions >= 1; got n={self.n}, twins={self.twins}, partitions={self.partitions}")
         if self.restrict not in RESTRICTIONS:
-            raise ValueError(f"restrict must be one of {', '.join(RESTRICTIONS)}; got {self.restrict!r}")
+            raise InputError(f"restrict must be one of {', '.join(RESTRICTIONS)}; got {self.restrict!r}")
         if self.restrict != "all" and not self.alphabet:
-            raise ValueError(f"restrict={self.restrict!r} leaves no views: it needs twins (and, for forks, partitions >= 2)")
+            raise InputError(f"restrict={self.restrict!r} leaves no views: it needs twins (and, for forks, partitions >= 2)")
 
     @property
     def node_count(self) -> int:

@@ -14,12 +14,17 @@ from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import SystemState
+from infrastructure.errors import InputError
 
 from .engine import CheckResult, Violation, check
 from .hotstuff import Bounds, HotStuffModel
 from .liveness import check_eventually
 
 DEFAULT_BOUNDS = Bounds()
+
+
+class CheckOptionsError(InputError):
+    """Options of `check_hotstuff` that do not go together (e.g. the partial-order reduction and liveness)."""
 
 
 @dataclass
@@ -100,9 +105,9 @@ def check_hotstuff(
     reduction = None
     if por:
         if liveness:
-            raise ValueError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
+            raise CheckOptionsError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
         if not packed:
-            raise ValueError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
+            raise CheckOptionsError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
         from .por import dead_delivery_reduction
 
         reduction = dead_delivery_reduction(model)
@@ -113,7 +118,7 @@ def check_hotstuff(
             return observe_system(model.view(state))
     if cluster is not None:
         if liveness or strategy != "bfs" or symmetry:
-            raise ValueError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
+            raise CheckOptionsError("a Dask cluster runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce symmetry")
         from .distributed import distributed_check
 
         result = distributed_check(model, cluster, max_depth=bounds.max_depth, max_states=bounds.max_states, quiet=quiet,

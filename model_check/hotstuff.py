@@ -15,9 +15,14 @@ from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import ALL_PROPERTIES, SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import SystemModel, SystemState
+from infrastructure.errors import InputError
 from infrastructure.interning import Interner
 
 from .engine import Property
+
+
+class BoundsError(InputError):
+    """A scenario the bounds do not admit (more faulty identities than the Byzantine budget)."""
 
 
 @dataclass(frozen=True)
@@ -170,7 +175,7 @@ class HotStuffModel:
         budget = scenario.f if bounds.byzantine_budget is None else bounds.byzantine_budget
         faulty = len(self.system.faulty_identities)
         if faulty > budget:
-            raise ValueError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
+            raise BoundsError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
         chosen = tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) if properties is None else tuple(properties)
         self.spec_properties = chosen
         self._properties = [engine_property(self.system, p, self.intern) for p in chosen]

@@ -48,7 +48,7 @@ from hotstuff_spec.system import (
 from infrastructure.interning import Interner
 
 from .engine import Property, Trace, Violation
-from .hotstuff import _READS, Bounds, quiet_end_kind
+from .hotstuff import _READS, Bounds, BoundsError, quiet_end_kind
 
 DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
 _UNKNOWN = object()
@@ -107,7 +107,7 @@ class PackedHotStuffModel:
         budget = scenario.f if bounds.byzantine_budget is None else bounds.byzantine_budget
         faulty = len(self.system.faulty_identities)
         if faulty > budget:
-            raise ValueError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
+            raise BoundsError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
         self._local = replace(self.system, adversary=None)  # one node's step, without the adversary's bookkeeping
         self.k = k = self.system.node_count
         self._flight, self._signatures, self._submitted, self._adversary = k, k + 1, k + 2, k + 3

@@ -8,7 +8,6 @@ seed through `derive_seed`, so a campaign is reproducible byte for byte, whateve
 from __future__ import annotations
 
 import csv
-import json
 import os
 import shutil
 import tempfile
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from infrastructure.executors import make_executor
+from infrastructure.json_files import write_json
 
 from .trial import TrialResult, TrialSpec, derive_seed, run_trial
 
@@ -114,7 +114,7 @@ def results_document(results: Sequence[TrialResult], summary: Sequence[dict], pa
 def write_results(directory: Path, results: Sequence[TrialResult], summary: Sequence[dict], parameters: dict) -> None:
     """results.json (deterministic: sorted keys, no timestamps) and results.csv into `directory`."""
     document = results_document(results, summary, parameters)
-    (directory / "results.json").write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
+    write_json(directory / "results.json", document, "trial results", OSError, indent=1, sort_keys=True)
     with open(directory / "results.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(CSV_COLUMNS)

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 from pathlib import Path
 
-from infrastructure.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .common import executor_of, input_errors_as_usage, integers, write_json
 
 NETWORKS = ("reliable", "lossy", "duplicating", "reordering", "fifo")
 
@@ -103,10 +103,7 @@ def scenario_and_bounds(args: argparse.Namespace):
         byzantine = {replica: args.byzantine}
     leaders = ()
     if args.leaders:
-        try:
-            leaders = tuple(int(x) for x in args.leaders.split(","))
-        except ValueError:
-            raise UsageError(f"--leaders must be comma-separated replica ids, got {args.leaders!r}") from None
+        leaders = integers(args.leaders, ",", f"--leaders must be comma-separated replica ids, got {args.leaders!r}")
     views = 2 if args.views is None else args.views
     if views < 1:
         raise UsageError(f"--views must be at least 1, got {views}")
@@ -119,7 +116,6 @@ def scenario_and_bounds(args: argparse.Namespace):
 def handle(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from adversaries.scenario import ScenarioError
     from model_check.checking import check_hotstuff
     from model_check.hotstuff import liveness_scenario
     from model_check.render import sequence_chart, write_svg
@@ -139,14 +135,11 @@ def handle(args: argparse.Namespace) -> int:
         por = por or CORPUS[args.mutant].por
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
-    try:
-        cluster = executor_from_args(args) if args.dask else None
-        with cluster or contextlib.nullcontext():
-            report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
-                                    symmetry=args.reduce in ("symmetry", "all"), por=por,
-                                    cluster=cluster, max_memory_mb=memory_limit(args.max_memory))
-    except (ScenarioError, ValueError) as error:
-        raise UsageError(str(error)) from None
+    cluster = executor_of(args) if args.dask else None
+    with input_errors_as_usage(), cluster or contextlib.nullcontext():
+        report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
+                                symmetry=args.reduce in ("symmetry", "all"), por=por,
+                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory))
     summary = report.to_json()
     result = report.result
     print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}, bounds {bounds.to_json()}")
@@ -168,7 +161,8 @@ def handle(args: argparse.Namespace) -> int:
     else:
         violation = report.violation
         out = Path(args.out or f"counterexample-{scenario.rules}.json")
-        report.schedule.save(out)
+        with input_errors_as_usage():  # an --out that cannot be written
+            report.schedule.save(out)
         lasso = violation.trace.lasso_start
         shape = f"lasso: stem {lasso}, cycle {len(violation.trace) - lasso}" if lasso is not None else f"{len(violation.trace)} steps"
         print(f"VIOLATED {violation.property.name}: {violation.reason}")
@@ -178,6 +172,6 @@ def handle(args: argparse.Namespace) -> int:
             write_svg(report.scenario.model(), violation.trace, args.svg, title=f"{scenario.rules}: {violation.property.name}")
         status = EXIT_VIOLATION
     if args.json:
-        Path(args.json).write_text(json.dumps(summary, indent=2) + "\n")
+        write_json(args.json, summary)
     sys.stdout.flush()
     return status

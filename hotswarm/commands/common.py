@@ -1,11 +1,14 @@
-"""Argument helpers shared by subcommands: configuration from flags, with errors as UsageError."""
+"""Argument helpers shared by subcommands: configuration, integers and executors from flags, errors as UsageError."""
 
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 
 from hotstuff_spec import Config, ConfigError
+from infrastructure.errors import InputError
+from infrastructure.executors import executor_from_args
+from infrastructure.json_files import write_json as write_json_file
 
 from ..exits import UsageError
 
@@ -29,11 +32,36 @@ def positive(name: str, value: int) -> int:
     return value
 
 
+def integers(text: str, separator: str, complaint: str, count: int | None = None) -> tuple[int, ...]:
+    """`text` split at `separator` into integers (exactly `count` of them when given); UsageError
+    with `complaint` otherwise."""
+    parts = text.split(separator)
+    if count is not None and len(parts) != count:
+        raise UsageError(complaint)
+    try:
+        return tuple(int(part) for part in parts)
+    except ValueError:  # int() of a flag's text: nothing else runs here
+        raise UsageError(complaint) from None
+
+
+@contextlib.contextmanager
+def input_errors_as_usage():
+    """Inside: the library's typed input errors (`InputError`: a bad scenario, schedule, executor
+    request, ...) are reported as bad usage, exit 2. Any other exception is a bug and stays one."""
+    try:
+        yield
+    except UsageError:
+        raise
+    except InputError as error:
+        raise UsageError(str(error)) from None
+
+
+def executor_of(args: argparse.Namespace):
+    """The executor --jobs / --dask ask for (a context manager); a bad request is a UsageError."""
+    with input_errors_as_usage():
+        return executor_from_args(args)
+
+
 def write_json(path: str, document: object) -> None:
     """Write a command's JSON report (whole or not at all); an unwritable path is bad input."""
-    from ..reports import write_atomically
-
-    try:
-        write_atomically(path, json.dumps(document, indent=2, default=str) + "\n")
-    except OSError as error:
-        raise UsageError(f"cannot write {path}: {error.strerror}") from None
+    write_json_file(path, document, "JSON report", UsageError, indent=2, default=str)

@@ -8,10 +8,10 @@ import os
 import sys
 import time
 
-from infrastructure.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from .common import write_json
+from .common import executor_of, input_errors_as_usage, write_json
 
 
 def register(subparsers) -> None:
@@ -37,10 +37,8 @@ def _check(args) -> tuple[list[str], list[str]]:
     from adversaries.fuzz import CAMPAIGNS, DEFAULT_STRATEGIES
     from adversaries.mutants import rules_named
 
-    try:
+    with input_errors_as_usage():
         rules_named(args.mutant)
-    except KeyError as error:
-        raise UsageError(error.args[0]) from None
     campaigns = [c.strip() for c in args.campaign.split(",") if c.strip()]
     unknown = [c for c in campaigns if c not in CAMPAIGNS]
     if unknown or not campaigns:
@@ -60,10 +58,7 @@ def handle(args: argparse.Namespace) -> int:
     campaigns, strategies = _check(args)
     from adversaries.fuzz import campaign, reproduce, schedule_of, shrink
 
-    try:
-        executor = executor_from_args(args)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    executor = executor_of(args)
 
     seed = args.seed if args.seed is not None else int(time.time() * 1000) % 1_000_000
     budget = args.budget if args.runs is None and args.budget is not None else (60.0 if args.runs is None else None)

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .common import integers, write_json
 
 
 def register(subparsers) -> None:
@@ -26,10 +26,7 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError(f"--views must be at least 1, got {args.views}")
     configs = []
     for text in args.config or ["4,1", "7,2", "10,3"]:
-        try:
-            n, f = (int(x) for x in text.split(","))
-        except ValueError:
-            raise UsageError(f"--config wants N,F, got {text!r}") from None
+        n, f = integers(text, ",", f"--config wants N,F, got {text!r}", count=2)
         if f < 0 or n < 3 * f + 1:
             raise UsageError(f"--config {text}: needs n >= 3f+1")
         configs.append((n, f))
@@ -52,7 +49,6 @@ def handle(args: argparse.Namespace) -> int:
         print(f"DIFFERS SMT encoding vs executable Rules: {error}")
         status = EXIT_VIOLATION
     if args.json:
-        with open(args.json, "w") as out:
-            json.dump([{"name": r.name, "proven": r.proven, "seconds": round(r.seconds, 3), "detail": r.detail,
-                        "countermodel": r.countermodel} for r in results], out, indent=2)
+        write_json(args.json, [{"name": r.name, "proven": r.proven, "seconds": round(r.seconds, 3), "detail": r.detail,
+                                "countermodel": r.countermodel} for r in results])
     return status

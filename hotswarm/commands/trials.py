@@ -7,9 +7,10 @@ import sys
 import time
 from pathlib import Path
 
-from infrastructure.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .common import executor_of, integers
 from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
@@ -108,10 +109,7 @@ def _replace(spec, **changes):
 
 
 def _cell(text: str, flag: str) -> tuple[int, int]:
-    try:
-        row, col = (int(x) for x in text.split(","))
-    except ValueError:
-        raise UsageError(f"{flag} expects ROW,COL, got {text!r}") from None
+    row, col = integers(text, ",", f"{flag} expects ROW,COL, got {text!r}", count=2)
     if row < 0 or col < 0:
         raise UsageError(f"{flag} must not be negative, got {text!r}")
     return row, col
@@ -162,10 +160,7 @@ def handle(args: argparse.Namespace) -> int:
         "map": args.map, "start": list(base.start), "target": list(base.target) if base.target else None, "radio_range": base.radio_range, "strategy": base.strategy,
         "lies": list(base.lies), "lie_rate": base.lie_rate, "max_rounds": base.max_rounds, "rules": base.rules, "exploration": base.exploration, "vouched_by": base.vouched_by,
     }
-    try:
-        executor = executor_from_args(args)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    executor = executor_of(args)
     started = time.perf_counter()
     with executor, OutputDirectory(out) as directory:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.

@@ -10,10 +10,10 @@ import os
 import sys
 import time
 
-from infrastructure.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from .common import write_json
+from .common import executor_of, input_errors_as_usage, integers, write_json
 
 
 def register(subparsers) -> None:
@@ -50,10 +50,7 @@ def register(subparsers) -> None:
 
 
 def _shard(text: str) -> tuple[int, int]:
-    try:
-        i, k = (int(x) for x in text.split("/"))
-    except ValueError:
-        raise UsageError(f"--shard must be I/K, got {text!r}") from None
+    i, k = integers(text, "/", f"--shard must be I/K, got {text!r}", count=2)
     if k < 1 or not 0 <= i < k:
         raise UsageError(f"--shard I/K needs 0 <= I < K, got {text!r}")
     return i, k
@@ -65,18 +62,14 @@ def handle(args: argparse.Namespace) -> int:
 
     if args.views < 1:
         raise UsageError(f"--views must be at least 1, got {args.views}")
-    try:
+    with input_errors_as_usage():
         space = TwinsSpace(args.n, args.twins, args.partitions, args.restrict)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
     shard = _shard(args.shard)
     if args.count:
         print(space.shard_size(args.views, shard, not args.no_symmetry))
         return EXIT_OK
-    try:
+    with input_errors_as_usage():
         rules_named(args.mutant)
-    except KeyError as error:
-        raise UsageError(error.args[0]) from None
     if args.sample is not None and args.sample < 1:
         raise UsageError(f"--sample must be at least 1, got {args.sample}")
     if args.sampler != "uniform" and args.sample is None:
@@ -91,10 +84,7 @@ def _run(args, space, shard) -> int:
     from adversaries.fuzz import save_counterexample
     from adversaries.twins import batches, run_batch
 
-    try:
-        executor = executor_from_args(args)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    executor = executor_of(args)
 
     symmetry = not args.no_symmetry
     if args.sample is not None and args.sampler == "forks":
