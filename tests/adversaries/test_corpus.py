@@ -1,7 +1,11 @@
-"""Every counterexample kept in corpus/fuzz and corpus/twins still shows its recorded violation."""
+"""Every counterexample kept in corpus/ still shows its recorded violation, also replayed through
+the library API in a fresh interpreter (no name a schedule uses may depend on what was imported first)."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -28,3 +32,36 @@ def test_corpus_file_still_shows_its_violation(path):
         assert schedule.expect["property"] in (MUTANTS[rules].breaks, "Agreement", "QuorumIntegrity", "VoteOncePerView",
                                                "UniqueQCPerView", "CommitMonotone", "LockMonotone", "Validity",
                                                "EveryHonestCommits")
+
+
+EVERY_FILE = sorted((ROOT / "corpus").rglob("*.json"))
+
+# The replay comes first, before anything but adversaries.scenario is imported; then the verdict, as
+# `hotswarm replay` judges it (safety, lasso liveness, or the fuzzer's bounded liveness).
+FRESH_REPLAY = """
+import json, sys
+from adversaries.scenario import Schedule, replay
+schedule = Schedule.load(sys.argv[1])
+played = replay(schedule)
+first = sorted(m for m in sys.modules if m.split(".")[0] in ("model_check", "swarm", "hotswarm"))
+from model_check.replaying import replay_schedule
+verdict = replay_schedule(schedule)
+print(json.dumps({"events": len(played.trace.events), "first": first, "property": verdict.property,
+                  "matches": verdict.matches_expectation}))
+"""
+
+
+def test_every_corpus_folder_is_replayed_including_the_gst_schedules():
+    assert {p.parent.name for p in EVERY_FILE} == {"fuzz", "model_check", "twins"}
+    adversaries = [(json.loads(p.read_text())["scenario"]["adversary"] or {}).get("name") for p in EVERY_FILE]
+    assert adversaries.count("gst") >= 4
+
+
+@pytest.mark.parametrize("path", EVERY_FILE, ids=[f"{p.parent.name}/{p.name}" for p in EVERY_FILE])
+def test_corpus_file_replays_in_a_fresh_interpreter(path):
+    run = subprocess.run([sys.executable, "-c", FRESH_REPLAY, str(path)], capture_output=True, text=True, cwd=ROOT)
+    assert run.returncode == 0, run.stderr
+    shown = json.loads(run.stdout)
+    assert shown["first"] == []  # the replay needed nothing above adversaries
+    expected = json.loads(path.read_text())["expect"]["property"]
+    assert (shown["property"], shown["matches"]) == (expected, True)
