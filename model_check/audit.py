@@ -209,7 +209,8 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
 
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
-    from .hotstuff import Bounds, check_hotstuff, liveness_scenario
+    from .checking import check_hotstuff
+    from .hotstuff import Bounds, liveness_scenario
 
     for label, kwargs, max_view, horizon, por in profile.exhaustive:
         def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon, por=por):

@@ -8,7 +8,6 @@ seed through `derive_seed`, so a campaign is reproducible byte for byte, whateve
 from __future__ import annotations
 
 import csv
-import json
 import os
 import shutil
 import tempfile
@@ -18,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from adversaries.executors import make_executor
+from infrastructure.executors import make_executor
+from infrastructure.json_files import write_json
 
 from .trial import TrialResult, TrialSpec, derive_seed, run_trial
 
@@ -47,7 +47,7 @@ def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situa
 
 def run_trials(specs: Sequence[TrialSpec], jobs: int | None = None, progress: bool = False,
                runner: Callable[[TrialSpec], TrialResult] = run_trial, executor=None) -> list[TrialResult]:
-    """Run the trials through adversaries.executors (results in spec order, whatever the
+    """Run the trials through infrastructure.executors (results in spec order, whatever the
     executor: `executor` if given, else a local pool of `jobs`)."""
     if executor is None:
         with make_executor(jobs) as local:
@@ -114,7 +114,7 @@ def results_document(results: Sequence[TrialResult], summary: Sequence[dict], pa
 def write_results(directory: Path, results: Sequence[TrialResult], summary: Sequence[dict], parameters: dict) -> None:
     """results.json (deterministic: sorted keys, no timestamps) and results.csv into `directory`."""
     document = results_document(results, summary, parameters)
-    (directory / "results.json").write_text(json.dumps(document, indent=1, sort_keys=True) + "\n")
+    write_json(directory / "results.json", document, "trial results", OSError, indent=1, sort_keys=True)
     with open(directory / "results.csv", "w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(CSV_COLUMNS)
