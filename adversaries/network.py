@@ -139,10 +139,12 @@ class FaultyNetwork:
                 return True
         return False
 
-    def _cut(self, envelope, view: int) -> bool:
+    def cuts(self, view: int, src: int, dst: int) -> bool:
+        """Whether the partition of `view` keeps node `src` from reaching node `dst` (a view past
+        the list, or without a partition, cuts nothing)."""
         if 1 <= view <= len(self.partitions):
             labels = self.partitions[view - 1]
-            if labels is not None and labels[envelope.src] != labels[envelope.dst]:
+            if labels is not None and labels[src] != labels[dst]:
                 return True
         return False
 
@@ -156,13 +158,13 @@ class FaultyNetwork:
         view = message_view(envelope.message)
         if view >= self.gst:
             return False
-        return self._cut(envelope, view) or self._doomed(envelope, view)
+        return self.cuts(view, envelope.src, envelope.dst) or self._doomed(envelope, view)
 
     def _deliverable(self, model, state, envelope) -> bool:
         view = message_view(envelope.message)
         if view >= self.gst:
             return True
-        if self._cut(envelope, view) or self._doomed(envelope, view):
+        if self.cuts(view, envelope.src, envelope.dst) or self._doomed(envelope, view):
             return False
         if self._held(envelope, view):
             receiver_view = model.behaviours[envelope.dst].timer_view(state.nodes[envelope.dst])

@@ -8,7 +8,8 @@ import itertools
 
 import pytest
 
-from adversaries.twins import TwinsExecutor, TwinsSpace, _rgs, execute
+from adversaries.twins import TwinsExecutor, TwinsSpace, execute
+from adversaries.twins_space import _rgs
 from hotswarm.cli import main
 
 SPACE = TwinsSpace(4, 1, 2)

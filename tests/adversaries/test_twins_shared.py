@@ -7,7 +7,8 @@ import itertools
 
 import pytest
 
-from adversaries.twins import TwinsBatch, TwinsExecutor, TwinsSpace, _LeaderLog, execute, run_batch
+from adversaries.twins import TwinsBatch, TwinsExecutor, TwinsSpace, execute, run_batch
+from adversaries.twins_shared import _LeaderLog
 from hotstuff_spec import ExplicitSchedule
 
 SPACE = TwinsSpace(4, 1, 2)

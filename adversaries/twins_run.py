@@ -1,0 +1,222 @@
+"""Twins execution: the one driver step both executors take, and the reference run of one scenario from scratch.
+
+Execution: views 1..V run with the scenario's leaders and partitions; then the network heals and
+views V+1.. run synchronously for `sync_views` views, led in rotation by the untwinned replicas
+(DESIGN.md's liveness premise: after GST, honest leaders for enough consecutive views). Judged: safety (every `always`
+property of the spec; Agreement among honest = non-twinned replicas) and liveness (every honest
+replica commits a block of a view after V). `execute` runs one scenario from scratch (the
+reference); `TwinsExecutor.run` (twins_shared) returns exactly the same result while sharing work
+between scenarios. Both drive their run with `drive`, one `step` at a time, and differ only in
+their `Driver`: how the next event is found and how it is applied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Protocol
+
+from hotstuff_spec import SAFETY, Deliver, FireTimeout
+from hotstuff_spec.system import message_key
+
+from .fastcheck import Judge
+from .gc_pause import cyclic_gc_paused
+from .network import message_view
+from .twins_space import TwinsSpace
+
+
+def nothing_changed(before, after) -> bool:
+    """Whether a transition left `before` as it was: the spec hands back the very object it was given."""
+    return after is before
+
+
+def delivery_key(envelope, view: int) -> tuple:
+    """The Twins driver's order of deliveries: lowest view first, then the deterministic event
+    order (unique among messages in flight: a node sends one message of a kind per view and block)."""
+    return (view, envelope.dst, envelope.src, envelope.seq, message_key(envelope.message))
+
+
+def next_timeout(behaviours, nodes):
+    """The Twins driver's choice when nothing is deliverable: the timeout of the node in the lowest
+    view (ties by node id), or None when no timer is set."""
+    timer = None
+    for node, behaviour in enumerate(behaviours):
+        view = behaviour.timer_view(nodes[node])
+        if view is not None and (timer is None or (view, node) < timer):
+            timer = (view, node)
+    return FireTimeout(timer[1]) if timer is not None else None
+
+
+def step_budget(space: TwinsSpace, views: int, sync_views: int) -> int:
+    """How many steps a run of `views` scenario views may take before it is cut short."""
+    return 40 * (views + sync_views) * space.node_count + 200
+
+
+@dataclass
+class TwinsResult:
+    scenario: tuple[int, ...]
+    safety: str | None  # violated property name
+    reason: str | None
+    live: bool
+    steps: int
+    events: list = field(default_factory=list, repr=False)
+
+    def to_json(self) -> dict:
+        return {"scenario": list(self.scenario), "safety": self.safety, "reason": self.reason, "live": self.live, "steps": self.steps}
+
+
+def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -> tuple[int | None, bool]:
+    """(horizon, whether the run is over): the horizon is set, sync_views views after the first
+    honest view past the scenario's; the run is over once every honest replica has passed it (not
+    live) or has committed a block of a view after the scenario's (live)."""
+    if horizon is None:
+        top = max((nodes[i].view for i in honest), default=0)
+        if top > views:
+            horizon = top + sync_views
+    if horizon is not None and min(nodes[i].view for i in honest) > horizon:
+        return horizon, True
+    for i in honest:
+        committed = nodes[i].committed
+        if not committed or committed[-1].view <= views:
+            return horizon, False
+    return horizon, True
+
+
+class Progress:
+    """A run under way: where it stands (system state, judge, steps taken, horizon: None until the
+    first honest view past the scenario's, as in fuzz.execute_plan) and the violation that ended it."""
+
+    __slots__ = ("honest", "views", "sync_views", "state", "judge", "steps", "horizon", "violation")
+
+    def __init__(self, honest, views: int, sync_views: int, state, judge: Judge, steps: int = 0,
+                 horizon: int | None = None) -> None:
+        self.honest, self.views, self.sync_views = honest, views, sync_views
+        self.state, self.judge, self.steps, self.horizon = state, judge, steps, horizon
+        self.violation = None
+
+    def result(self, scenario: tuple[int, ...], events: list | None = None) -> TwinsResult:
+        nodes, views, violation = self.state.nodes, self.views, self.violation
+        live = all(nodes[i].committed and nodes[i].committed[-1].view > views for i in self.honest)
+        return TwinsResult(scenario, violation and violation[0], violation and violation[1], live, self.steps,
+                           [] if events is None else events)
+
+
+class Driver(Protocol):
+    """How a run finds and applies its events; the rest of a step is `step`'s."""
+
+    def next_event(self, progress: Progress):
+        """The next event under the scenario's schedule, or None when there is none."""
+
+    def apply(self, state, event):
+        """(successor, outcome) of `event` in `state`, as `SystemModel.apply`."""
+
+    def applied(self, state, event, after) -> None:
+        """Told of each event that changed the state, before the judge sees it."""
+
+
+def step(progress: Progress, driver: Driver) -> bool:
+    """One iteration of a Twins run: stop if it is over, else pick the next event, apply it and
+    judge it. Whether the run goes on."""
+    state = progress.state
+    progress.horizon, finished = _run_over(state.nodes, progress.honest, progress.views, progress.sync_views,
+                                           progress.horizon)
+    if finished:
+        return False
+    event = driver.next_event(progress)
+    if event is None:
+        return False
+    after, outcome = driver.apply(state, event)
+    if nothing_changed(state, after):
+        return False  # stuck: the driver would choose this no-op forever
+    driver.applied(state, event, after)
+    progress.steps += 1
+    progress.violation = violation = progress.judge.step(state, after, outcome)
+    progress.state = after
+    return violation is None
+
+
+def drive(progress: Progress, driver: Driver, budget: int) -> None:
+    """Step the run until it is over or has taken `budget` steps."""
+    while progress.steps < budget and step(progress, driver):
+        pass
+
+
+class _ScanningDriver:
+    """`execute`'s driver: the next event computed straight from the in-flight set (the same choice
+    as filtering `enabled_events` through the partition adversary, minus the pointless drops): the
+    admitted delivery of the lowest view, ties by the deterministic event order; when nothing is
+    deliverable, `next_timeout`. Cut messages simply stay in flight. `memo` caches, per envelope,
+    its sort key (or None when cut)."""
+
+    __slots__ = ("behaviours", "network", "memo", "apply", "events")
+
+    def __init__(self, engine, network, keep_events: bool) -> None:
+        self.behaviours = engine.behaviours
+        self.network = network
+        self.memo: dict = {}
+        self.apply = engine.apply
+        self.events: list | None = [] if keep_events else None
+
+    def next_event(self, progress: Progress):
+        state = progress.state
+        memo, cuts = self.memo, self.network.cuts
+        best = None
+        best_key = None
+        for envelope in state.in_flight:
+            entry = memo.get(id(envelope))  # by identity: hashing an envelope hashes its whole message
+            if entry is not None and entry[0] is envelope:
+                key = entry[1]
+            else:
+                view = message_view(envelope.message)
+                key = None if cuts(view, envelope.src, envelope.dst) else delivery_key(envelope, view)
+                memo[id(envelope)] = (envelope, key)
+            if key is not None and (best_key is None or key < best_key):
+                best, best_key = envelope, key
+        if best is not None:
+            return Deliver(best)
+        return next_timeout(self.behaviours, state.nodes)
+
+    def applied(self, state, event, after) -> None:
+        if self.events is not None:
+            self.events.append(event)
+
+
+@cyclic_gc_paused
+def execute(space: TwinsSpace, scenario: tuple[int, ...], rules: str = "hotstuff", sync_views: int = 10,
+            max_steps: int | None = None, keep_events: bool = False, properties=SAFETY) -> TwinsResult:
+    """Run one Twins scenario on the spec and judge it. The run stops at a safety violation, once
+    every honest replica has committed a block of a view after the scenario's views (live), or when
+    every honest replica has passed view V + sync_views (not live)."""
+    views = len(scenario)
+    model = space.scenario(scenario, rules, sync_views).model()
+    engine = replace(model, adversary=None)  # the driver applies the partitions itself
+    driver = _ScanningDriver(engine, model.adversary, keep_events)
+    progress = Progress(engine.honest_nodes, views, sync_views, engine.initial_state(), Judge(engine, properties))
+    drive(progress, driver, max_steps if max_steps is not None else step_budget(space, views, sync_views))
+    return progress.result(scenario, driver.events)
+
+
+def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str, sync_views: int, out_dir: str,
+                        shrink_budget: float = 20.0):
+    """Re-execute the scenario keeping its events, shrink them, and save a Schedule to `out_dir`.
+    Returns (path, raw length, shrunk length), or None if the generic replay does not confirm it."""
+    import os
+
+    from .fuzz import Plan, execute_plan, schedule_of, shrink
+
+    result = execute(space, scenario, rules, sync_views, keep_events=True)
+    plan = Plan(space.scenario(scenario, rules, sync_views), len(scenario), "sync", sync_views)
+    confirmed = execute_plan(plan, script=[_key(e) for e in result.events])
+    if not confirmed.violated:
+        return None
+    shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
+    origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
+              "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
+    schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
+    name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
+    return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
+
+
+def _key(event):
+    from hotstuff_spec.system import event_key
+
+    return event_key(event)
