@@ -115,7 +115,8 @@ class Driver(Protocol):
 
 def step(progress: Progress, driver: Driver) -> bool:
     """One iteration of a Twins run: stop if it is over, else pick the next event, apply it and
-    judge it. Whether the run goes on."""
+    judge it. Whether the run goes on. The driver applies the event and is told of it while
+    `progress` still stands at the iteration's start (the shared driver keeps positions from it)."""
     state = progress.state
     progress.horizon, finished = _run_over(state.nodes, progress.honest, progress.views, progress.sync_views,
                                            progress.horizon)

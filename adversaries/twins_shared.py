@@ -24,7 +24,7 @@ rules and sync_views, in two exact ways:
   one space and rules the config differs between scenarios only in its leaders, so a transition
   is remembered with the leaders it asked for and reused when the current scenario names the same
   leaders for those views (model_check's packed states do the same for one model). Positions and
-transitions wrap around the one driver step of twins_run (`drive`), through `_SharedDriver`.
+transitions wrap around the one driver step of twins_run (`drive`), as the driver `_Run`.
 """
 
 from __future__ import annotations
@@ -192,27 +192,85 @@ def _answer(scenario_parts: tuple, leaders: tuple, question: tuple):
 
 
 class _Run:
-    """One scenario's run on the trie: answers its questions, follows (and grows) the trie with
-    them, and keeps a position where the trie asks for one. The driver notes the start of every
-    iteration (`begin`) before anything in it may ask a question."""
+    """One scenario's run on the trie, as the `Driver` of `TwinsExecutor.run`: answers its
+    questions, follows (and grows) the trie with them, and keeps a position where the trie asks for
+    one. It chooses events from a heap of the admitted deliveries in flight by `delivery_key`,
+    updated from the difference between consecutive in-flight sets, so that its least entry is
+    exactly `execute`'s choice without rescanning every message; and applies them through the
+    remembered transitions, when kept.
 
-    __slots__ = ("trie", "parts", "leaders", "answered", "cursor", "top", "judge",
-                 "start_node", "start_state", "start_steps", "start_horizon", "start_heap")
+    Questions are asked only while `step` applies an event and tells of it (`applied`), before it
+    touches the progress; and `applied` asks before it changes the heap. So a position kept then is
+    the progress and heap as they stood at the start of the iteration that asked."""
 
-    def __init__(self, trie: _Trie, parts: tuple, leaders: tuple, node: _Node, answered: dict) -> None:
+    __slots__ = ("trie", "parts", "leaders", "views", "answered", "cursor", "top", "start_node",
+                 "progress", "heap", "behaviours", "apply")
+
+    def __init__(self, trie: _Trie, parts: tuple, leaders: tuple, views: int, node: _Node, answered: dict,
+                 engine: SystemModel, apply) -> None:
         self.trie = trie
         self.parts = parts
         self.leaders = leaders
+        self.views = views
         self.answered = answered
         self.cursor = node
         self.top = max((q[0] for q in answered), default=0)  # the highest view asked about so far
-        self.judge: Judge | None = None
         self.start_node: _Node | None = None  # None while initialising: the root resumes from scratch
-        self.start_state = self.start_steps = self.start_horizon = self.start_heap = None
+        self.progress: Progress | None = None
+        self.heap: list = []
+        self.behaviours = engine.behaviours
+        self.apply = apply
 
-    def begin(self, state, steps: int, horizon, heap: list) -> None:
-        self.start_node, self.start_state, self.start_steps = self.cursor, state, steps
-        self.start_horizon, self.start_heap = horizon, heap
+    # -- Driver
+
+    def next_event(self, progress: Progress):
+        self.start_node = self.cursor  # where this iteration starts, on the trie
+        heap = self.heap
+        if heap:
+            return Deliver(heap[0][1])
+        return next_timeout(self.behaviours, progress.state.nodes)
+
+    def applied(self, state, event, after) -> None:
+        before, now = state.in_flight, after.in_flight
+        sent = now - before
+        delivered = event.__class__ is Deliver
+        if len(now) != len(before) + len(sent) - delivered:
+            # Not "the chosen message delivered, some sent" (say, one re-sent equal to the
+            # message just delivered): rebuild the heap from the in-flight set.
+            heap = self.admitted(now)
+            heapq.heapify(heap)
+            self.heap = heap
+        else:
+            heap = self.heap
+            entries = self.admitted(sent)  # asks before the heap changes
+            if delivered:
+                heapq.heappop(heap)
+            for entry in entries:
+                heapq.heappush(heap, entry)
+
+    # -- the trie
+
+    def admitted(self, envelopes) -> list:
+        """The heap entries (sort key, envelope) of the `envelopes` their view's partition does not
+        cut (a cut message stays in flight and is never delivered). Every question about a cut is
+        asked first, in a canonical order: a set's iteration order must not shape the trie."""
+        answered = self.answered
+        views = self.views
+        entries = []
+        new = []
+        for envelope in envelopes:
+            view = message_view(envelope.message)
+            src, dst = envelope.src, envelope.dst
+            question = None
+            if 1 <= view <= views and src != dst:
+                question = (view, src, dst) if src < dst else (view, dst, src)
+                if question not in answered:
+                    new.append(question)
+            entries.append((question, delivery_key(envelope, view), envelope))
+        if new:
+            for question in sorted(set(new)):
+                self.ask(question)
+        return [(key, envelope) for question, key, envelope in entries if question is None or not answered[question]]
 
     def ask(self, question: tuple):
         answered = self.answered
@@ -239,35 +297,12 @@ class _Run:
         return answer
 
     def _keep_position(self) -> None:
-        # Questions are asked before the iteration touches the judge or the delivery heap, so both
-        # still hold what they held at the iteration's start.
         node = self.start_node
         if node is not None and node.position is None:
-            node.position = _Position(self.start_state, self.judge.copy(), self.start_steps, self.start_horizon,
-                                      tuple(self.start_heap))
+            progress = self.progress  # as at the iteration's start (see above)
+            node.position = _Position(progress.state, progress.judge.copy(), progress.steps, progress.horizon,
+                                      tuple(self.heap))
             self.trie.positions += 1
-
-
-def _admitted(run: _Run, views: int, envelopes) -> list:
-    """The heap entries (sort key, envelope) of the `envelopes` their view's partition does not
-    cut (a cut message stays in flight and is never delivered). Every question about a cut is asked
-    first, in a canonical order: a set's iteration order must not shape the trie."""
-    answered = run.answered
-    entries = []
-    new = []
-    for envelope in envelopes:
-        view = message_view(envelope.message)
-        src, dst = envelope.src, envelope.dst
-        question = None
-        if 1 <= view <= views and src != dst:
-            question = (view, src, dst) if src < dst else (view, dst, src)
-            if question not in answered:
-                new.append(question)
-        entries.append((question, delivery_key(envelope, view), envelope))
-    if new:
-        for question in sorted(set(new)):
-            run.ask(question)
-    return [(key, envelope) for question, key, envelope in entries if question is None or not answered[question]]
 
 
 class TwinsExecutor:
@@ -333,69 +368,29 @@ class TwinsExecutor:
             answer = _answer(parts, leaders, node.question)
             path.append((node.question, answer))
             node = node.children.get(answer)
-        run = schedule.run = _Run(trie, parts, leaders, resume, dict(path[:resume_at]))
+        transitions = self.transitions
+        apply = engine.apply if transitions is None else partial(transitions.apply, engine, schedule)
+        run = schedule.run = _Run(trie, parts, leaders, views, resume, dict(path[:resume_at]), engine, apply)
 
         if resume.position is None:
-            run.judge = judge = Judge(engine, SAFETY)
+            judge = Judge(engine, SAFETY)
             state = engine.initial_state()
-            heap = _admitted(run, views, state.in_flight)
+            heap = run.admitted(state.in_flight)
             heapq.heapify(heap)
             progress = Progress(engine.honest_nodes, views, self.sync_views, state, judge)
         else:
             position = resume.position
-            run.judge = judge = position.judge.copy()
-            progress = Progress(engine.honest_nodes, views, self.sync_views, position.state, judge, position.steps,
-                                position.horizon)
+            progress = Progress(engine.honest_nodes, views, self.sync_views, position.state, position.judge.copy(),
+                                position.steps, position.horizon)
             heap = list(position.queue)
             self.resumed_steps += position.steps
+        run.progress, run.heap = progress, heap
         first = progress.steps
-        drive(progress, _SharedDriver(engine, schedule, self.transitions, run, heap), step_budget(self.space, views, self.sync_views))
+        drive(progress, run, step_budget(self.space, views, self.sync_views))
         self.executed_steps += progress.steps - first
         result = progress.result(scenario)
         run.cursor.result = (result.safety, result.reason, result.live, result.steps)
         return result
-
-
-class _SharedDriver:
-    """`TwinsExecutor.run`'s driver: a heap of the admitted deliveries in flight by `delivery_key`,
-    updated from the difference between consecutive in-flight sets, so that its least entry is
-    exactly `execute`'s choice without rescanning every message; events applied through the
-    remembered transitions (when kept). Each choice first notes the iteration's start to the run
-    (`_Run.begin`), where the trie may keep a position."""
-
-    __slots__ = ("behaviours", "run", "views", "heap", "apply")
-
-    def __init__(self, engine: SystemModel, schedule: _LeaderLog, transitions: _RememberedTransitions | None, run: _Run,
-                 heap: list) -> None:
-        self.behaviours = engine.behaviours
-        self.run = run
-        self.views = schedule.views
-        self.heap = heap
-        self.apply = engine.apply if transitions is None else partial(transitions.apply, engine, schedule)
-
-    def next_event(self, progress: Progress):
-        heap = self.heap
-        self.run.begin(progress.state, progress.steps, progress.horizon, heap)
-        if heap:
-            return Deliver(heap[0][1])
-        return next_timeout(self.behaviours, progress.state.nodes)
-
-    def applied(self, state, event, after) -> None:
-        before, now = state.in_flight, after.in_flight
-        sent = now - before
-        delivered = event.__class__ is Deliver
-        if len(now) != len(before) + len(sent) - delivered:
-            # Not "the chosen message delivered, some sent" (say, one re-sent equal to the
-            # message just delivered): rebuild the heap from the in-flight set.
-            self.heap = heap = _admitted(self.run, self.views, now)
-            heapq.heapify(heap)
-        else:
-            heap = self.heap
-            entries = _admitted(self.run, self.views, sent)  # asks before the heap changes (see _Run)
-            if delivered:
-                heapq.heappop(heap)
-            for entry in entries:
-                heapq.heappush(heap, entry)
 
 
 _EXECUTORS: OrderedDict = OrderedDict()
