@@ -28,6 +28,13 @@ def _walk(model, seed: int, steps: int = 400):
     return run(model, lambda m, s, events: events[rng.randrange(len(events))], max_steps=steps)
 
 
+def test_a_partition_cuts_only_links_between_its_blocks_and_only_in_its_view():
+    network = FaultyNetwork(partitions=[[[0, 1], [2, 3]], None])
+    assert network.cuts(1, 0, 2) and network.cuts(1, 3, 1)
+    assert not network.cuts(1, 0, 1) and not network.cuts(1, 3, 2)
+    assert not any(network.cuts(view, 0, 2) for view in (0, 2, 3))  # before, unpartitioned, past the list
+
+
 def test_partition_cuts_messages_of_its_view_only():
     model = _model({"partitions": [[0, 0, 1, 1], [0, 0, 1, 1]], "gst": 3})
     for seed in range(5):
