@@ -64,23 +64,6 @@ class TwinsResult:
         return {"scenario": list(self.scenario), "safety": self.safety, "reason": self.reason, "live": self.live, "steps": self.steps}
 
 
-def _run_over(nodes, honest, views: int, sync_views: int, horizon: int | None) -> tuple[int | None, bool]:
-    """(horizon, whether the run is over): the horizon is set, sync_views views after the first
-    honest view past the scenario's; the run is over once every honest replica has passed it (not
-    live) or has committed a block of a view after the scenario's (live)."""
-    if horizon is None:
-        top = max((nodes[i].view for i in honest), default=0)
-        if top > views:
-            horizon = top + sync_views
-    if horizon is not None and min(nodes[i].view for i in honest) > horizon:
-        return horizon, True
-    for i in honest:
-        committed = nodes[i].committed
-        if not committed or committed[-1].view <= views:
-            return horizon, False
-    return horizon, True
-
-
 class Progress:
     """A run under way: where it stands (system state, judge, steps taken, horizon: None until the
     first honest view past the scenario's, as in fuzz.execute_plan) and the violation that ended it."""
@@ -92,6 +75,24 @@ class Progress:
         self.honest, self.views, self.sync_views = honest, views, sync_views
         self.state, self.judge, self.steps, self.horizon = state, judge, steps, horizon
         self.violation = None
+
+    def over(self) -> bool:
+        """Whether the run is over, setting the horizon first (sync_views views after the first
+        honest view past the scenario's): once every honest replica has passed the horizon (not
+        live) or has committed a block of a view after the scenario's (live)."""
+        nodes, honest, views = self.state.nodes, self.honest, self.views
+        horizon = self.horizon
+        if horizon is None:
+            top = max((nodes[i].view for i in honest), default=0)
+            if top > views:
+                horizon = self.horizon = top + self.sync_views
+        if horizon is not None and min(nodes[i].view for i in honest) > horizon:
+            return True
+        for i in honest:
+            committed = nodes[i].committed
+            if not committed or committed[-1].view <= views:
+                return False
+        return True
 
     def result(self, scenario: tuple[int, ...], events: list | None = None) -> TwinsResult:
         nodes, views, violation = self.state.nodes, self.views, self.violation
@@ -117,11 +118,9 @@ def step(progress: Progress, driver: Driver) -> bool:
     """One iteration of a Twins run: stop if it is over, else pick the next event, apply it and
     judge it. Whether the run goes on. The driver applies the event and is told of it while
     `progress` still stands at the iteration's start (the shared driver keeps positions from it)."""
-    state = progress.state
-    progress.horizon, finished = _run_over(state.nodes, progress.honest, progress.views, progress.sync_views,
-                                           progress.horizon)
-    if finished:
+    if progress.over():
         return False
+    state = progress.state
     event = driver.next_event(progress)
     if event is None:
         return False
@@ -148,7 +147,7 @@ class _ScanningDriver:
     deliverable, `next_timeout`. Cut messages simply stay in flight. `memo` caches, per envelope,
     its sort key (or None when cut)."""
 
-    __slots__ = ("behaviours", "network", "memo", "apply", "events")
+    __slots__ = ("behaviours", "network", "memo", "apply", "applied", "events")
 
     def __init__(self, engine, network, keep_events: bool) -> None:
         self.behaviours = engine.behaviours
@@ -156,6 +155,7 @@ class _ScanningDriver:
         self.memo: dict = {}
         self.apply = engine.apply
         self.events: list | None = [] if keep_events else None
+        self.applied = self._keep if keep_events else _ignore
 
     def next_event(self, progress: Progress):
         state = progress.state
@@ -176,9 +176,12 @@ class _ScanningDriver:
             return Deliver(best)
         return next_timeout(self.behaviours, state.nodes)
 
-    def applied(self, state, event, after) -> None:
-        if self.events is not None:
-            self.events.append(event)
+    def _keep(self, state, event, after) -> None:
+        self.events.append(event)
+
+
+def _ignore(state, event, after) -> None:
+    pass
 
 
 @cyclic_gc_paused
