@@ -29,7 +29,7 @@ def register(subparsers) -> None:
 
 
 def _load_baseline(path: str) -> dict:
-    from adversaries.scenario import read_json
+    from infrastructure.json_files import read_json
 
     document = read_json(path, "baseline", UsageError)
     if not isinstance(document, dict) or not isinstance(document.get("checks"), list):
