@@ -3,6 +3,12 @@
 A check returns None when the property holds and a sentence naming the culprits when it does not.
 State properties read one SystemState; transition properties read (before, after). Quorum figures
 here are the true n-f, never `rules.quorum_size`: a mutated quorum must not redefine its own check.
+
+Each property is the one source of truth about itself: besides its full check it may declare what
+it reads (`reads`, one of the READS vocabulary) and an incremental check (`incremental`, see
+`IncrementalCheck`). The model checker remembers verdicts per the part read, and the fuzz/Twins
+judge and the swarm's monitor run the incremental check; a property that declares neither is
+checked in full on every state and step by all of them, so a new property is never skipped.
 """
 
 from __future__ import annotations
@@ -17,6 +23,45 @@ from .safety_rules import byzantine_quorum
 from .system import SystemModel, SystemState
 from .types import Block
 
+# What a property's verdict is a function of (`Property.reads`). None: unknown, the whole state.
+HONEST_NODES = "honest"  # the honest nodes' states
+HONEST_NODES_AND_SUBMITTED = "honest+submitted"  # the honest nodes' states and the submitted commands
+SIGNATURES = "signatures"  # the signature ledger
+# A transition property that is a conjunction, over honest nodes, of one test of a node's state
+# before and after that holds when the node's state is unchanged: a step that changed one node is
+# judged on that node's (before, after) pair alone, a step that changed no honest node holds.
+EACH_HONEST_NODE = "honest-each"
+READS = (HONEST_NODES, HONEST_NODES_AND_SUBMITTED, SIGNATURES, EACH_HONEST_NODE)
+
+
+class IncrementalCheck:
+    """The incremental form of one `always` property, for a run judged step by step.
+
+    Contract. Made by `Property.incremental(model)` for a run from the initial state, it is told,
+    for every step of the run in order, what the step changed: `node_changed(node, old, new,
+    after)` for each honest node whose state object changed (old is not new; `after` is the whole
+    successor), then `signatures_added(added, after)` when the step added signatures. A call
+    returns True ("suspect") when the property may be false in `after` (or on the step); the judge
+    then runs the full check for the verdict. False promises that the property, true before the
+    step, holds after it. So a property may have an incremental check only if nothing else a step
+    changes (in-flight messages, the adversary's state, submitted commands, which only grow) can
+    make it false. A check keeps whatever it needs from earlier steps (e.g. a ledger), updates it
+    on every call (suspect or not), and `copy()` returns an independent check in the same position
+    (Twins resumes remembered runs). The hooks a check does not override are never called.
+    """
+
+    def __init__(self, model: SystemModel) -> None:
+        self.model = model
+
+    def node_changed(self, node: int, old: ReplicaState, new: ReplicaState, after: SystemState) -> bool:
+        return False
+
+    def signatures_added(self, added: frozenset, after: SystemState) -> bool:
+        return False
+
+    def copy(self) -> IncrementalCheck:
+        return self  # stateless; a check with a memory of earlier steps copies it
+
 
 @dataclass(frozen=True)
 class Property:
@@ -25,6 +70,8 @@ class Property:
     check: Callable[..., str | None]
     description: str
     over: str = "state"  # "state": check(model, state); "transition": check(model, before, after)
+    reads: str | None = None  # one of READS; None: the whole state (verdicts are never remembered by part)
+    incremental: Callable[[SystemModel], IncrementalCheck] | None = None  # None: the full check every step
 
     def holds(self, model: SystemModel, *states: SystemState) -> bool:
         return self.check(model, *states) is None
@@ -139,15 +186,152 @@ def every_honest_committed(model: SystemModel, state: SystemState) -> str | None
     return None if not lagging else f"honest nodes {lagging} have committed nothing"
 
 
-AGREEMENT = Property("Agreement", "always", agreement, "committed logs of honest replicas are prefixes of one another")
-VALIDITY = Property("Validity", "always", validity, "honest replicas commit only submitted commands, each once")
-UNIQUE_QC_PER_VIEW = Property("UniqueQCPerView", "always", unique_qc_per_view, "no two blocks of one view can both gather a quorum")
-VOTE_ONCE_PER_VIEW = Property("VoteOncePerView", "always", vote_once_per_view, "an honest replica signs at most one block per view")
-QUORUM_INTEGRITY = Property("QuorumIntegrity", "always", quorum_integrity, "honest replicas hold only QCs with n-f distinct voters")
-LOCK_MONOTONE = Property("LockMonotone", "always", lock_monotone, "an honest replica's lock view never decreases", over="transition")
-COMMIT_MONOTONE = Property("CommitMonotone", "always", commit_monotone, "committed logs only grow, along one chain", over="transition")
-SOME_BLOCK_COMMITTED = Property("SomeBlockCommitted", "sometimes", some_block_committed, "witness: some honest replica commits a block")
-EVERY_HONEST_COMMITS = Property("EveryHonestCommits", "eventually", every_honest_committed, "liveness: every honest replica commits a block")
+class _LockSteps(IncrementalCheck):
+    def node_changed(self, node, old, new, after) -> bool:
+        return new.locked.view < old.locked.view
+
+
+class _QuorumSteps(IncrementalCheck):
+    def __init__(self, model: SystemModel) -> None:
+        super().__init__(model)
+        self.quorum = byzantine_quorum(model.config.n, model.config.f)
+
+    def node_changed(self, node, old, new, after) -> bool:
+        qc = new.qc_high
+        return qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum
+
+
+class _CommitSteps(IncrementalCheck):
+    def node_changed(self, node, old, new, after) -> bool:
+        old, new = old.committed, new.committed
+        if new is old:
+            return False
+        if not _is_prefix(old, new):
+            return True
+        return any(new[i].parent != new[i - 1] for i in range(max(len(old), 1), len(new)))
+
+
+class _AgreementSteps(IncrementalCheck):
+    """Keeps the one chain all honest logs are prefixes of: the committed block at each position."""
+
+    def __init__(self, model: SystemModel) -> None:
+        super().__init__(model)
+        self.ledger: list[Block] = []
+
+    def copy(self) -> _AgreementSteps:
+        twin = _AgreementSteps.__new__(_AgreementSteps)
+        twin.model, twin.ledger = self.model, list(self.ledger)
+        return twin
+
+    def node_changed(self, node, old, new, after) -> bool:
+        old, new = old.committed, new.committed
+        if new is old:
+            return False
+        ledger = self.ledger
+        if _is_prefix(old, new):
+            for i in range(len(old), len(new)):
+                if i == len(ledger):
+                    ledger.append(new[i])
+                elif ledger[i] != new[i]:
+                    break
+            else:
+                return False
+        # A conflict or a rewritten log: the full check decides; if the run goes on, the ledger
+        # is the longest honest log again (all are prefixes of it once Agreement is confirmed).
+        self.ledger = list(max((after.nodes[i].committed for i in self.model.honest_nodes), key=len, default=()))
+        return True
+
+
+class _ValiditySteps(IncrementalCheck):
+    def node_changed(self, node, old, new, after) -> bool:
+        old, new = old.committed, new.committed
+        if new is old:
+            return False
+        if not _is_prefix(old, new):
+            return True
+        commands = {c for block in old for c in block.commands}
+        submitted = after.submitted
+        for block in new[len(old):]:
+            for command in block.commands:
+                if command in commands or command not in submitted:
+                    return True
+                commands.add(command)
+        return False
+
+
+class _VoteOnceSteps(IncrementalCheck):
+    """Remembers the block each honest voter signed in each view."""
+
+    def __init__(self, model: SystemModel) -> None:
+        super().__init__(model)
+        self.faulty = model.faulty_identities
+        self.voted: dict[tuple[int, int], str] = {}  # (voter, view) -> block id
+
+    def copy(self) -> _VoteOnceSteps:
+        twin = _VoteOnceSteps.__new__(_VoteOnceSteps)
+        twin.model, twin.faulty, twin.voted = self.model, self.faulty, dict(self.voted)
+        return twin
+
+    def signatures_added(self, added, after) -> bool:
+        suspect = False
+        voted, faulty = self.voted, self.faulty
+        for voter, view, block_id in added:
+            if voter not in faulty and voted.setdefault((voter, view), block_id) != block_id:
+                suspect = True
+        return suspect
+
+
+class _UniqueQCSteps(IncrementalCheck):
+    """Remembers each (view, block)'s honest signers and how many blocks of a view are certifiable."""
+
+    def __init__(self, model: SystemModel) -> None:
+        super().__init__(model)
+        self.faulty = model.faulty_identities
+        self.needed = byzantine_quorum(model.config.n, model.config.f) - len(self.faulty)  # honest signers a QC needs
+        self.signers: dict[tuple[int, str], set[int]] = {}
+        self.certifiable: dict[int, int] = {}  # view -> number of certifiable blocks
+
+    def copy(self) -> _UniqueQCSteps:
+        twin = _UniqueQCSteps.__new__(_UniqueQCSteps)
+        twin.model, twin.faulty, twin.needed = self.model, self.faulty, self.needed
+        twin.signers = {key: set(voters) for key, voters in self.signers.items()}
+        twin.certifiable = dict(self.certifiable)
+        return twin
+
+    def signatures_added(self, added, after) -> bool:
+        suspect = False
+        for voter, view, block_id in added:
+            signers = self.signers.get((view, block_id))
+            if signers is None:
+                signers = self.signers[(view, block_id)] = set()
+            elif len(signers) >= self.needed:
+                continue  # certifiable already, and counted
+            if voter not in self.faulty:
+                signers.add(voter)
+            if len(signers) >= self.needed:
+                count = self.certifiable[view] = self.certifiable.get(view, 0) + 1
+                suspect = suspect or count > 1
+        return suspect
+
+
+AGREEMENT = Property("Agreement", "always", agreement, "committed logs of honest replicas are prefixes of one another",
+                     reads=HONEST_NODES, incremental=_AgreementSteps)
+VALIDITY = Property("Validity", "always", validity, "honest replicas commit only submitted commands, each once",
+                    reads=HONEST_NODES_AND_SUBMITTED, incremental=_ValiditySteps)
+UNIQUE_QC_PER_VIEW = Property("UniqueQCPerView", "always", unique_qc_per_view, "no two blocks of one view can both gather a quorum",
+                              reads=SIGNATURES, incremental=_UniqueQCSteps)
+VOTE_ONCE_PER_VIEW = Property("VoteOncePerView", "always", vote_once_per_view, "an honest replica signs at most one block per view",
+                              reads=SIGNATURES, incremental=_VoteOnceSteps)
+QUORUM_INTEGRITY = Property("QuorumIntegrity", "always", quorum_integrity, "honest replicas hold only QCs with n-f distinct voters",
+                            reads=HONEST_NODES, incremental=_QuorumSteps)
+LOCK_MONOTONE = Property("LockMonotone", "always", lock_monotone, "an honest replica's lock view never decreases", over="transition",
+                         reads=EACH_HONEST_NODE, incremental=_LockSteps)
+COMMIT_MONOTONE = Property("CommitMonotone", "always", commit_monotone, "committed logs only grow, along one chain", over="transition",
+                           reads=EACH_HONEST_NODE, incremental=_CommitSteps)
+SOME_BLOCK_COMMITTED = Property("SomeBlockCommitted", "sometimes", some_block_committed, "witness: some honest replica commits a block",
+                                reads=HONEST_NODES)
+EVERY_HONEST_COMMITS = Property("EveryHonestCommits", "eventually", every_honest_committed, "liveness: every honest replica commits a block",
+                                reads=HONEST_NODES)
 
 SAFETY = (AGREEMENT, VALIDITY, UNIQUE_QC_PER_VIEW, VOTE_ONCE_PER_VIEW, QUORUM_INTEGRITY, LOCK_MONOTONE, COMMIT_MONOTONE)
 ALL_PROPERTIES = SAFETY + (SOME_BLOCK_COMMITTED, EVERY_HONEST_COMMITS)

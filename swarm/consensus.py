@@ -14,10 +14,10 @@ A hard cap of 10·n steps bounds a round that catches up on a backlog. With this
 submitted in round r is proposed at the end of round r and committed three views later (the
 three-chain), i.e. about 3-4 rounds after the observation, at one block per round.
 
-Monitors. After every step: Agreement, QuorumIntegrity, LockMonotone, CommitMonotone (each O(n)
-per step; skipped on a step that changed no honest replica's committed log, lock or high QC, the
-only fields they read); at the end of the trial: every safety property of the spec (Validity, UniqueQCPerView
-and VoteOncePerView read the whole history, too slow for every step). A violation stops the
+Monitors. After every step: Agreement, QuorumIntegrity, LockMonotone, CommitMonotone, judged by
+`adversaries.fastcheck.Judge` from the properties' own incremental checks (a property without one
+is checked in full every step); at the end of the trial: every safety property of the spec
+(Validity, UniqueQCPerView and VoteOncePerView are judged once, on the final state). A violation stops the
 trial; `schedule()` turns the run into a replayable `adversaries.scenario.Schedule`.
 """
 
@@ -27,6 +27,7 @@ import random
 from dataclasses import replace
 
 import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, whatever imported adversaries)
+from adversaries.fastcheck import Judge
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Act, Broadcast, ClientSubmit, Deliver, FireTimeout, NewView, Proposal, Send, Vote
 from hotstuff_spec.properties import AGREEMENT, COMMIT_MONOTONE, LOCK_MONOTONE, QUORUM_INTEGRITY, SAFETY, violations
@@ -73,7 +74,8 @@ class ConsensusEngine:
         self.model = scenario.model()
         self.state = self.model.initial_state()
         self.rng = random.Random(f"consensus:{seed}")
-        self.live_properties = live_properties if live_properties is LIVE_PROPERTIES else tuple(live_properties)
+        self.live_properties = tuple(live_properties)
+        self.monitor = Judge(self.model, self.live_properties)
         self.final_properties = tuple(final_properties)
         self.node_count = self.model.node_count
         self.cap = 10 * self.node_count
@@ -144,23 +146,9 @@ class ConsensusEngine:
                 elif isinstance(effect, Send):
                     targets = self.model.nodes_of(effect.to)
                     self._count(outcome.node, effect.message, sum(1 for t in targets if t != outcome.node))
-        if self.live_properties is LIVE_PROPERTIES and not self._monitored_fields_changed(before, after):
-            return  # the live monitors read only these fields: unchanged fields cannot break them
-        found = violations(self.model, after, before, self.live_properties)
+        found = self.monitor.step(before, after, outcome)
         if found:
-            prop, reason = found[0]
-            self.violation = (prop.name, reason, len(self.events) - 1)
-
-    def _monitored_fields_changed(self, before, after) -> bool:
-        """Did any honest replica's committed log, lock or qc_high change in this step? (Identity
-        tests: the spec rebuilds a field only when it changes it.)"""
-        if before.nodes is after.nodes:
-            return False
-        for node in self.model.honest_nodes:
-            old, new = before.nodes[node], after.nodes[node]
-            if old is not new and (old.committed is not new.committed or old.locked is not new.locked or old.qc_high is not new.qc_high):
-                return True
-        return False
+            self.violation = (found[0], found[1], len(self.events) - 1)
 
     def _count(self, node: int, message: object, copies: int) -> None:
         if copies:
