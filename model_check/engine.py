@@ -3,8 +3,13 @@
 A model is anything with `initial_states()`, `actions(state)`, `next_state(state, action)` and
 `properties()`; optionally `within_bounds(state)` (states outside are reached and checked but not
 expanded), `fingerprint(state)` (what the visited set stores), and two shortcuts a fast model may
-offer: `all_hold_in(state)` and `all_hold_on_step(before, after)`, True only when every `always`
-state (transition) property holds there; on False the engine evaluates each property itself.
+offer: `all_hold_in(state)` and `all_hold_on_step(before, after, change)`, True only when every
+`always` state (transition) property holds there; on False the engine evaluates each property
+itself. A model offering `all_hold_on_step` offers `successor(state, action)` too, returning
+(next_state(state, action), change): `change` says what the step changed, in the model's terms.
+
+The search is a `Search` object (visit, expand, run, report) with BFS or DFS as its `Strategy`;
+`check` is its one-call form.
 
 Fingerprints. By default the visited set holds the states themselves (exact: Python compares
 with `__eq__` on every hash collision, so two distinct states are never merged; the collision
@@ -191,6 +196,229 @@ def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | 
     return Trace(states, actions)
 
 
+@dataclass(frozen=True)
+class Strategy:
+    """The order a search expands states in. `take` picks a frontier end: "first" (BFS, a
+    shortest counterexample) or "last" (DFS, less queue memory). `revisits`: a state reached again
+    at a smaller depth is re-expanded (DFS; so a depth bound stays exact); without it a state is
+    expanded once, the first time it is taken."""
+
+    name: str
+    take: str
+    revisits: bool
+
+    def frontier(self) -> deque:
+        return deque()
+
+
+BFS = Strategy("bfs", take="first", revisits=False)
+DFS = Strategy("dfs", take="last", revisits=True)
+STRATEGIES = {strategy.name: strategy for strategy in (BFS, DFS)}
+
+
+class Search:
+    """One exploration of a model: `visit` records a state reached for the first time and checks
+    it, `expand` takes a state's transitions (checking each), `run` drives them in the strategy's
+    order within the bounds, and `report` completes the result.
+
+    States are numbered in discovery order; per number the search keeps a parent pointer, the
+    action from the parent, the depth and two flags. `visited` maps what the visited set stores
+    (the state, or the model's fingerprint) to the number, and `frontier` holds (number, state)
+    pairs to expand; both are parameters so that a partitioned search can bring its own.
+    """
+
+    def __init__(self, model: Model, strategy: Strategy = BFS, max_depth: int | None = None, max_states: int | None = None,
+                 stop_at_first: bool = True, record_graph: bool = False, quiet: bool = True,
+                 reduction: Callable[[Hashable, list], list] | None = None,
+                 canonical: Callable[[Hashable], Hashable] | None = None,
+                 observe: Callable[[Hashable], Hashable] | None = None, max_memory_mb: float | None = None,
+                 visited: dict | None = None, frontier: deque | None = None):
+        self.started = time.perf_counter()
+        self.model, self.strategy = model, strategy
+        self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
+        self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb
+        properties = list(model.properties())
+        self.state_always = [p for p in properties if p.expectation == ALWAYS and p.over == "state"]
+        self.transition_always = [p for p in properties if p.expectation == ALWAYS and p.over == "transition"]
+        self.pending_witness = [p for p in properties if p.expectation == SOMETIMES]
+        self.eventual = [p for p in properties if p.expectation == EVENTUALLY] if record_graph else []
+        self.holds: list[frozenset] = []  # id -> names of the eventually properties true there (graph only)
+        self.record_graph = record_graph
+        self.within = getattr(model, "within_bounds", None)
+        self.fingerprint = getattr(model, "fingerprint", None)
+        self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
+        # all_hold_on_step(before, after, change) is told what the step changed, by the model's successor().
+        self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
+        self.result = CheckResult(witnesses={p.name: None for p in self.pending_witness})
+        self.progress = Progress(quiet)
+        self.ids: dict[Hashable, int] = {} if visited is None else visited
+        self.parents: list[int] = []  # id -> parent id, -1 for an initial state
+        self.actions_to: list = []  # id -> the action from its parent
+        self.depths: list[int] = []
+        self.states_by_id: list = []  # id -> state, kept only for initial states (traces replay from them)
+        self.edges: list[tuple[int, int, Hashable]] | None = [] if record_graph else None
+        self.expanded = bytearray()  # id -> 1 once expanded
+        self.expandable = bytearray()  # id -> 1 when within the model's bounds (boundary states are never expanded)
+        self.frontier: deque = strategy.frontier() if frontier is None else frontier
+        self.pruned_actions = self.pruned_symmetric = self.transitions = 0
+
+    def key_of(self, state: Hashable) -> Hashable:
+        return state if self.fingerprint is None else self.fingerprint(state)
+
+    def trace_to(self, state_id: int) -> Trace:
+        return _reconstruct(self.model, (self.parents, self.actions_to), self.states_by_id, state_id, self.canonical)
+
+    def violated(self, prop: Property, reason: str, trace: Trace) -> bool:
+        """Record a violation; returns whether the search must stop."""
+        self.result.violations.append(Violation(prop, reason, trace))
+        return self.stop_at_first
+
+    def visit(self, state: Hashable, parent: int | None, action, depth: int) -> tuple[int, bool]:
+        """Record a new state and check it; returns (its id, whether the search must stop)."""
+        parents, result = self.parents, self.result
+        state_id = len(parents)
+        self.ids[self.key_of(state)] = state_id
+        parents.append(-1 if parent is None else parent)
+        self.actions_to.append(action)
+        self.depths.append(depth)
+        self.states_by_id.append(state if parent is None else None)
+        self.expanded.append(0)
+        if self.observe is not None:
+            result.outcomes.add(self.observe(state))
+        if self.record_graph:
+            self.holds.append(frozenset(p.name for p in self.eventual if p.condition(state)))
+        stop = False
+        if self.all_hold_in is None or not self.all_hold_in(state):
+            for prop in self.state_always:
+                if not prop.condition(state):
+                    stop = self.violated(prop, prop.reason(state), self.trace_to(state_id)) or stop
+        pending_witness = self.pending_witness
+        if pending_witness:
+            for prop in [p for p in pending_witness if p.condition(state)]:
+                result.witnesses[prop.name] = self.trace_to(state_id)
+                pending_witness.remove(prop)
+        inside = self.within is None or self.within(state)
+        self.expandable.append(1 if inside else 0)
+        if not inside:
+            result.boundary_states += 1
+        elif self.max_depth is not None and depth >= self.max_depth:
+            result.complete = False
+            result.stopped = result.stopped or "max_depth"
+        else:
+            self.frontier.append((state_id, state))
+        return state_id, stop
+
+    def start(self) -> bool:
+        """Visit the initial states; returns whether the search must stop."""
+        canonical, ids = self.canonical, self.ids
+        for state in self.model.initial_states():
+            if canonical is not None:
+                state = canonical(state)
+            if self.key_of(state) in ids:
+                continue
+            if self.visit(state, None, None, 0)[1]:
+                return True
+        return False
+
+    def expand(self, state_id: int, state: Hashable) -> bool:
+        """Take every transition of a state, checking each and visiting new successors; returns
+        whether the search must stop."""
+        model, depth, ids, canonical, fingerprint = self.model, self.depths[state_id], self.ids, self.canonical, self.fingerprint
+        all_hold_on_step, transition_always, depths = self.all_hold_on_step, self.transition_always, self.depths
+        successor = model.successor if all_hold_on_step is not None else None
+        next_state, edges, revisits, visit = model.next_state, self.edges, self.strategy.revisits, self.visit
+        actions = list(model.actions(state))
+        if self.reduction is not None:
+            reduced = self.reduction(state, actions)
+            self.pruned_actions += len(actions) - len(reduced)
+            actions = reduced
+        stop = False
+        transitions = 0
+        for action in actions:
+            if successor is None:
+                after = next_state(state, action)
+            else:
+                after, change = successor(state, action)
+            if after is None:
+                continue
+            transitions += 1
+            if all_hold_on_step is None or not all_hold_on_step(state, after, change):
+                for prop in transition_always:
+                    if not prop.condition(state, after):
+                        trace = self.trace_to(state_id)
+                        trace.states.append(after)
+                        trace.actions.append(action)
+                        stop = self.violated(prop, prop.reason(state, after), trace) or stop
+            if canonical is not None:
+                representative = canonical(after)
+                if representative is not after:
+                    self.pruned_symmetric += 1
+                after = representative
+            known = ids.get(after if fingerprint is None else fingerprint(after))
+            if known is None:
+                known, stopped = visit(after, state_id, action, depth + 1)
+                stop = stop or stopped
+            elif revisits and depth + 1 < depths[known]:
+                depths[known] = depth + 1  # reached sooner: re-expand so the depth bound stays exact
+                self.parents[known], self.actions_to[known] = state_id, action
+                if self.expandable[known] and (self.max_depth is None or depth + 1 < self.max_depth):
+                    self.expanded[known] = 0
+                    self.frontier.append((known, after))
+            if edges is not None:
+                edges.append((state_id, known, action))
+            if stop:
+                break
+        self.transitions += transitions
+        return stop
+
+    def run(self) -> CheckResult:
+        """Search until the frontier is empty, a bound is hit, or a violation stops it."""
+        result, frontier, expanded, depths, max_states = self.result, self.frontier, self.expanded, self.depths, self.max_states
+        stop = self.start()
+        take = frontier.popleft if self.strategy.take == "first" else frontier.pop
+        once = not self.strategy.revisits
+        deepest = expansions = 0
+        while frontier and not stop:
+            if max_states is not None and len(depths) >= max_states:
+                result.complete, result.stopped = False, "max_states"
+                break
+            state_id, state = take()
+            if expanded[state_id] and once:
+                continue
+            expanded[state_id] = 1
+            depth = depths[state_id]
+            if depth > deepest:
+                deepest = depth
+            stop = self.expand(state_id, state)
+            expansions += 1
+            if not expansions & 1023:
+                self.progress.update(len(depths), len(frontier), depth)
+                if self.max_memory_mb is not None and resident_memory_mb() > self.max_memory_mb:
+                    result.complete, result.stopped = False, "memory"
+                    break
+        result.max_depth = deepest
+        if frontier and not stop:
+            result.complete = False
+        return self.report()
+
+    def report(self) -> CheckResult:
+        """The result, with the counts and (when recorded) the state graph."""
+        result = self.result
+        self.progress.close()
+        result.transitions = self.transitions
+        result.distinct_states = len(self.parents)
+        result.seconds = time.perf_counter() - self.started
+        if self.reduction is not None:
+            result.pruned["actions"] = self.pruned_actions
+        if self.canonical is not None:
+            result.pruned["symmetric"] = self.pruned_symmetric
+        if self.edges is not None:
+            result.graph = _graph(self.edges, len(self.parents), self.expanded, self.holds)
+            result.graph.graph["parents"] = (self.parents, self.actions_to)
+            result.graph.graph["initial_states"] = self.states_by_id
+        return result
+
+
 @cyclic_gc_paused
 def check(
     model: Model,
@@ -216,156 +444,11 @@ def check(
     `max_memory_mb` stops the search (incomplete, `stopped="memory"`) once the process's resident
     memory passes it, rather than letting the machine run out.
     """
-    if strategy not in ("bfs", "dfs"):
+    if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
-    started = time.perf_counter()
-    properties = list(model.properties())
-    state_always = [p for p in properties if p.expectation == ALWAYS and p.over == "state"]
-    transition_always = [p for p in properties if p.expectation == ALWAYS and p.over == "transition"]
-    pending_witness = [p for p in properties if p.expectation == SOMETIMES]
-    eventual = [p for p in properties if p.expectation == EVENTUALLY] if record_graph else []
-    holds: list[frozenset] = []  # id -> names of the eventually properties true there (graph only)
-    within = getattr(model, "within_bounds", None)
-    fingerprint = getattr(model, "fingerprint", None)
-    all_hold_in = getattr(model, "all_hold_in", None) if state_always else None
-    all_hold_on_step = getattr(model, "all_hold_on_step", None) if transition_always else None
-    result = CheckResult(witnesses={p.name: None for p in pending_witness})
-    progress = Progress(quiet)
-
-    ids: dict[Hashable, int] = {}
-    parents: list[int] = []  # id -> parent id, -1 for an initial state
-    actions_to: list = []  # id -> the action from its parent
-    depths: list[int] = []
-    states_by_id: list = []  # id -> state, kept only for initial states (traces replay from them)
-    edges: list[tuple[int, int, Hashable]] | None = [] if record_graph else None
-    expanded = bytearray()  # id -> 1 once expanded
-    expandable = bytearray()  # id -> 1 when within the model's bounds (boundary states are never expanded)
-    frontier: deque = deque()
-    pruned_actions = pruned_symmetric = 0
-
-    def key_of(state):
-        return state if fingerprint is None else fingerprint(state)
-
-    def trace_to(state_id: int) -> Trace:
-        return _reconstruct(model, (parents, actions_to), states_by_id, state_id, canonical)
-
-    def violated(prop: Property, reason: str, trace: Trace) -> bool:
-        result.violations.append(Violation(prop, reason, trace))
-        return stop_at_first
-
-    def visit(state, parent: int | None, action, depth: int) -> tuple[int, bool]:
-        """Record a new state; returns (its id, whether the search must stop)."""
-        state_id = len(parents)
-        ids[key_of(state)] = state_id
-        parents.append(-1 if parent is None else parent)
-        actions_to.append(action)
-        depths.append(depth)
-        states_by_id.append(state if parent is None else None)
-        expanded.append(0)
-        if observe is not None:
-            result.outcomes.add(observe(state))
-        if record_graph:
-            holds.append(frozenset(p.name for p in eventual if p.condition(state)))
-        stop = False
-        if all_hold_in is None or not all_hold_in(state):
-            for prop in state_always:
-                if not prop.condition(state):
-                    stop = violated(prop, prop.reason(state), trace_to(state_id)) or stop
-        if pending_witness:
-            for prop in [p for p in pending_witness if p.condition(state)]:
-                result.witnesses[prop.name] = trace_to(state_id)
-                pending_witness.remove(prop)
-        inside = within is None or within(state)
-        expandable.append(1 if inside else 0)
-        if not inside:
-            result.boundary_states += 1
-        elif max_depth is not None and depth >= max_depth:
-            result.complete = False
-            result.stopped = result.stopped or "max_depth"
-        else:
-            frontier.append((state_id, state))
-        return state_id, stop
-
-    stop = False
-    for state in model.initial_states():
-        if canonical is not None:
-            state = canonical(state)
-        if key_of(state) in ids:
-            continue
-        _, stop = visit(state, None, None, 0)
-        if stop:
-            break
-    pop = frontier.popleft if strategy == "bfs" else frontier.pop
-    next_state = model.next_state
-    transitions = deepest = expansions = 0
-    while frontier and not stop:
-        if max_states is not None and len(parents) >= max_states:
-            result.complete, result.stopped = False, "max_states"
-            break
-        state_id, state = pop()
-        if expanded[state_id] and strategy == "bfs":
-            continue
-        expanded[state_id] = 1
-        depth = depths[state_id]
-        if depth > deepest:
-            deepest = depth
-        actions = list(model.actions(state))
-        if reduction is not None:
-            reduced = reduction(state, actions)
-            pruned_actions += len(actions) - len(reduced)
-            actions = reduced
-        for action in actions:
-            after = next_state(state, action)
-            if after is None:
-                continue
-            transitions += 1
-            if all_hold_on_step is None or not all_hold_on_step(state, after):
-                for prop in transition_always:
-                    if not prop.condition(state, after):
-                        trace = trace_to(state_id)
-                        trace.states.append(after)
-                        trace.actions.append(action)
-                        stop = violated(prop, prop.reason(state, after), trace) or stop
-            if canonical is not None:
-                representative = canonical(after)
-                if representative is not after:
-                    pruned_symmetric += 1
-                after = representative
-            known = ids.get(after if fingerprint is None else fingerprint(after))
-            if known is None:
-                known, stopped = visit(after, state_id, action, depth + 1)
-                stop = stop or stopped
-            elif strategy == "dfs" and depth + 1 < depths[known]:
-                depths[known] = depth + 1  # reached sooner: re-expand so the depth bound stays exact
-                parents[known], actions_to[known] = state_id, action
-                if expandable[known] and (max_depth is None or depth + 1 < max_depth):
-                    expanded[known] = 0
-                    frontier.append((known, after))
-            if edges is not None:
-                edges.append((state_id, known, action))
-            if stop:
-                break
-        expansions += 1
-        if not expansions & 1023:
-            progress.update(len(parents), len(frontier), depth)
-            if max_memory_mb is not None and resident_memory_mb() > max_memory_mb:
-                result.complete, result.stopped = False, "memory"
-                break
-    result.transitions, result.max_depth = transitions, deepest
-    if frontier and not stop:
-        result.complete = False
-    progress.close()
-    result.distinct_states = len(parents)
-    result.seconds = time.perf_counter() - started
-    if reduction is not None:
-        result.pruned["actions"] = pruned_actions
-    if canonical is not None:
-        result.pruned["symmetric"] = pruned_symmetric
-    if edges is not None:
-        result.graph = _graph(edges, len(parents), expanded, holds)
-        result.graph.graph["parents"] = (parents, actions_to)
-        result.graph.graph["initial_states"] = states_by_id
-    return result
+    return Search(model, STRATEGIES[strategy], max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first,
+                  record_graph=record_graph, quiet=quiet, reduction=reduction, canonical=canonical, observe=observe,
+                  max_memory_mb=max_memory_mb).run()
 
 
 def _graph(edges, count: int, expanded: list[bool], holds: list[frozenset]):

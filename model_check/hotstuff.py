@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from functools import partial
 
 import adversaries.network  # noqa: F401  (registers the network adversaries schedules may name)
 import adversaries.strategies  # noqa: F401  (registers the Byzantine strategies, even when `adversaries` is a namespace import)
@@ -11,7 +12,16 @@ from adversaries.interning import Interner
 from adversaries.registry import NETWORK_ADVERSARIES
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.errors import InvalidMessage
-from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import (
+    ALL_PROPERTIES,
+    EACH_HONEST_NODE,
+    EVERY_HONEST_COMMITS,
+    HONEST_NODES_AND_SUBMITTED,
+    READS,
+    SAFETY,
+    SIGNATURES,
+    SOME_BLOCK_COMMITTED,
+)
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
 
@@ -75,6 +85,9 @@ class GlobalStabilisation:
     gst: int = 0
     horizon: int | None = None
     dead_first: bool = False
+    # (state, model, its first dead envelope) for the state last asked about: admits is asked once
+    # per enabled event of one state. Holding the state keeps its id unique.
+    _dead_memo: list = field(default_factory=lambda: [None, None, None], init=False, repr=False, compare=False)
 
     def initial(self, model: SystemModel) -> Hashable:
         return min(0, self.gst)
@@ -108,9 +121,10 @@ class GlobalStabilisation:
 
     def _first_dead(self, model: SystemModel, state: SystemState):
         """The dead envelope delivered first (lowest event key), or None; remembered for the
-        state last asked about (admits is asked once per enabled event of one state)."""
-        if _LAST_DEAD[0] is state and _LAST_DEAD[1] is model:
-            return _LAST_DEAD[2]
+        state last asked about (see `_dead_memo`)."""
+        memo = self._dead_memo
+        if memo[0] is state and memo[1] is model:
+            return memo[2]
         found = None
         if not (model.network.ordered or model.network.duplicating):
             best = None
@@ -131,14 +145,11 @@ class GlobalStabilisation:
                     key = event_key(Deliver(envelope))
                     if best is None or key < best:
                         best, found = key, envelope
-        _LAST_DEAD[:] = [state, model, found]
+        memo[:] = [state, model, found]
         return found
 
     def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
         return min(state.adversary + 1, self.gst)
-
-
-_LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique
 
 
 NETWORK_ADVERSARIES.setdefault("gst", GlobalStabilisation)
@@ -193,60 +204,36 @@ class MemoizedBehaviour:
         return self.inner.timer_view(state)
 
 
-# What each spec property reads (see hotstuff_spec/properties.py): the honest nodes' states, the
-# signature ledger, or the submitted commands. A property's verdict is a function of that part
-# alone, so it is remembered per part; a transition property over honest node states holds
-# whenever no honest node changed (it compares a node with itself). "honest-each": a transition
-# property that is a conjunction, over honest nodes, of one test of a node's state before and
-# after, so when one node changed its verdict is that of the (before, after) pair of that node.
-# Unknown properties are evaluated directly; tests check the remembered verdicts against direct
-# evaluation.
-_READS = {
-    "Agreement": "honest", "Validity": "honest+submitted", "UniqueQCPerView": "signatures",
-    "VoteOncePerView": "signatures", "QuorumIntegrity": "honest", "SomeBlockCommitted": "honest",
-    "EveryHonestCommits": "honest", "LockMonotone": "honest-each", "CommitMonotone": "honest-each",
-}
-
-
-def _projection(system: SystemModel, reads: str, intern: Interner):
-    honest = system.honest_nodes
-    if reads == "signatures":
-        return lambda state: state.signatures
-    if reads == "honest+submitted":
-        return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.submitted)
-    return lambda state: tuple([intern(state.nodes[i]) for i in honest])
-
-
-def engine_property(system: SystemModel, prop: SpecProperty, intern: Interner | None = None) -> Property:
-    """The spec's named property, read by the engine (the reason is recomputed only on failure)."""
-    reads = _READS.get(prop.name) if intern is not None else None
+def engine_property(prop: SpecProperty, check: Callable[..., str | None], project: Callable | None = None) -> Property:
+    """The spec's property `prop` read by the engine, `check(*states)` being its full check on
+    the model's states (the reason is recomputed only on failure). With `project`, which maps a
+    state to the part `prop.reads`, a verdict is remembered per part; a transition property read
+    EACH_HONEST_NODE holds on a step that changed no honest node. Tests check the remembered
+    verdicts against direct evaluation."""
+    verdicts: dict = {}
     if prop.over == "transition":
-        def holds_on_step(before, after) -> bool:
-            return prop.check(system, before, after) is None
+        def condition(before, after) -> bool:
+            return check(before, after) is None
 
-        condition = holds_on_step
-        if reads in ("honest", "honest-each"):
-            project = _projection(system, reads, intern)
-            verdicts: dict = {}
+        if project is not None:
+            holds_on_step, each_node = condition, prop.reads == EACH_HONEST_NODE
 
             def condition(before, after) -> bool:
                 key = (project(before), project(after))
-                if key[0] == key[1]:
+                if each_node and key[0] == key[1]:
                     return True  # no honest node changed: the step compares each node with itself
                 verdict = verdicts.get(key)
                 if verdict is None:
                     verdict = verdicts[key] = holds_on_step(before, after)
                 return verdict
 
-        return Property(prop.name, prop.expectation, condition, "transition", lambda a, b: prop.check(system, a, b) or "")
+        return Property(prop.name, prop.expectation, condition, "transition", lambda a, b: check(a, b) or "")
 
-    def holds_in(state) -> bool:
-        return prop.check(system, state) is None
+    def condition(state) -> bool:
+        return check(state) is None
 
-    condition = holds_in
-    if reads is not None:
-        project = _projection(system, reads, intern)
-        verdicts: dict = {}
+    if project is not None:
+        holds_in = condition
 
         def condition(state) -> bool:
             key = project(state)
@@ -255,7 +242,19 @@ def engine_property(system: SystemModel, prop: SpecProperty, intern: Interner | 
                 verdict = verdicts[key] = holds_in(state)
             return verdict
 
-    return Property(prop.name, prop.expectation, condition, "state", lambda s: prop.check(system, s) or "")
+    return Property(prop.name, prop.expectation, condition, "state", lambda s: check(s) or "")
+
+
+def _part_read(system: SystemModel, reads: str | None, intern: Interner | None):
+    """state -> the part of it a property `reads` (interned node states), or None: the whole state."""
+    honest = system.honest_nodes
+    if intern is None or reads not in READS:
+        return None
+    if reads == SIGNATURES:
+        return lambda state: state.signatures
+    if reads == HONEST_NODES_AND_SUBMITTED:
+        return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.submitted)
+    return lambda state: tuple([intern(state.nodes[i]) for i in honest])  # HONEST_NODES, EACH_HONEST_NODE
 
 
 class HotStuffModel:
@@ -276,7 +275,8 @@ class HotStuffModel:
             raise ValueError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
         chosen = tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) if properties is None else tuple(properties)
         self.spec_properties = chosen
-        self._properties = [engine_property(self.system, p, self.intern) for p in chosen]
+        self._properties = [engine_property(p, partial(p.check, self.system), _part_read(self.system, p.reads, self.intern))
+                            for p in chosen]
         # Views bound every node with a view timer (honest replicas, twins, strategies with an honest core).
         self._timer_view = tuple(b.timer_view for b in self.system.behaviours)
 

@@ -18,7 +18,8 @@ exactly what `apply` computes. (A Byzantine node's forgery check runs on the ste
 occurrence: a strategy may send only signatures it has seen, and what it has seen is in its
 state, so the check's outcome is the same wherever the step recurs.) A network adversary is asked through a lazily decoded view of the
 state, so any adversary works unchanged. Properties are evaluated on fully decoded states and
-their verdicts remembered per the part of the state they read (`hotstuff._READS`).
+their verdicts remembered per the part of the state they read (`Property.reads`; the whole packed
+state for a property that does not say).
 
 Not packed: FIFO networks (`ordered`), whose envelopes carry sequence numbers; `check_hotstuff`
 uses the object model for those, and tests compare both models on state counts, verdicts and
@@ -32,7 +33,14 @@ from dataclasses import replace
 from operator import itemgetter
 
 from adversaries.interning import Interner
-from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import (
+    EACH_HONEST_NODE,
+    HONEST_NODES,
+    HONEST_NODES_AND_SUBMITTED,
+    SAFETY,
+    SIGNATURES,
+    SOME_BLOCK_COMMITTED,
+)
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import (
     Act,
@@ -48,7 +56,7 @@ from hotstuff_spec.system import (
 )
 
 from .engine import Property, Trace, Violation
-from .hotstuff import _READS, Bounds, quiet_end_kind
+from .hotstuff import Bounds, engine_property, quiet_end_kind
 
 DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
 _UNKNOWN = object()
@@ -135,9 +143,9 @@ class PackedHotStuffModel:
         initial = self.system.initial_state()
         self._filler = initial.nodes  # the other nodes of a one-message state (never read)
         self._initial = self.pack(initial)
-        self.actions, self.next_state = self._make_actions(), self._make_next_state()
+        self.actions, self.next_state = self._make_actions(), self._make_next_state(with_change=False)
+        self.successor = self._make_next_state(with_change=True)
         self.within_bounds = self._make_within_bounds()
-        self._last_before = self._last_after = self._last_node = None
         chosen = tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) if properties is None else tuple(properties)
         self.spec_properties = chosen
         self._properties = [self._engine_property(p) for p in chosen]
@@ -274,8 +282,10 @@ class PackedHotStuffModel:
         new_signatures = after.signatures - before_signatures
         return self._note(node, self.node_table.number(after.nodes[node])), added, (new_signatures or None)
 
-    def _make_next_state(self):
-        """next_state(state, action), as a closure over the tables."""
+    def _make_next_state(self, with_change: bool):
+        """next_state(state, action), as a closure over the tables; `with_change`: successor(state,
+        action) -> (next state, the node the step changed: -1 for none, None for maybe several),
+        what the engine hands to all_hold_on_step."""
         kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
         flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
         k, submitted_at, submissions, flights = self.k, self._submitted, {}, self._flights
@@ -328,10 +338,7 @@ class PackedHotStuffModel:
             if adversary is not None:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
                 after[adversary_at] = self.adversary_table.number(moved)
-            after = tuple(after)
-            # What the transition properties read next: which node this step changed (None: maybe several).
-            self._last_before, self._last_after, self._last_node = state, after, changed
-            return after
+            return (tuple(after), changed) if with_change else tuple(after)
 
         return next_state
 
@@ -358,13 +365,12 @@ class PackedHotStuffModel:
 
     def _shortcuts(self) -> None:
         """`all_hold_in` / `all_hold_on_step` (see the engine): one remembered verdict for all the
-        `always` properties, keyed by everything they read, instead of one lookup per property."""
+        `always` properties, keyed by everything they read, instead of one lookup per property;
+        offered only when every one of them says what it reads."""
         state_always = [p for p in self._properties if p.expectation == "always" and p.over == "state"]
-        reads = {_READS.get(p.name) for p in state_always}
-        if state_always and None not in reads:
-            k = self.k
-            parts = sorted({*self.system.honest_nodes, k + 1, k + 2})
-            key_of = itemgetter(*parts)
+        parts = [self._positions(p.reads) for p in self.spec_properties if p.expectation == "always" and p.over == "state"]
+        if state_always and None not in parts:
+            key_of = itemgetter(*sorted({position for positions in parts for position in positions}))
             verdicts: dict = {}
 
             def all_hold_in(state) -> bool:
@@ -376,14 +382,15 @@ class PackedHotStuffModel:
 
             self.all_hold_in = all_hold_in
         transition_always = [p for p in self._properties if p.expectation == "always" and p.over == "transition"]
-        if transition_always and all(_READS.get(p.name) == "honest-each" for p in transition_always):
+        if transition_always and all(p.reads == EACH_HONEST_NODE for p in self.spec_properties
+                                     if p.expectation == "always" and p.over == "transition"):
             honest = frozenset(self.system.honest_nodes)
             pairs: dict = {}
 
-            def all_hold_on_step(before, after) -> bool:
-                if after is not self._last_after or before is not self._last_before or self._last_node is None:
-                    return False  # not the step just taken: let the engine ask each property
-                node = self._last_node
+            def all_hold_on_step(before, after, node) -> bool:
+                """`node`: what `successor` said the step changed (a node, -1 for none, None: maybe several)."""
+                if node is None:
+                    return False  # let the engine ask each property
                 if node not in honest or before[node] == after[node]:
                     return True
                 key = (before[node], after[node])
@@ -394,45 +401,33 @@ class PackedHotStuffModel:
 
             self.all_hold_on_step = all_hold_on_step
 
-    def _projection(self, reads: str | None):
-        k = self.k
-        if reads == "signatures":
-            return itemgetter(k + 1)
-        if reads in ("honest", "honest-each", "honest+submitted"):
-            parts = list(self.system.honest_nodes) + ([k + 2] if reads == "honest+submitted" else [])
-            if not parts:
-                return lambda state: ()
-            getter = itemgetter(*parts)
-            return getter if len(parts) > 1 else (lambda state: (getter(state),))
-        return lambda state: state  # unknown property: its verdict is remembered per whole state
+    def _positions(self, reads: str | None) -> list[int] | None:
+        """The positions of a packed state a property `reads`, or None when it does not say."""
+        honest = list(self.system.honest_nodes)
+        if reads == SIGNATURES:
+            return [self._signatures]
+        if reads in (HONEST_NODES, EACH_HONEST_NODE):
+            return honest
+        if reads == HONEST_NODES_AND_SUBMITTED:
+            return honest + [self._submitted]
+        return None
 
     def _engine_property(self, prop: SpecProperty) -> Property:
         system, decode = self.system, self.decode
-        reads = _READS.get(prop.name)
-        project = self._projection(reads)
-        verdicts: dict = {}
+        parts = self._positions(prop.reads)
+        if parts is None:
+            project = lambda state: state  # noqa: E731  (the verdict is remembered per whole packed state)
+        elif not parts:
+            project = lambda state: ()  # noqa: E731
+        else:
+            getter = itemgetter(*parts)
+            project = getter if len(parts) > 1 else (lambda state: (getter(state),))
         if prop.over == "transition":
-            def by_projection(before, after) -> bool:
-                key = (project(before), project(after))
-                if key[0] == key[1] and reads in ("honest", "honest-each"):
-                    return True  # no honest node changed: the step compares each node with itself
-                verdict = verdicts.get(key)
-                if verdict is None:
-                    verdict = verdicts[key] = prop.check(system, decode(before), decode(after)) is None
-                return verdict
-
             # The common case (a step that changed one honest node) is answered by all_hold_on_step.
-            return Property(prop.name, prop.expectation, by_projection, "transition",
-                            lambda a, b: prop.check(system, decode(a), decode(b)) or "")
-
-        def holds_in(state) -> bool:
-            key = project(state)
-            verdict = verdicts.get(key)
-            if verdict is None:
-                verdict = verdicts[key] = prop.check(system, decode(state)) is None
-            return verdict
-
-        return Property(prop.name, prop.expectation, holds_in, "state", lambda s: prop.check(system, decode(s)) or "")
+            check = lambda before, after: prop.check(system, decode(before), decode(after))  # noqa: E731
+        else:
+            check = lambda state: prop.check(system, decode(state))  # noqa: E731
+        return engine_property(prop, check, project)
 
 
 def packable(scenario) -> bool:

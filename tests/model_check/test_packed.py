@@ -128,9 +128,10 @@ def test_shortcuts_agree_with_each_property():
         seen.add(state)
         assert model.all_hold_in(state) == all(p.condition(state) for p in state_props)
         for action in model.actions(state):
-            after = model.next_state(state, action)
+            after, change = model.successor(state, action)
+            assert after == model.next_state(state, action)
             checked += 1
-            if model.all_hold_on_step(state, after):
+            if model.all_hold_on_step(state, after, change):
                 assert all(p.condition(state, after) for p in step_props)
             frontier.append(after)
     assert checked >= 400
