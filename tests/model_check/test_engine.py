@@ -1,5 +1,7 @@
 """The generic engine on the two-phase commit example: pinned state counts, BFS/DFS, traces."""
 
+import pytest
+
 from examples.two_phase_commit import TwoPhaseCommit
 from model_check.engine import Property, check
 from model_check.liveness import check_eventually
@@ -97,3 +99,24 @@ def test_progress_line_goes_to_the_given_stream_only_when_not_quiet():
         progress.close()
     assert "states" in shown.getvalue() and "queue" in shown.getvalue() and "depth" in shown.getvalue()
     assert hidden.getvalue() == ""
+
+
+def test_a_search_takes_its_visited_set_and_frontier_from_the_caller():
+    """Room for a partitioned search: the Search object works with a visited set and frontier it
+    is given, and gives the figures `check` gives."""
+    from collections import deque
+
+    from model_check.engine import BFS, DFS, Search
+
+    for strategy in (BFS, DFS):
+        visited, frontier = {}, deque()
+        search = Search(TwoPhaseCommit(3), strategy, visited=visited, frontier=frontier)
+        result = search.run()
+        assert len(visited) == result.distinct_states == 288 and not frontier
+        expected = check(TwoPhaseCommit(3), strategy=strategy.name)
+        assert (result.transitions, result.max_depth) == (expected.transitions, expected.max_depth)
+
+
+def test_an_unknown_strategy_is_refused():
+    with pytest.raises(ValueError, match="bfs"):
+        check(TwoPhaseCommit(1), strategy="random")
