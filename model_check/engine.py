@@ -371,6 +371,7 @@ class Search:
         self.transitions += transitions
         return stop
 
+    @cyclic_gc_paused
     def run(self) -> CheckResult:
         """Search until the frontier is empty, a bound is hit, or a violation stops it."""
         result, frontier, expanded, depths, max_states = self.result, self.frontier, self.expanded, self.depths, self.max_states
@@ -419,7 +420,6 @@ class Search:
         return result
 
 
-@cyclic_gc_paused
 def check(
     model: Model,
     strategy: str = "bfs",

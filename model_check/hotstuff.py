@@ -246,7 +246,8 @@ def engine_property(prop: SpecProperty, check: Callable[..., str | None], projec
 
 
 def _part_read(system: SystemModel, reads: str | None, intern: Interner | None):
-    """state -> the part of it a property `reads` (interned node states), or None: the whole state."""
+    """state -> the part of it a property `reads` (interned node states), or None: not remembered
+    by part (no memo, or a property that does not say what it reads)."""
     honest = system.honest_nodes
     if intern is None or reads not in READS:
         return None

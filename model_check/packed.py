@@ -370,7 +370,8 @@ class PackedHotStuffModel:
         state_always = [p for p in self._properties if p.expectation == "always" and p.over == "state"]
         parts = [self._positions(p.reads) for p in self.spec_properties if p.expectation == "always" and p.over == "state"]
         if state_always and None not in parts:
-            key_of = itemgetter(*sorted({position for positions in parts for position in positions}))
+            positions = sorted({position for positions in parts for position in positions})
+            key_of = itemgetter(*positions) if positions else (lambda state: ())
             verdicts: dict = {}
 
             def all_hold_in(state) -> bool:
