@@ -201,17 +201,31 @@ class _QuorumSteps(IncrementalCheck):
         return qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum
 
 
-class _CommitSteps(IncrementalCheck):
+class _LogSteps(IncrementalCheck):
+    """A check of honest committed logs: only a step that changed one can break it; a rewritten log
+    is always suspect, an extended one is judged by `extended`."""
+
     def node_changed(self, node, old, new, after) -> bool:
         old, new = old.committed, new.committed
         if new is old:
             return False
         if not _is_prefix(old, new):
-            return True
+            return self.rewritten(after)
+        return self.extended(old, new, after)
+
+    def rewritten(self, after: SystemState) -> bool:
+        return True
+
+    def extended(self, old: tuple[Block, ...], new: tuple[Block, ...], after: SystemState) -> bool:
+        raise NotImplementedError
+
+
+class _CommitSteps(_LogSteps):
+    def extended(self, old, new, after) -> bool:
         return any(new[i].parent != new[i - 1] for i in range(max(len(old), 1), len(new)))
 
 
-class _AgreementSteps(IncrementalCheck):
+class _AgreementSteps(_LogSteps):
     """Keeps the one chain all honest logs are prefixes of: the committed block at each position."""
 
     def __init__(self, model: SystemModel) -> None:
@@ -223,32 +237,24 @@ class _AgreementSteps(IncrementalCheck):
         twin.model, twin.ledger = self.model, list(self.ledger)
         return twin
 
-    def node_changed(self, node, old, new, after) -> bool:
-        old, new = old.committed, new.committed
-        if new is old:
-            return False
+    def extended(self, old, new, after) -> bool:
         ledger = self.ledger
-        if _is_prefix(old, new):
-            for i in range(len(old), len(new)):
-                if i == len(ledger):
-                    ledger.append(new[i])
-                elif ledger[i] != new[i]:
-                    break
-            else:
-                return False
-        # A conflict or a rewritten log: the full check decides; if the run goes on, the ledger
-        # is the longest honest log again (all are prefixes of it once Agreement is confirmed).
+        for i in range(len(old), len(new)):
+            if i == len(ledger):
+                ledger.append(new[i])
+            elif ledger[i] != new[i]:
+                return self.rewritten(after)
+        return False
+
+    def rewritten(self, after) -> bool:
+        """A conflict or a rewritten log: the full check decides; if the run goes on, the ledger
+        is the longest honest log again (all are prefixes of it once Agreement is confirmed)."""
         self.ledger = list(max((after.nodes[i].committed for i in self.model.honest_nodes), key=len, default=()))
         return True
 
 
-class _ValiditySteps(IncrementalCheck):
-    def node_changed(self, node, old, new, after) -> bool:
-        old, new = old.committed, new.committed
-        if new is old:
-            return False
-        if not _is_prefix(old, new):
-            return True
+class _ValiditySteps(_LogSteps):
+    def extended(self, old, new, after) -> bool:
         commands = {c for block in old for c in block.commands}
         submitted = after.submitted
         for block in new[len(old):]:
