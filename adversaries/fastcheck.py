@@ -29,8 +29,9 @@ class Judge:
     def _use(self, checks: list[IncrementalCheck]) -> None:
         self.checks = checks
         # Only the hooks a check overrides are called (most checks read nodes or signatures, not both).
-        self.node_checks = [c for c in checks if type(c).node_changed is not IncrementalCheck.node_changed]
-        self.signature_checks = [c for c in checks if type(c).signatures_added is not IncrementalCheck.signatures_added]
+        self.node_hooks = [c.node_changed for c in checks if type(c).node_changed is not IncrementalCheck.node_changed]
+        self.signature_hooks = [c.signatures_added for c in checks
+                                if type(c).signatures_added is not IncrementalCheck.signatures_added]
 
     def copy(self) -> Judge:
         """An independent judge in the same position (what it has seen so far), so that a run can
@@ -43,22 +44,30 @@ class Judge:
     def step(self, before: SystemState, after: SystemState, outcome: Outcome) -> tuple[str, str] | None:
         """The first violated property (name, reason) after this step, or None."""
         suspect = False
-        if self.node_checks and before.nodes is not after.nodes:
+        if before.nodes is not after.nodes and self.node_hooks:
             node = outcome.node
-            # A step changes its acting node; a client submission (no acting node) every node's mempool.
-            changed = self.honest_in_order if node is None else (node,) if node in self.honest else ()
-            for node in changed:
-                old, new = before.nodes[node], after.nodes[node]
-                if old is not new:
-                    for check in self.node_checks:
-                        suspect = check.node_changed(node, old, new, after) or suspect
-        if self.signature_checks and after.signatures is not before.signatures and len(after.signatures) != len(before.signatures):
+            if node is None:  # a client submission: every node's mempool
+                suspect = self._nodes_changed(self.honest_in_order, before, after)
+            elif node in self.honest:
+                suspect = self._nodes_changed((node,), before, after)
+        if after.signatures is not before.signatures and self.signature_hooks and len(after.signatures) != len(before.signatures):
             added = after.signatures - before.signatures
-            for check in self.signature_checks:
-                suspect = check.signatures_added(added, after) or suspect
-        if suspect or any(self._fails(prop, before, after) for prop in self.full):
+            for hook in self.signature_hooks:
+                if hook(added, after):
+                    suspect = True  # the other hooks still see the step: they keep their own records
+        if suspect or self.full and any(self._fails(prop, before, after) for prop in self.full):
             return self._official(before, after)
         return None
+
+    def _nodes_changed(self, nodes, before: SystemState, after: SystemState) -> bool:
+        suspect = False
+        for node in nodes:
+            old, new = before.nodes[node], after.nodes[node]
+            if old is not new:
+                for hook in self.node_hooks:
+                    if hook(node, old, new, after):
+                        suspect = True
+        return suspect
 
     def final(self, state: SystemState) -> tuple[str, str] | None:
         return None
