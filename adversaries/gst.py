@@ -10,7 +10,7 @@ model_check/por.py does.
 from __future__ import annotations
 
 from collections.abc import Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 from hotstuff_spec.errors import InvalidMessage
@@ -94,6 +94,9 @@ class GlobalStabilisation:
     gst: int = 0
     horizon: int | None = None
     dead_first: bool = False
+    # (state, model, its first dead envelope) for the state last asked about: admits is asked once
+    # per enabled event of one state. Holding the state keeps its id unique.
+    _dead_memo: list = field(default_factory=lambda: [None, None, None], init=False, repr=False, compare=False)
 
     def initial(self, model: SystemModel) -> Hashable:
         return min(0, self.gst)
@@ -127,9 +130,10 @@ class GlobalStabilisation:
 
     def _first_dead(self, model: SystemModel, state: SystemState):
         """The dead envelope delivered first (lowest event key), or None; remembered for the
-        state last asked about (admits is asked once per enabled event of one state)."""
-        if _LAST_DEAD[0] is state and _LAST_DEAD[1] is model:
-            return _LAST_DEAD[2]
+        state last asked about (see `_dead_memo`)."""
+        memo = self._dead_memo
+        if memo[0] is state and memo[1] is model:
+            return memo[2]
         found = None
         if not (model.network.ordered or model.network.duplicating):
             best = None
@@ -148,11 +152,9 @@ class GlobalStabilisation:
                     key = event_key(Deliver(envelope))
                     if best is None or key < best:
                         best, found = key, envelope
-        _LAST_DEAD[:] = [state, model, found]
+        memo[:] = [state, model, found]
         return found
 
     def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
         return min(state.adversary + 1, self.gst)
 
-
-_LAST_DEAD: list = [None, None, None]  # (state, model, its first dead envelope): holding the state keeps its id unique

@@ -6,13 +6,22 @@ under lives with the other network adversaries, in `adversaries/gst.py`.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, replace
+from functools import partial
 
 from adversaries.gst import GlobalStabilisation  # noqa: F401  (re-exported: it was defined here)
 from adversaries.scenario import Scenario
 from hotstuff_spec.errors import InvalidMessage
-from hotstuff_spec.properties import ALL_PROPERTIES, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import (
+    ALL_PROPERTIES,
+    EACH_HONEST_NODE,
+    HONEST_NODES_AND_SUBMITTED,
+    READS,
+    SAFETY,
+    SIGNATURES,
+    SOME_BLOCK_COMMITTED,
+)
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import SystemModel, SystemState
 from infrastructure.errors import InputError
@@ -95,60 +104,36 @@ class MemoizedBehaviour:
         return self.inner.timer_view(state)
 
 
-# What each spec property reads (see hotstuff_spec/properties.py): the honest nodes' states, the
-# signature ledger, or the submitted commands. A property's verdict is a function of that part
-# alone, so it is remembered per part; a transition property over honest node states holds
-# whenever no honest node changed (it compares a node with itself). "honest-each": a transition
-# property that is a conjunction, over honest nodes, of one test of a node's state before and
-# after, so when one node changed its verdict is that of the (before, after) pair of that node.
-# Unknown properties are evaluated directly; tests check the remembered verdicts against direct
-# evaluation.
-_READS = {
-    "Agreement": "honest", "Validity": "honest+submitted", "UniqueQCPerView": "signatures",
-    "VoteOncePerView": "signatures", "QuorumIntegrity": "honest", "SomeBlockCommitted": "honest",
-    "EveryHonestCommits": "honest", "LockMonotone": "honest-each", "CommitMonotone": "honest-each",
-}
-
-
-def _projection(system: SystemModel, reads: str, intern: Interner):
-    honest = system.honest_nodes
-    if reads == "signatures":
-        return lambda state: state.signatures
-    if reads == "honest+submitted":
-        return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.submitted)
-    return lambda state: tuple([intern(state.nodes[i]) for i in honest])
-
-
-def engine_property(system: SystemModel, prop: SpecProperty, intern: Interner | None = None) -> Property:
-    """The spec's named property, read by the engine (the reason is recomputed only on failure)."""
-    reads = _READS.get(prop.name) if intern is not None else None
+def engine_property(prop: SpecProperty, check: Callable[..., str | None], project: Callable | None = None) -> Property:
+    """The spec's property `prop` read by the engine, `check(*states)` being its full check on
+    the model's states (the reason is recomputed only on failure). With `project`, which maps a
+    state to the part `prop.reads`, a verdict is remembered per part; a transition property read
+    EACH_HONEST_NODE holds on a step that changed no honest node. Tests check the remembered
+    verdicts against direct evaluation."""
+    verdicts: dict = {}
     if prop.over == "transition":
-        def holds_on_step(before, after) -> bool:
-            return prop.check(system, before, after) is None
+        def condition(before, after) -> bool:
+            return check(before, after) is None
 
-        condition = holds_on_step
-        if reads in ("honest", "honest-each"):
-            project = _projection(system, reads, intern)
-            verdicts: dict = {}
+        if project is not None:
+            holds_on_step, each_node = condition, prop.reads == EACH_HONEST_NODE
 
             def condition(before, after) -> bool:
                 key = (project(before), project(after))
-                if key[0] == key[1]:
+                if each_node and key[0] == key[1]:
                     return True  # no honest node changed: the step compares each node with itself
                 verdict = verdicts.get(key)
                 if verdict is None:
                     verdict = verdicts[key] = holds_on_step(before, after)
                 return verdict
 
-        return Property(prop.name, prop.expectation, condition, "transition", lambda a, b: prop.check(system, a, b) or "")
+        return Property(prop.name, prop.expectation, condition, "transition", lambda a, b: check(a, b) or "")
 
-    def holds_in(state) -> bool:
-        return prop.check(system, state) is None
+    def condition(state) -> bool:
+        return check(state) is None
 
-    condition = holds_in
-    if reads is not None:
-        project = _projection(system, reads, intern)
-        verdicts: dict = {}
+    if project is not None:
+        holds_in = condition
 
         def condition(state) -> bool:
             key = project(state)
@@ -157,7 +142,20 @@ def engine_property(system: SystemModel, prop: SpecProperty, intern: Interner | 
                 verdict = verdicts[key] = holds_in(state)
             return verdict
 
-    return Property(prop.name, prop.expectation, condition, "state", lambda s: prop.check(system, s) or "")
+    return Property(prop.name, prop.expectation, condition, "state", lambda s: check(s) or "")
+
+
+def _part_read(system: SystemModel, reads: str | None, intern: Interner | None):
+    """state -> the part of it a property `reads` (interned node states), or None: not remembered
+    by part (no memo, or a property that does not say what it reads)."""
+    honest = system.honest_nodes
+    if intern is None or reads not in READS:
+        return None
+    if reads == SIGNATURES:
+        return lambda state: state.signatures
+    if reads == HONEST_NODES_AND_SUBMITTED:
+        return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.submitted)
+    return lambda state: tuple([intern(state.nodes[i]) for i in honest])  # HONEST_NODES, EACH_HONEST_NODE
 
 
 class HotStuffModel:
@@ -178,7 +176,8 @@ class HotStuffModel:
             raise BoundsError(f"scenario has {faulty} faulty identities, over the Byzantine budget of {budget}")
         chosen = tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) if properties is None else tuple(properties)
         self.spec_properties = chosen
-        self._properties = [engine_property(self.system, p, self.intern) for p in chosen]
+        self._properties = [engine_property(p, partial(p.check, self.system), _part_read(self.system, p.reads, self.intern))
+                            for p in chosen]
         # Views bound every node with a view timer (honest replicas, twins, strategies with an honest core).
         self._timer_view = tuple(b.timer_view for b in self.system.behaviours)
 
