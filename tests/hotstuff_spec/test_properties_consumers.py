@@ -11,7 +11,8 @@ from adversaries.scenario import Scenario
 from adversaries.twins import TwinsSpace, execute
 from hotstuff_spec.properties import SAFETY, Property
 from hotstuff_spec.system import Drop
-from model_check.hotstuff import Bounds, check_hotstuff
+from model_check.checking import check_hotstuff
+from model_check.hotstuff import Bounds
 from swarm.consensus import LIVE_PROPERTIES, ConsensusEngine, swarm_scenario
 
 
