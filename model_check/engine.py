@@ -261,6 +261,13 @@ class Search:
         self.expandable = bytearray()  # id -> 1 when within the model's bounds (boundary states are never expanded)
         self.frontier: deque = strategy.frontier() if frontier is None else frontier
         self.pruned_actions = self.pruned_symmetric = self.transitions = 0
+        # What visit and expand read on every call, as one tuple each (cheaper than an attribute each).
+        self._visiting = (self.parents, self.ids, self.fingerprint, self.actions_to, self.depths, self.states_by_id,
+                          self.expanded, observe, record_graph, self.all_hold_in, self.state_always, self.within,
+                          self.expandable, max_depth, self.frontier)
+        successor = model.successor if self.all_hold_on_step is not None else None
+        self._expanding = (model.actions, reduction, self.ids, canonical, self.fingerprint, self.all_hold_on_step,
+                           self.transition_always, self.depths, successor, model.next_state, self.edges, strategy.revisits)
 
     def key_of(self, state: Hashable) -> Hashable:
         return state if self.fingerprint is None else self.fingerprint(state)
@@ -275,21 +282,23 @@ class Search:
 
     def visit(self, state: Hashable, parent: int | None, action, depth: int) -> tuple[int, bool]:
         """Record a new state and check it; returns (its id, whether the search must stop)."""
-        parents, result = self.parents, self.result
+        (parents, ids, fingerprint, actions_to, depths, states_by_id, expanded, observe, record_graph, all_hold_in,
+         state_always, within, expandable, max_depth, frontier) = self._visiting
+        result = self.result
         state_id = len(parents)
-        self.ids[self.key_of(state)] = state_id
+        ids[state if fingerprint is None else fingerprint(state)] = state_id
         parents.append(-1 if parent is None else parent)
-        self.actions_to.append(action)
-        self.depths.append(depth)
-        self.states_by_id.append(state if parent is None else None)
-        self.expanded.append(0)
-        if self.observe is not None:
-            result.outcomes.add(self.observe(state))
-        if self.record_graph:
+        actions_to.append(action)
+        depths.append(depth)
+        states_by_id.append(state if parent is None else None)
+        expanded.append(0)
+        if observe is not None:
+            result.outcomes.add(observe(state))
+        if record_graph:
             self.holds.append(frozenset(p.name for p in self.eventual if p.condition(state)))
         stop = False
-        if self.all_hold_in is None or not self.all_hold_in(state):
-            for prop in self.state_always:
+        if all_hold_in is None or not all_hold_in(state):
+            for prop in state_always:
                 if not prop.condition(state):
                     stop = self.violated(prop, prop.reason(state), self.trace_to(state_id)) or stop
         pending_witness = self.pending_witness
@@ -297,15 +306,15 @@ class Search:
             for prop in [p for p in pending_witness if p.condition(state)]:
                 result.witnesses[prop.name] = self.trace_to(state_id)
                 pending_witness.remove(prop)
-        inside = self.within is None or self.within(state)
-        self.expandable.append(1 if inside else 0)
+        inside = within is None or within(state)
+        expandable.append(1 if inside else 0)
         if not inside:
             result.boundary_states += 1
-        elif self.max_depth is not None and depth >= self.max_depth:
+        elif max_depth is not None and depth >= max_depth:
             result.complete = False
             result.stopped = result.stopped or "max_depth"
         else:
-            self.frontier.append((state_id, state))
+            frontier.append((state_id, state))
         return state_id, stop
 
     def start(self) -> bool:
@@ -323,13 +332,12 @@ class Search:
     def expand(self, state_id: int, state: Hashable) -> bool:
         """Take every transition of a state, checking each and visiting new successors; returns
         whether the search must stop."""
-        model, depth, ids, canonical, fingerprint = self.model, self.depths[state_id], self.ids, self.canonical, self.fingerprint
-        all_hold_on_step, transition_always, depths = self.all_hold_on_step, self.transition_always, self.depths
-        successor = model.successor if all_hold_on_step is not None else None
-        next_state, edges, revisits, visit = model.next_state, self.edges, self.strategy.revisits, self.visit
-        actions = list(model.actions(state))
-        if self.reduction is not None:
-            reduced = self.reduction(state, actions)
+        (actions_of, reduction, ids, canonical, fingerprint, all_hold_on_step, transition_always, depths, successor,
+         next_state, edges, revisits) = self._expanding
+        depth, visit = depths[state_id], self.visit
+        actions = list(actions_of(state))
+        if reduction is not None:
+            reduced = reduction(state, actions)
             self.pruned_actions += len(actions) - len(reduced)
             actions = reduced
         stop = False
