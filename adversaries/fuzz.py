@@ -139,7 +139,7 @@ WORKLOAD = ("tx1", "tx2", "tx3", "tx4")
 
 def leader_schedule(n: int, faulty: Sequence[int], adversarial: Sequence[int], sync_views: int) -> tuple[int, ...]:
     """Leaders of every view a run can reach: `adversarial` (the adversarial phase), then the
-    honest replicas in rotation for sync_views + a margin: DESIGN.md's liveness premise "after
+    honest replicas in rotation for sync_views + a margin: docs/liveness.md's premise "after
     GST, with an honest leader for enough consecutive views". (With a Byzantine replica in the
     rotation, n=4 never has more than three honest leaders in a row, and a leader that hides its
     QCs and reports stale NEW-VIEWs stalls the spec forever: see tests/adversaries/test_fuzz.py.)"""

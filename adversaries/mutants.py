@@ -1,4 +1,4 @@
-"""The mutant corpus: known HotStuff bugs (DESIGN.md §3), each a `Rules` value, never a spec copy.
+"""The mutant corpus: known HotStuff bugs (docs/known-bugs.md), each a `Rules` value, never a spec copy.
 
 Every mutant names the property it is expected to break, so harnesses (model checker, fuzzer,
 Twins, audit) can assert that they still catch it. Rule functions are module-level so that mutants
@@ -74,7 +74,7 @@ class Mutant:
     rules: Rules
     breaks: str  # the property expected to fail
     kind: str  # "safety" or "liveness"
-    scenario: str  # the smallest known scenario (DESIGN.md §3)
+    scenario: str  # the smallest known scenario (docs/known-bugs.md)
     needs_twins: bool = False
 
 

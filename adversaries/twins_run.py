@@ -2,7 +2,7 @@
 
 Execution: views 1..V run with the scenario's leaders and partitions; then the network heals and
 views V+1.. run synchronously for `sync_views` views, led in rotation by the untwinned replicas
-(DESIGN.md's liveness premise: after GST, honest leaders for enough consecutive views). Judged: safety (every `always`
+(docs/liveness.md's premise: after GST, honest leaders for enough consecutive views). Judged: safety (every `always`
 property of the spec; Agreement among honest = non-twinned replicas) and liveness (every honest
 replica commits a block of a view after V). `execute` runs one scenario from scratch (the
 reference); `TwinsExecutor.run` (twins_shared) returns exactly the same result while sharing work

@@ -1,4 +1,4 @@
-"""Twins (Bano et al., OPODIS 2021) over the scenario space of DESIGN.md §4, one scenario per class.
+"""Twins (Bano et al., OPODIS 2021) over the scenario space of docs/twins.md, one scenario per class.
 
 Space: n replicas, t of them twinned (replicas 0..t-1; node n+i is the twin of replica i, so there
 are n+t nodes). A view is (leader, partition): a leader among the n replica ids (a twinned leader

@@ -242,7 +242,7 @@ class AgentMind:
     def explore(self, free_neighbours: tuple[int, ...], here: int | None = None, frontier: bool = False, vouched_by: int = 1) -> int:
         """c-marking move: an unmarked free neighbour if any, else any free neighbour, at random.
         frontier=True replaces the random fallback by a shortest known path to the nearest
-        unmarked cell (an option: DESIGN.md's c-marking moves at random). vouched_by=v > 1 puts
+        unmarked cell (an option: c-marking as swarm/README.md describes it moves at random). vouched_by=v > 1 puts
         a tier before the fallback: a marked neighbour fewer than v distinct agents stood on (and
         not this agent), since with v = f+1 a cell only Byzantine agents "searched" may hide the target."""
         unmarked = [j for j in free_neighbours if not self.is_marked(j)]

@@ -1,6 +1,6 @@
 """One exploration trial: n agents find one target, rounds of sense/broadcast, agree, move.
 
-Each round (DESIGN.md §5): (1) every agent locates itself, senses its cell (the target is seen
+Each round (swarm/README.md, after the paper's three steps): (1) every agent locates itself, senses its cell (the target is seen
 only from the target cell itself, like the paper's downward QR code) and its four neighbours
 (obstacles), writes its c-mark and broadcasts the observation; (2) with consensus (situations A
 and B) the observations are submitted to the hotstuff_spec model and one view of consensus runs

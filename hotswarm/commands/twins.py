@@ -1,5 +1,5 @@
 """`hotswarm twins`: count, enumerate (one scenario per equivalence class), shard or sample the Twins
-scenario space of DESIGN.md §4, and run each scenario on the spec for safety and liveness."""
+scenario space of docs/twins.md, and run each scenario on the spec for safety and liveness."""
 
 from __future__ import annotations
 

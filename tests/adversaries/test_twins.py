@@ -1,4 +1,4 @@
-"""Twins: the DESIGN.md §4 space, one scenario per class, sharding, sampling, execution."""
+"""Twins: the docs/twins.md space, one scenario per class, sharding, sampling, execution."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """relab/hotstuff #249 by Twins: the three-chain commit without the consecutive-view check
-(`commit-no-consecutive-check`) breaks Agreement with one twin, n=4, inside the DESIGN.md §4 space;
+(`commit-no-consecutive-check`) breaks Agreement with one twin, n=4, inside the docs/twins.md space;
 the sampler biased toward forking twins finds it, the unmutated spec survives the same search."""
 
 from __future__ import annotations
