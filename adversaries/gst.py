@@ -45,11 +45,19 @@ def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
     return False
 
 
+def registered_monotone(rules) -> bool:
+    """Whether the Rules' qc_high and lock functions are ones known to never go back."""
+    return rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+
+
 @lru_cache(maxsize=1 << 18)
-def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object) -> bool:
+def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message: object, monotone: bool | None = None) -> bool:
     """Whether delivering `message` (from `sender`, via node `via`) to the honest `replica` is a
-    no-op now and in every state it can still reach: accepted, changing nothing, and stale."""
-    monotone = rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK
+    no-op now and in every state it can still reach: accepted, changing nothing, and stale.
+    `monotone`: whether the replica's qc_high and lock only grow (and a no-op stays one as they
+    do); None decides by the registered functions."""
+    if monotone is None:
+        monotone = registered_monotone(rules)
     if not stale_at(replica, message, config, monotone):
         return False
     try:

@@ -90,12 +90,29 @@ def check_hotstuff(
     times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
     `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
     `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
+    return _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed, por,
+                           max_memory_mb, assume_monotone=None)
+
+
+def _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed, por,
+                    max_memory_mb, assume_monotone: bool | None) -> HotStuffReport:
+    """check_hotstuff; with `por`, `assume_monotone` None decides by the Rules' behaviour whether
+    the reduction may assume that locks and qc_highs only grow (and then checks it on every step)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness and EVERY_HONEST_COMMITS not in chosen:
         chosen += (EVERY_HONEST_COMMITS,)
     from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
 
     packed = packed and cluster is None and packable(scenario)
+    premise = None
+    if por and packed and not liveness:
+        from .por import REDUCTION_PREMISE, monotone_rules
+
+        if assume_monotone is None:
+            assume_monotone = monotone_rules(scenario.model().rules)
+        if assume_monotone:
+            premise = REDUCTION_PREMISE
+            chosen += (premise,)
     model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
     canonical = None
     if symmetry:
@@ -110,7 +127,7 @@ def check_hotstuff(
             raise CheckOptionsError("the partial-order reduction needs packed states (not FIFO networks, not a Dask cluster)")
         from .por import dead_delivery_reduction
 
-        reduction = dead_delivery_reduction(model)
+        reduction = dead_delivery_reduction(model, monotone=premise is not None)
     if observe is not None and packed:
         observe_system = observe
 
@@ -128,6 +145,10 @@ def check_hotstuff(
                        record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
                        max_memory_mb=max_memory_mb)
     violation = result.violations[0] if result.violations else None
+    if premise is not None and violation is not None and violation.property.name == premise.name:
+        # A lock or qc_high went back: the assumption the reduction made fails; search without it.
+        return _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed,
+                               por, max_memory_mb, assume_monotone=False)
     if violation is None and liveness and result.complete:
         eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
         violation = check_eventually(model, result, eventual)
@@ -138,8 +159,8 @@ def check_hotstuff(
     report = HotStuffReport(scenario, bounds, result, violation, liveness)
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
-            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
-                                  por=por)
+            full = _check_hotstuff(scenario, bounds, liveness, strategy, True, properties, False, None, None, packed, por,
+                                   max_memory_mb, assume_monotone)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)

@@ -1,18 +1,21 @@
 """Partial-order reduction (dead deliveries first) is sound: the reduced search reaches exactly the
 same node states and signature ledgers as the full one, hence the same verdicts and outcomes."""
 
+import dataclasses
 import itertools
 
 import pytest
 
 from adversaries.gst import MONOTONE_LOCK, MONOTONE_QC_HIGH
-from adversaries.mutants import MUTANTS, rules_named
+from adversaries.mutants import EXTRA_RULES, MUTANTS, register_rules, rules_named
 from adversaries.scenario import Scenario, replay
+from examples import equivalent_rules
+from hotstuff_spec import HOTSTUFF, SAFETY
 from model_check.checking import check_hotstuff
 from model_check.engine import check
 from model_check.hotstuff import Bounds, liveness_scenario
 from model_check.packed import PackedHotStuffModel
-from model_check.por import dead_delivery_reduction
+from model_check.por import REDUCTION_PREMISE, dead_delivery_reduction, monotone_rules
 
 
 def node_states_and_ledger(model):
@@ -136,3 +139,60 @@ def test_every_mutant_keeps_registered_qc_and_lock_functions():
     for name in MUTANTS:
         rules = rules_named(name)
         assert rules.update_qc_high in MONOTONE_QC_HIGH and rules.lock_update in MONOTONE_LOCK, name
+
+
+# ----------------------------------------------------------------------------- by behaviour, not by name
+
+REWRITTEN = [getattr(equivalent_rules, function.__name__.upper())
+             for field in ("lock_update", "update_qc_high") for function in equivalent_rules.REWRITES[field]]
+
+
+def _named(rules):
+    if rules.name not in EXTRA_RULES:
+        register_rules(rules.name, rules)
+    return rules.name
+
+
+@pytest.mark.parametrize("rules", REWRITTEN, ids=[r.name for r in REWRITTEN])
+def test_an_equivalent_rewrite_of_the_lock_or_qc_high_rule_gets_the_same_reduction(rules):
+    """Decided by what the functions do, not by which functions they are: the same states as HOTSTUFF."""
+    assert monotone_rules(rules)
+    scenario = Scenario.make(4, byzantine={3: "silent"})
+    reference = check_hotstuff(scenario, Bounds(max_view=2), por=True).result
+    rewritten = check_hotstuff(dataclasses.replace(scenario, rules=_named(rules)), Bounds(max_view=2), por=True).result
+    assert (rewritten.distinct_states, rewritten.transitions) == (reference.distinct_states, reference.transitions)
+    assert reference.distinct_states == 1141
+
+
+def adopt_any_qc(current, candidate):
+    """qc_high follows the latest QC seen, higher or not."""
+    return candidate
+
+
+def adopt_qcs_unlike_the_sample(current, candidate):
+    """Like the protocol on every QC of the sample tree (signed by 0, 1 and 2, or genesis), but adopts
+    any other QC, higher or not: only a search shows it going back."""
+    if candidate.voters not in ((), (0, 1, 2)) or candidate.view > current.view:
+        return candidate
+    return current
+
+
+def test_a_qc_high_rule_that_goes_back_on_the_sample_gets_the_weaker_reduction():
+    assert not monotone_rules(dataclasses.replace(HOTSTUFF, name="adopt-any-qc", update_qc_high=adopt_any_qc))
+
+
+def test_a_rule_that_goes_back_only_during_the_search_is_searched_again_without_the_assumption():
+    rules = dataclasses.replace(HOTSTUFF, name="adopt-qcs-unlike-the-sample", update_qc_high=adopt_qcs_unlike_the_sample)
+    assert monotone_rules(rules)  # the sample tree cannot tell
+    scenario = Scenario.make(4, rules=_named(rules), network={"timeouts": "never"})
+    bounds = Bounds(max_view=3)
+    # The assumed reduction meets a step that moves a qc_high back, and says so ...
+    model = PackedHotStuffModel(scenario, bounds, (*SAFETY, REDUCTION_PREMISE))
+    assumed = check(model, reduction=dead_delivery_reduction(model, monotone=True))
+    assert [v.property.name for v in assumed.violations] == ["ReductionPremise"]
+    # ... so check_hotstuff searches again without it: the result of the weaker reduction.
+    weaker = PackedHotStuffModel(scenario, bounds)
+    expected = check(weaker, reduction=dead_delivery_reduction(weaker, monotone=False))
+    report = check_hotstuff(scenario, bounds, por=True)
+    assert report.result.distinct_states == expected.distinct_states
+    assert [v.property.name for v in report.result.violations] == [v.property.name for v in expected.violations]
