@@ -35,7 +35,7 @@ from hotstuff_spec import SAFETY, Act, ClientSubmit, Deliver, Drop, FireTimeout,
 from hotstuff_spec.system import event_key
 
 from .fastcheck import Judge
-from .mutants import rules_named
+from .mutants import resolve_rules
 from .network import message_view, semantics
 from .scenario import Scenario, Schedule, replay
 from .strategies import STRATEGIES
@@ -477,7 +477,7 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
     from infrastructure.executors import SerialExecutor
 
     executor = executor or SerialExecutor()
-    rules_named(rules)  # UnknownRules early for an unknown mutant
+    resolve_rules(rules)  # UnknownRules (or RulesReferenceError) early, in this process
     report = CampaignReport(seed, ",".join(campaigns), rules)
     start = time.monotonic()
     jobs = getattr(executor, "jobs", 1)

@@ -13,6 +13,8 @@ from hotstuff_spec import HOTSTUFF, QC, Block, Rules
 from hotstuff_spec.types import extends
 from infrastructure.errors import InputError
 
+from .rules_ref import REFERENCE_FORM, import_rules, is_reference
+
 
 def vote_without_lock_check(block: Block, qc: QC, locked: Block) -> bool:
     """safe_node always true: a replica votes for a fork of its lock."""
@@ -101,31 +103,24 @@ MUTANTS: dict[str, Mutant] = {
 }
 
 
-# Rules values under audit that are neither the protocol nor a mutant (e.g. a user's consensus
-# change named as "package.module:ATTRIBUTE"), registered in this process by `register_rules`.
-EXTRA_RULES: dict[str, Rules] = {}
-
-
-def register_rules(name: str, rules: Rules) -> None:
-    if name == HOTSTUFF.name or name in MUTANTS:
-        raise ValueError(f"rules name {name!r} is taken by the protocol or a mutant")
-    EXTRA_RULES[name] = rules
-
-
 class UnknownRules(InputError, KeyError):
-    """A rules name that is neither the protocol, a mutant nor a registered value. An input error,
-    and still the KeyError of a failed lookup; its message reads as given (not quoted as a key)."""
+    """A rules name that is neither the protocol nor a mutant. An input error, and still the
+    KeyError of a failed lookup; its message reads as given (not quoted as a key)."""
 
     __str__ = BaseException.__str__
 
 
-def rules_named(name: str) -> Rules:
-    """HOTSTUFF for "hotstuff", else the mutant's (or a registered value's) rules; UnknownRules
-    (a KeyError) names the known ones."""
+def resolve_rules(name: str) -> Rules:
+    """HOTSTUFF for "hotstuff", a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
+    reference names (imported in this process: see `rules_ref`). UnknownRules (a KeyError) names the
+    known names; RulesReferenceError says what is wrong with a reference."""
     if name == HOTSTUFF.name:
         return HOTSTUFF
-    if name in EXTRA_RULES:
-        return EXTRA_RULES[name]
+    if is_reference(name):
+        return import_rules(name)
     if name not in MUTANTS:
-        raise UnknownRules(f"unknown rules {name!r}; known: hotstuff, {', '.join([*MUTANTS, *EXTRA_RULES])}")
+        raise UnknownRules(f"unknown rules {name!r}; known: hotstuff, {', '.join(MUTANTS)}, or {REFERENCE_FORM}")
     return MUTANTS[name].rules
+
+
+rules_named = resolve_rules  # the name existing callers use

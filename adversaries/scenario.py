@@ -26,7 +26,7 @@ from hotstuff_spec.types import message_view
 from infrastructure.errors import InputError
 from infrastructure.json_files import read_json, write_json
 
-from .mutants import rules_named
+from .mutants import resolve_rules
 from .registry import make_behaviour, make_network_adversary
 
 SCHEDULE_FORMAT = "hotswarm-schedule/1"
@@ -84,7 +84,7 @@ class Scenario:
         """Build the system model; ScenarioError names the offending part."""
         try:
             config = self.config()
-            rules = rules_named(self.rules)
+            rules = resolve_rules(self.rules)
             nodes = self.nodes or tuple(NodeSpec(r) for r in config.replicas)
             behaviours = tuple(make_behaviour(node.strategy, node.params) for node in nodes)
             network = NetworkSemantics(**self.network)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib
 import inspect
 import json
 import time
@@ -22,10 +21,11 @@ from pathlib import Path
 import hotswarm_corpus
 
 import hotstuff_spec
-from adversaries.mutants import MUTANTS, register_rules, rules_named
+from adversaries.mutants import MUTANTS, resolve_rules
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Rules
 from hotstuff_spec.replica import ReplicaState
+from infrastructure.errors import InputError
 
 from .audit_reports import CheckOutcome
 
@@ -93,21 +93,12 @@ class AuditInputError(ValueError):
 
 
 def load_rules(spec: str) -> Rules:
-    """A mutant or "hotstuff" by name, or `package.module:ATTRIBUTE` naming a Rules value."""
-    if ":" in spec:
-        module_name, _, attribute = spec.partition(":")
-        try:
-            value = getattr(importlib.import_module(module_name), attribute)
-        except (ImportError, AttributeError) as error:
-            raise AuditInputError(f"cannot load rules {spec!r}: {error}") from None
-        if not isinstance(value, Rules):
-            raise AuditInputError(f"{spec!r} is a {type(value).__name__}, not a hotstuff_spec.Rules value")
-        register_rules(spec, value)  # scenarios name their rules; this name now resolves to the value
-        return value
+    """A mutant or "hotstuff" by name, or `package.module:ATTRIBUTE` naming a Rules value; scenarios
+    carry the same string, and every process resolves it by import."""
     try:
-        return rules_named(spec)
-    except KeyError as error:
-        raise AuditInputError(error.args[0]) from None
+        return resolve_rules(spec)
+    except InputError as error:
+        raise AuditInputError(str(error)) from None
 
 
 def spec_digest() -> str:

@@ -24,7 +24,9 @@ def register(subparsers) -> None:
     parser.add_argument("--byzantine-replica", type=int, default=None, metavar="R", help="which replica is Byzantine (default n-1)")
     parser.add_argument("--twins", type=int, action="append", default=None, metavar="R", help="add a twin node for replica R (repeatable)")
     parser.add_argument("--leaders", metavar="L,L,...", help="explicit leaders of views 1.., then round-robin")
-    parser.add_argument("--mutant", metavar="NAME", help="check a mutant of the corpus (`hotswarm mutants` lists them)")
+    parser.add_argument("--rules", "--mutant", dest="rules", metavar="REF",
+                        help="rules to check: hotstuff (default), a mutant (alone: its corpus scenario; `hotswarm mutants` "
+                             "lists them) or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--network", metavar="KIND[,KIND]", help=f"network semantics, any of {', '.join(NETWORKS)} (default reliable,reordering)")
     parser.add_argument("--timeouts", choices=("always", "when_idle", "never"), help="when timers may fire (default when_idle)")
     parser.add_argument("--max-in-flight", type=int, default=None, help="do not expand states with more messages in flight")
@@ -76,23 +78,23 @@ def network_fields(text: str | None, timeouts: str | None) -> dict:
 
 
 def scenario_and_bounds(args: argparse.Namespace):
-    """The corpus entry of --mutant when no scenario flag is given, else a scenario from flags."""
-    from adversaries.mutants import MUTANTS
+    """The corpus entry of a mutant's --rules when no scenario flag is given, else a scenario from flags."""
+    from adversaries.mutants import MUTANTS, resolve_rules
     from adversaries.scenario import Scenario
     from model_check.corpus import CORPUS, NOT_CAUGHT
     from model_check.hotstuff import Bounds
 
-    if args.mutant is not None and args.mutant not in MUTANTS:
-        raise UsageError(f"unknown mutant {args.mutant!r}; known: {', '.join(MUTANTS)}")
+    with input_errors_as_usage():
+        resolve_rules(args.rules or "hotstuff")
     flags = (args.n, args.f, args.views, args.byzantine, args.twins, args.leaders, args.network, args.timeouts, args.max_in_flight)
-    rules = args.mutant or "hotstuff"
-    if args.mutant is not None and all(flag is None for flag in flags):
-        if args.mutant not in CORPUS:
-            raise UsageError(f"{args.mutant} has no bounded check scenario: {NOT_CAUGHT[args.mutant]}; give the "
+    rules = args.rules or "hotstuff"
+    if rules in MUTANTS and all(flag is None for flag in flags):
+        if rules not in CORPUS:
+            raise UsageError(f"{rules} has no bounded check scenario: {NOT_CAUGHT[rules]}; give the "
                              "scenario flags (--views, --twins, ...) to check it anyway")
-        entry = CORPUS[args.mutant]
+        entry = CORPUS[rules]
         liveness = args.liveness or entry.liveness
-        return entry.scenario, entry.bounds, liveness, f"corpus scenario for {args.mutant}: {entry.summary}"
+        return entry.scenario, entry.bounds, liveness, f"corpus scenario for {rules}: {entry.summary}"
     n = 4 if args.n is None else args.n
     f = (n - 1) // 3 if args.f is None else args.f
     byzantine = None
@@ -132,7 +134,7 @@ def handle(args: argparse.Namespace) -> int:
     if note is not None:  # the mutant's corpus entry: use the reduction it was checked with
         from model_check.corpus import CORPUS
 
-        por = por or CORPUS[args.mutant].por
+        por = por or CORPUS[args.rules].por
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None

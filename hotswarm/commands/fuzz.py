@@ -20,7 +20,8 @@ def register(subparsers) -> None:
     limit = parser.add_mutually_exclusive_group()
     limit.add_argument("--budget", type=float, default=None, metavar="SECONDS", help="stop after this long (default 60 s)")
     limit.add_argument("--runs", type=int, default=None, metavar="N", help="stop after N runs (reproducible output)")
-    parser.add_argument("--mutant", default="hotstuff", metavar="NAME", help="rules to fuzz: hotstuff (default) or a mutant name")
+    parser.add_argument("--rules", "--mutant", dest="rules", default="hotstuff", metavar="REF",
+                        help="rules to fuzz: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--strategy", action="append", default=None, metavar="NAME",
                         help="Byzantine strategy a walk may draw (repeatable; 'none' and 'twin' included by default)")
     parser.add_argument("--campaign", default="walk,byzzfuzz,twins,rotation",
@@ -35,10 +36,10 @@ def register(subparsers) -> None:
 
 def _check(args) -> tuple[list[str], list[str]]:
     from adversaries.fuzz import CAMPAIGNS, DEFAULT_STRATEGIES
-    from adversaries.mutants import rules_named
+    from adversaries.mutants import resolve_rules
 
     with input_errors_as_usage():
-        rules_named(args.mutant)
+        resolve_rules(args.rules)
     campaigns = [c.strip() for c in args.campaign.split(",") if c.strip()]
     unknown = [c for c in campaigns if c not in CAMPAIGNS]
     if unknown or not campaigns:
@@ -63,7 +64,7 @@ def handle(args: argparse.Namespace) -> int:
     seed = args.seed if args.seed is not None else int(time.time() * 1000) % 1_000_000
     budget = args.budget if args.runs is None and args.budget is not None else (60.0 if args.runs is None else None)
     limit = f"{args.runs} runs" if args.runs is not None else f"budget {budget:g} s"
-    print(f"hotswarm fuzz: seed {seed}, rules {args.mutant}, campaigns {','.join(campaigns)}, {limit}")
+    print(f"hotswarm fuzz: seed {seed}, rules {args.rules}, campaigns {','.join(campaigns)}, {limit}")
     last = [0.0]
 
     def progress(report) -> None:
@@ -73,23 +74,23 @@ def handle(args: argparse.Namespace) -> int:
         print(f"  ... {report.runs} runs, {report.runs_per_second:.1f} runs/s", file=sys.stderr, flush=True)
 
     with executor:
-        report = campaign(campaigns, args.mutant, seed, runs=args.runs, budget=budget, strategies=strategies,
+        report = campaign(campaigns, args.rules, seed, runs=args.runs, budget=budget, strategies=strategies,
                           executor=executor, progress=progress)
     print(f"runs {report.runs} ({report.steps} steps) in {report.seconds:.2f} s: {report.runs_per_second:.1f} schedules/s, "
           f"{report.undecided} undecided")
-    summary = {"seed": seed, "rules": args.mutant, "campaigns": campaigns, "runs": report.runs, "steps": report.steps,
+    summary = {"seed": seed, "rules": args.rules, "campaigns": campaigns, "runs": report.runs, "steps": report.steps,
                "seconds": round(report.seconds, 3), "schedules_per_second": round(report.runs_per_second, 1),
                "undecided": report.undecided, "violation": None}
     status = EXIT_OK
     if report.violation is not None:
         status = EXIT_VIOLATION
         v = report.violation
-        plan, result = reproduce(v, args.mutant, seed, strategies)
+        plan, result = reproduce(v, args.rules, seed, strategies)
         shrunk = shrink(plan, result.events, result.verdict, budget_seconds=args.shrink_budget)
         origin = {"tool": "hotswarm fuzz", "seed": seed, "campaign": v["campaign"], "run": v["index"], "label": v["label"],
                   "raw_length": shrunk.raw_length}
         schedule = schedule_of(plan, shrunk.events, result.verdict, origin)
-        name = f"{args.mutant}-{result.verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
+        name = f"{args.rules}-{result.verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
         path = schedule.save(os.path.join(args.out, name))
         print(f"VIOLATION {result.verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")

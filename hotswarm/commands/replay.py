@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 
@@ -10,6 +11,8 @@ from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 def register(subparsers) -> None:
     parser = subparsers.add_parser("replay", help="re-execute a hotswarm-schedule/1 file and report the violation it shows")
     parser.add_argument("file", metavar="FILE", help="schedule written by `hotswarm check` or a fuzzer")
+    parser.add_argument("--rules", metavar="REF", default=None,
+                        help="replay with these rules instead of the schedule's: hotstuff, a mutant name or package.module:ATTRIBUTE")
     parser.add_argument("--chart", action="store_true", help="print the message-sequence chart")
     parser.add_argument("--svg", metavar="FILE", help="draw the run as an SVG message-sequence chart")
     parser.add_argument("--quiet", action="store_true", help="only the verdict")
@@ -23,6 +26,8 @@ def handle(args: argparse.Namespace) -> int:
 
     try:
         schedule = Schedule.load(args.file)
+        if args.rules is not None:
+            schedule = replace(schedule, scenario=replace(schedule.scenario, rules=args.rules))
         verdict = replay_schedule(schedule)
     except (ScenarioError, ReplayError) as error:
         raise UsageError(str(error)) from None

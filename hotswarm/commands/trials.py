@@ -10,7 +10,7 @@ from pathlib import Path
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from .common import executor_of, integers
+from .common import executor_of, input_errors_as_usage, integers
 from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
@@ -34,8 +34,9 @@ def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
                         help="radio range in cells with multi-hop relay (default: fully connected)")
     parser.add_argument("--strategy", default="silent", metavar="NAME",
                         help="consensus strategy of Byzantine agents, from adversaries.registry (default silent)")
-    parser.add_argument("--rules", default="hotstuff", metavar="NAME",
-                        help="Rules of honest replicas: hotstuff, or a mutant of adversaries.mutants (to see the monitors catch it)")
+    parser.add_argument("--rules", default="hotstuff", metavar="REF",
+                        help="Rules of honest replicas: hotstuff, a mutant of adversaries.mutants (to see the monitors "
+                             "catch it) or package.module:ATTRIBUTE")
     parser.add_argument("--lies", default=",".join(LIES), metavar="LIST",
                         help=f"map lies of Byzantine agents, comma-separated, or 'none' (default {','.join(LIES)})")
     parser.add_argument("--lie-rate", type=float, default=0.1, metavar="P",
@@ -92,13 +93,13 @@ def base_spec(args: argparse.Namespace):
         build_world(width, height, 0.0, args.seed, start, target)  # start and target inside the grid
     except (WorldError, TrialError) as error:
         raise UsageError(str(error)) from None
-    from adversaries.mutants import MUTANTS
+    from adversaries.mutants import resolve_rules
     from adversaries.registry import BEHAVIOURS
 
     if args.strategy not in BEHAVIOURS:
         raise UsageError(f"unknown strategy {args.strategy!r}; known: {', '.join(sorted(BEHAVIOURS))}")
-    if args.rules != "hotstuff" and args.rules not in MUTANTS:
-        raise UsageError(f"unknown rules {args.rules!r}; known: hotstuff, {', '.join(MUTANTS)}")
+    with input_errors_as_usage():
+        resolve_rules(args.rules)
     return spec
 
 

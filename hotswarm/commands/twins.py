@@ -39,7 +39,8 @@ def register(subparsers) -> None:
                         help="with --sampler forks: probability that a view is a fork view (default 0.7)")
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="run at most N scenarios")
     parser.add_argument("--budget", type=float, default=None, metavar="SECONDS", help="stop after this long")
-    parser.add_argument("--mutant", default="hotstuff", metavar="NAME", help="rules: hotstuff (default) or a mutant name")
+    parser.add_argument("--rules", "--mutant", dest="rules", default="hotstuff", metavar="REF",
+                        help="rules: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
     parser.add_argument("--out", default=os.path.join("corpus", "twins"), metavar="DIR", help="where a counterexample is saved (default corpus/twins)")
@@ -57,7 +58,7 @@ def _shard(text: str) -> tuple[int, int]:
 
 
 def handle(args: argparse.Namespace) -> int:
-    from adversaries.mutants import rules_named
+    from adversaries.mutants import resolve_rules
     from adversaries.twins import TwinsSpace
 
     if args.views < 1:
@@ -69,7 +70,7 @@ def handle(args: argparse.Namespace) -> int:
         print(space.shard_size(args.views, shard, not args.no_symmetry))
         return EXIT_OK
     with input_errors_as_usage():
-        rules_named(args.mutant)
+        resolve_rules(args.rules)
     if args.sample is not None and args.sample < 1:
         raise UsageError(f"--sample must be at least 1, got {args.sample}")
     if args.sampler != "uniform" and args.sample is None:
@@ -99,7 +100,7 @@ def _run(args, space, shard) -> int:
         what = f"{'classes' if symmetry else 'raw scenarios'} of {total}, shard {shard[0]}/{shard[1]}"
     restricted = "" if space.restrict == "all" else f" ({space.restrict} views only)"
     print(f"hotswarm twins: n={space.n}, twins={space.twins}, partitions<={space.partitions}, views={args.views}{restricted}, "
-          f"rules {args.mutant}: {what}")
+          f"rules {args.rules}: {what}")
     start = time.monotonic()
     last = start
     runs = steps = unsafe = not_live = 0
@@ -110,7 +111,7 @@ def _run(args, space, shard) -> int:
     # Batches come back in scenario order, so the first unsafe scenario and every count are the
     # same whatever the executor; leaving the loop early cancels what is still queued.
     with executor:
-        for result in (r for batch in executor.map(run_batch, batches(space, source, args.mutant, args.sync_views, remember_steps=args.sample is None)) for r in batch):
+        for result in (r for batch in executor.map(run_batch, batches(space, source, args.rules, args.sync_views, remember_steps=args.sample is None)) for r in batch):
             if args.budget is not None and time.monotonic() - start >= args.budget:
                 break
             runs += 1
@@ -130,7 +131,7 @@ def _run(args, space, shard) -> int:
     seconds = time.monotonic() - start
     rate = runs / seconds if seconds > 0 else 0.0
     print(f"scenarios {runs} in {seconds:.2f} s: {rate:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
-    summary = {"n": space.n, "twins": space.twins, "partitions": space.partitions, "views": args.views, "rules": args.mutant,
+    summary = {"n": space.n, "twins": space.twins, "partitions": space.partitions, "views": args.views, "rules": args.rules,
                "symmetry": symmetry, "shard": list(shard), "sample": args.sample, "seed": args.seed,
                "restrict": space.restrict, "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
                "seconds": round(seconds, 3), "scenarios_per_second": round(rate, 1), "unsafe": unsafe, "not_live": not_live,
@@ -139,7 +140,7 @@ def _run(args, space, shard) -> int:
     shown = first or first_live
     if shown is not None:
         status = EXIT_VIOLATION
-        saved = save_counterexample(space, shown.scenario, args.mutant, args.sync_views, args.out)
+        saved = save_counterexample(space, shown.scenario, args.rules, args.sync_views, args.out)
         kind = shown.safety or "EveryHonestCommits"
         print(f"VIOLATION {kind}: {shown.reason or 'an honest replica committed nothing after the scenario'}")
         print(f"scenario: {json.dumps(space.describe(shown.scenario))}")
