@@ -50,7 +50,7 @@ def import_rules(reference: str) -> Rules:
         except TypeError as error:
             raise RulesReferenceError(f"rules {reference!r}: {attribute}() cannot be called without arguments: {error}") from None
     if not isinstance(value, Rules):
-        raise RulesReferenceError(f"rules {reference!r} names a {type(value).__name__} value, not a hotstuff_spec.Rules value "
+        raise RulesReferenceError(f"rules {reference!r} is of type {type(value).__name__}, not a hotstuff_spec.Rules value "
                                   "(nor a zero-argument callable returning one)")
     _RESOLVED[reference] = value
     return value
