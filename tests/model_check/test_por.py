@@ -7,7 +7,7 @@ import itertools
 import pytest
 
 from adversaries.gst import MONOTONE_LOCK, MONOTONE_QC_HIGH
-from adversaries.mutants import EXTRA_RULES, MUTANTS, register_rules, rules_named
+from adversaries.mutants import MUTANTS, rules_named
 from adversaries.scenario import Scenario, replay
 from examples import equivalent_rules
 from hotstuff_spec import HOTSTUFF, SAFETY
@@ -147,21 +147,34 @@ REWRITTEN = [getattr(equivalent_rules, function.__name__.upper())
              for field in ("lock_update", "update_qc_high") for function in equivalent_rules.REWRITES[field]]
 
 
-def _named(rules):
-    if rules.name not in EXTRA_RULES:
-        register_rules(rules.name, rules)
-    return rules.name
-
-
 @pytest.mark.parametrize("rules", REWRITTEN, ids=[r.name for r in REWRITTEN])
 def test_an_equivalent_rewrite_of_the_lock_or_qc_high_rule_gets_the_same_reduction(rules):
     """Decided by what the functions do, not by which functions they are: the same states as HOTSTUFF."""
     assert monotone_rules(rules)
     scenario = Scenario.make(4, byzantine={3: "silent"})
     reference = check_hotstuff(scenario, Bounds(max_view=2), por=True).result
-    rewritten = check_hotstuff(dataclasses.replace(scenario, rules=_named(rules)), Bounds(max_view=2), por=True).result
+    rewritten = check_hotstuff(dataclasses.replace(scenario, rules=f"examples.equivalent_rules:{rules.name.replace('-', '_').upper()}"),
+                               Bounds(max_view=2), por=True).result
     assert (rewritten.distinct_states, rewritten.transitions) == (reference.distinct_states, reference.transitions)
     assert reference.distinct_states == 1141
+
+
+ADOPT_QCS_UNLIKE_THE_SAMPLE = """
+from dataclasses import replace
+
+from hotstuff_spec import HOTSTUFF
+
+
+def adopt_qcs_unlike_the_sample(current, candidate):
+    # Like the protocol on every QC of the sample tree (signed by 0, 1 and 2, or genesis), but adopts
+    # any other QC, higher or not: only a search shows it going back.
+    if candidate.voters not in ((), (0, 1, 2)) or candidate.view > current.view:
+        return candidate
+    return current
+
+
+RULES = replace(HOTSTUFF, name="adopt-qcs-unlike-the-sample", update_qc_high=adopt_qcs_unlike_the_sample)
+"""
 
 
 def adopt_any_qc(current, candidate):
@@ -169,22 +182,15 @@ def adopt_any_qc(current, candidate):
     return candidate
 
 
-def adopt_qcs_unlike_the_sample(current, candidate):
-    """Like the protocol on every QC of the sample tree (signed by 0, 1 and 2, or genesis), but adopts
-    any other QC, higher or not: only a search shows it going back."""
-    if candidate.voters not in ((), (0, 1, 2)) or candidate.view > current.view:
-        return candidate
-    return current
-
-
 def test_a_qc_high_rule_that_goes_back_on_the_sample_gets_the_weaker_reduction():
     assert not monotone_rules(dataclasses.replace(HOTSTUFF, name="adopt-any-qc", update_qc_high=adopt_any_qc))
 
 
-def test_a_rule_that_goes_back_only_during_the_search_is_searched_again_without_the_assumption():
-    rules = dataclasses.replace(HOTSTUFF, name="adopt-qcs-unlike-the-sample", update_qc_high=adopt_qcs_unlike_the_sample)
-    assert monotone_rules(rules)  # the sample tree cannot tell
-    scenario = Scenario.make(4, rules=_named(rules), network={"timeouts": "never"})
+def test_a_rule_that_goes_back_only_during_the_search_is_searched_again_without_the_assumption(tmp_path, monkeypatch):
+    (tmp_path / "unlike_the_sample.py").write_text(ADOPT_QCS_UNLIKE_THE_SAMPLE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    scenario = Scenario.make(4, rules="unlike_the_sample:RULES", network={"timeouts": "never"})
+    assert monotone_rules(scenario.model().rules)  # the sample tree cannot tell
     bounds = Bounds(max_view=3)
     # The assumed reduction meets a step that moves a qc_high back, and says so ...
     model = PackedHotStuffModel(scenario, bounds, (*SAFETY, REDUCTION_PREMISE))
