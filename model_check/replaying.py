@@ -19,6 +19,7 @@ class ReplayVerdict:
     trace: Trace
     lines: list[str]
     matches_expectation: bool | None
+    step: int | None = None  # 1-based step of a safety violation (states[step] is the violating state)
 
 
 def replay_schedule(schedule: Schedule) -> ReplayVerdict:
@@ -37,11 +38,13 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     lines = [describe_event(e) for e in run.events]
     expected = (schedule.expect or {}).get("property")
     violated = None
+    step = None
     summary = "no property is violated by this schedule"
     if run.violation is not None:
         prop, reason, index = run.violation
         names = [p.name for p, _ in violations(model, states[index + 1], states[index])]
         violated = expected if expected in names else prop.name
+        step = index + 1
         summary = f"VIOLATED {violated} at step {index + 1}: {reason}"
     elif schedule.lasso_start is None and isinstance((schedule.expect or {}).get("liveness"), dict):
         # a fuzzer's liveness schedule: judged by the fuzzer's own criterion (no progress after a
@@ -71,4 +74,4 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     matches = None if expected is None else expected == violated
     if expected is not None:
         summary += f" (expected {expected}: {'reproduced' if matches else 'NOT reproduced'})"
-    return ReplayVerdict(violated, summary, model, trace, lines, matches)
+    return ReplayVerdict(violated, summary, model, trace, lines, matches, step)
