@@ -519,12 +519,24 @@ def reproduce(violation: dict, rules: str, seed: int, strategies: Sequence[str] 
     return run_one(violation["campaign"], rules, seed, violation["index"], strategies)
 
 
+def save_campaign_counterexample(violation: dict, rules: str, seed: int, path: str, tool: str,
+                                 strategies: Sequence[str] = DEFAULT_STRATEGIES, shrink_budget: float = 20.0):
+    """Re-execute a campaign's violating run, shrink its events and save them as a Schedule at `path`.
+    Returns (saved path, the re-executed run, the shrunk events)."""
+    plan, result = reproduce(violation, rules, seed, strategies)
+    shrunk = shrink(plan, result.events, result.verdict, budget_seconds=shrink_budget)
+    origin = {"tool": tool, "seed": seed, "campaign": violation["campaign"], "run": violation["index"],
+              "label": violation["label"], "raw_length": shrunk.raw_length}
+    return schedule_of(plan, shrunk.events, result.verdict, origin).save(path), result, shrunk
+
+
 # ----------------------------------------------------------------------------- Twins counterexamples
 
 
 def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str, sync_views: int, out_dir: str,
-                        shrink_budget: float = 20.0):
-    """Re-execute the Twins scenario keeping its events, shrink them, and save a Schedule to `out_dir`.
+                        shrink_budget: float = 20.0, name: str | None = None):
+    """Re-execute the Twins scenario keeping its events, shrink them, and save a Schedule to `out_dir`
+    (as `name`, by default one naming the rules, property and scenario).
     Returns (path, raw length, shrunk length), or None if the generic replay does not confirm it."""
     result = execute(space, scenario, rules, sync_views, keep_events=True)
     plan = Plan(space.scenario(scenario, rules, sync_views), len(scenario), "sync", sync_views)
@@ -535,7 +547,7 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
     origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
               "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
     schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
-    name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
+    name = name or f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
     return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
 
 

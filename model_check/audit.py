@@ -30,6 +30,8 @@ from hotstuff_spec.replica import ReplicaState
 from .audit_reports import CheckOutcome
 
 CORPUS_DIRECTORIES = ("model_check", "fuzz", "twins")  # folders of the corpus root whose schedules are replayed
+COUNTEREXAMPLES = "counterexamples"  # the folder of the audit's output that holds every saved schedule
+SHRINK_SECONDS = 10.0  # per fuzz or Twins counterexample: the budget only stops the deterministic shrinking early
 
 
 @dataclass(frozen=True)
@@ -147,7 +149,22 @@ def _timed(group: str, name: str, body: Callable[[], tuple[bool, str, dict, dict
         passed, message, figures, observed, counterexample = body()
     except Exception as error:  # a crashing check is a failed check, reported, not a crashed audit
         passed, message, figures, observed, counterexample = False, f"check crashed: {type(error).__name__}: {error}", {}, {}, None
-    return CheckOutcome(group, name, passed, round(time.perf_counter() - start, 3), message, figures, observed, counterexample)
+    evidence = evidence_of(counterexample) if counterexample and not passed else {}
+    return CheckOutcome(group, name, passed, round(time.perf_counter() - start, 3), message, figures, observed, counterexample,
+                        evidence)
+
+
+def evidence_of(path: str) -> dict:
+    """What a failure's saved schedule shows, from its replay: property, length, explanation."""
+    from . import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
+    from .explain import explain
+
+    try:
+        schedule = Schedule.load(path)
+        return {"property": (schedule.expect or {}).get("property"), "length": len(schedule.events),
+                "explanation": explain(schedule)}
+    except Exception as error:  # the failure stands; only its explanation is missing
+        return {"explanation": f"cannot replay {path}: {type(error).__name__}: {error}"}
 
 
 def _never_empty(group: str, nothing: str):
@@ -230,7 +247,7 @@ def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[
             observed = {"distinct_states": result.distinct_states, "transitions": result.transitions,
                         "outcomes": sorted(outcomes)}
             if report.violation is not None:
-                path = report.schedule.save(out / f"exhaustive-{_slug(label)}.json")
+                path = report.schedule.save(out / COUNTEREXAMPLES / f"exhaustive-{_slug(label)}.json")
                 figures["trace_length"] = len(report.violation.trace.actions)
                 return False, f"VIOLATED {report.violation.property.name}: {report.violation.reason}", figures, observed, str(path)
             return True, f"{result.distinct_states} states, {result.transitions} transitions, {len(outcomes)} outcomes", figures, observed, None
@@ -252,7 +269,7 @@ def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
             if report.violation is None:
                 return False, f"mutant NOT caught within {entry.summary}: the harness lost its teeth", {}, {"caught": False}, None
             length = len(report.violation.trace.actions)
-            path = report.schedule.save(out / f"mutant-{name}.json")
+            path = report.schedule.save(out / COUNTEREXAMPLES / f"mutant-{name}.json")
             figures = {"property": report.violation.property.name, "trace_length": length,
                        "distinct_states": report.result.distinct_states, "scenario": entry.summary}
             return True, f"caught: {report.violation.property.name}, counterexample of {length} steps", figures, \
@@ -262,7 +279,7 @@ def mutant_checks(profile: Profile, out: Path) -> Iterator[CheckOutcome]:
 
 
 @_never_empty("fuzz", "no fuzz campaign selected")
-def fuzz_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckOutcome]:
+def fuzz_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Iterator[CheckOutcome]:
     from adversaries import fuzz
 
     def body():
@@ -271,15 +288,21 @@ def fuzz_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckO
                    "runs_per_second": round(report.runs_per_second, 1)}
         observed = {"runs": report.runs, "steps": report.steps, "violation": bool(report.violation)}
         if report.violation is not None:
-            return False, f"VIOLATED {report.violation['property']} in run {report.violation['index']}: {report.violation['reason']}", figures, observed, None
+            violation = report.violation
+            path, _, shrunk = fuzz.save_campaign_counterexample(
+                violation, rules_spec, seed, out / COUNTEREXAMPLES / f"fuzz-{_slug(rules_spec)}-{violation['property']}.json",
+                "hotswarm audit", shrink_budget=SHRINK_SECONDS)
+            figures |= {"property": violation["property"], "raw_length": shrunk.raw_length, "trace_length": len(shrunk.events)}
+            return False, f"VIOLATED {violation['property']} in run {violation['index']}: {violation['reason']}", figures, observed, str(path)
         return True, f"{report.runs} seeded runs ({report.steps} steps), no violation", figures, observed, None
 
     yield _timed("fuzz", f"walk+byzzfuzz seed {seed}", body)
 
 
 @_never_empty("twins", "no Twins sample selected")
-def twins_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[CheckOutcome]:
+def twins_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Iterator[CheckOutcome]:
     from adversaries import twins
+    from adversaries.fuzz import save_counterexample
 
     def body():
         space = twins.TwinsSpace(n=4, twins=1, partitions=2)
@@ -289,8 +312,14 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int) -> Iterator[Check
             result = twins.execute(space, scenario, rules_spec)
             steps += result.steps
             if result.safety is not None:
-                return False, f"VIOLATED {result.safety} in Twins scenario {list(scenario)}: {result.reason}", \
-                    {"verdicts": verdicts}, {"verdicts": verdicts}, None
+                saved = save_counterexample(space, scenario, rules_spec, 10, str(out / COUNTEREXAMPLES), SHRINK_SECONDS,
+                                            name=f"twins-{_slug(rules_spec)}-{result.safety}.json")
+                figures = {"verdicts": verdicts, "property": result.safety}
+                if saved is not None:
+                    figures |= {"raw_length": saved[1], "trace_length": saved[2]}
+                unconfirmed = "" if saved else " (the generic replay does not confirm it: no schedule saved)"
+                return False, f"VIOLATED {result.safety} in Twins scenario {list(scenario)}: {result.reason}{unconfirmed}", \
+                    figures, {"verdicts": verdicts}, saved and str(saved[0])
             verdicts["safe and live" if result.live else "safe, not live"] += 1
         figures = {"scenarios": sum(verdicts.values()), "views": profile.twins_views, "verdicts": verdicts, "steps": steps, "seed": seed}
         return True, f"{sum(verdicts.values())} Twins scenarios of {profile.twins_views} views: {verdicts}", figures, \
@@ -320,12 +349,15 @@ def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
                 expected = (schedule.expect or {}).get("property")
                 if "liveness" in (schedule.expect or {}):  # a fuzzer's bounded liveness verdict, not a lasso
                     ok, summary = shows_violation(schedule)
+                    shown = f"({summary})"
                 else:
                     verdict = replay_schedule(schedule)
                     ok = verdict.property is not None and verdict.matches_expectation is not False
                     summary = verdict.summary
-                return ok, summary if ok else f"no longer shows {expected}: {summary}", {}, \
-                    {"violated": expected if ok else None}, None if ok else str(path)
+                    shown = f"at step {verdict.step}" if verdict.step is not None else "on a lasso"
+                # the violation a saved schedule is meant to show is the expected result, not a finding
+                message = f"reproduces (expected): {expected} {shown}" if ok else f"no longer shows {expected}: {summary}"
+                return ok, message, {}, {"violated": expected if ok else None}, None if ok else str(path)
 
             yield _timed("corpus", f"{directory}/{path.stem}", body)
 
@@ -354,8 +386,8 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
         proof_checks(profile, rules),
         exhaustive_checks(profile, rules_spec, out),
         mutant_checks(profile, out),
-        fuzz_checks(profile, rules_spec, seed),
-        twins_checks(profile, rules_spec, seed),
+        fuzz_checks(profile, rules_spec, seed, out),
+        twins_checks(profile, rules_spec, seed, out),
         corpus_checks(corpus),
     )
     for group in groups:
@@ -364,7 +396,7 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
             if on_outcome is not None:
                 on_outcome(outcome)
     summary = {
-        "profile": profile_name, "rules": rules.describe(), "rules_spec": rules_spec, "seed": seed,
+        "profile": profile_name, "rules": rules.describe(), "rules_spec": rules_spec, "seed": seed, "out": str(out),
         "spec_digest": spec_digest(), "rules_digest": rules_digest(rules),
         "seconds": round(time.perf_counter() - started, 2),
         "passed": all(o.passed for o in outcomes), "checks": len(outcomes),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import asdict, dataclass, field
 
@@ -19,7 +20,8 @@ class CheckOutcome:
     message: str
     figures: dict = field(default_factory=dict)
     observed: dict = field(default_factory=dict)
-    counterexample: str | None = None
+    counterexample: str | None = None  # the saved schedule: `hotswarm replay` it
+    evidence: dict = field(default_factory=dict)  # a failure's counterexample: property, length, explanation
 
     @property
     def key(self) -> str:
@@ -37,15 +39,37 @@ class Change:
     detail: str = ""
 
 
+KEY_WIDTH = 48  # of the check column when rows are printed as the checks finish
+
+
+def replay_command(path: str) -> str:
+    return f"hotswarm replay {path}"
+
+
+def terminal_header(width: int = KEY_WIDTH) -> str:
+    return f"{'check':<{width}}  result  seconds  detail\n{'-' * width}  ------  -------  ------"
+
+
+def terminal_row(outcome: CheckOutcome, width: int = KEY_WIDTH) -> str:
+    """One check's line; a failure's evidence (what happened, how to replay it) indented below it."""
+    verdict = "pass" if outcome.passed else "FAIL"
+    lines = [f"{outcome.key:<{width}}  {verdict:<6}  {outcome.seconds:>7.2f}  {outcome.message}"]
+    if not outcome.passed:
+        if outcome.evidence.get("explanation"):
+            lines.append(f"    {outcome.evidence['explanation']}")
+        if outcome.counterexample:
+            lines.append(f"    replay with: {replay_command(outcome.counterexample)}")
+    return "\n".join(lines)
+
+
+def terminal_footer(outcomes: list[CheckOutcome]) -> str:
+    failed = sum(not o.passed for o in outcomes)
+    return f"audit: {len(outcomes) - failed} passed, {failed} failed"
+
+
 def terminal_table(outcomes: list[CheckOutcome]) -> str:
     width = max([len(o.key) for o in outcomes] + [10])
-    lines = [f"{'check':<{width}}  result  seconds  detail", f"{'-' * width}  ------  -------  ------"]
-    for outcome in outcomes:
-        verdict = "pass" if outcome.passed else "FAIL"
-        lines.append(f"{outcome.key:<{width}}  {verdict:<6}  {outcome.seconds:>7.2f}  {outcome.message}")
-    failed = sum(not o.passed for o in outcomes)
-    lines.append(f"audit: {len(outcomes) - failed} passed, {failed} failed")
-    return "\n".join(lines)
+    return "\n".join([terminal_header(width), *(terminal_row(o, width) for o in outcomes), terminal_footer(outcomes)])
 
 
 def junit_xml(outcomes: list[CheckOutcome], suite: str = "hotswarm-audit") -> str:
@@ -62,27 +86,66 @@ def junit_xml(outcomes: list[CheckOutcome], suite: str = "hotswarm-audit") -> st
         for outcome in members:
             case = ET.SubElement(element, "testcase", classname=f"{suite}.{group}", name=outcome.name, time=f"{outcome.seconds:.3f}")
             if not outcome.passed:
-                message = outcome.message + (f" (counterexample: {outcome.counterexample})" if outcome.counterexample else "")
+                message = outcome.message
+                if outcome.counterexample:
+                    message += f" (counterexample: {outcome.counterexample}; replay with: {replay_command(outcome.counterexample)})"
                 failure = ET.SubElement(case, "failure", message=message, type="PropertyViolation")
-                failure.text = json.dumps(outcome.figures, indent=1, default=str)
+                explanation = outcome.evidence.get("explanation")
+                failure.text = (f"{explanation}\n" if explanation else "") + json.dumps(outcome.figures, indent=1, default=str)
             elif outcome.figures:
                 ET.SubElement(case, "system-out").text = json.dumps(outcome.figures, default=str)
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"
 
 
+def _relative(path: str, out: str | None) -> str:
+    """`path` relative to the audit's output folder when it lies inside it (the folder CI uploads)."""
+    if out is None:
+        return path
+    relative = os.path.relpath(path, out)
+    return path if relative.startswith("..") else relative
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
 def markdown(outcomes: list[CheckOutcome], changes: list[Change] | None, summary: dict) -> str:
+    """Ready for a pull request: the failures first, each with its evidence and replay command
+    (paths relative to the output folder); the passing checks collapsed under <details>."""
     failed = [o for o in outcomes if not o.passed]
+    passed = [o for o in outcomes if o.passed]
+    out = summary.get("out")
     head = "✅ audit passed" if not failed else f"❌ audit failed: {len(failed)} of {len(outcomes)} checks"
     lines = [f"## hotswarm audit ({summary.get('profile')}): {head}", ""]
     lines.append(f"spec digest `{summary.get('spec_digest', '')[:16]}`, rules digest `{summary.get('rules_digest', '')[:16]}`, "
                  f"{summary.get('seconds', 0):.1f} s")
-    lines += ["", "| check | result | seconds | detail |", "|---|---|---|---|"]
-    for outcome in outcomes:
-        detail = outcome.message.replace("|", "\\|")
+    if failed:
+        lines += ["", "### Failures", ""]
+        if any(o.counterexample for o in failed):
+            lines += ["Replay commands name files in the audit's output folder"
+                      + (f" (`{out}`)" if out else "") + ": run them from there.", ""]
+    for outcome in failed:
+        evidence = outcome.evidence
+        title = f"#### ❌ `{outcome.key}`"
+        if evidence.get("property"):
+            title += f": {evidence['property']}"
+            if evidence.get("length") is not None:
+                title += f", counterexample of {evidence['length']} steps"
+        lines += [title, "", outcome.message, ""]
+        if evidence.get("explanation"):
+            lines += [evidence["explanation"], ""]
         if outcome.counterexample:
-            detail += f" — `{outcome.counterexample}`"
-        lines.append(f"| `{outcome.key}` | {'pass' if outcome.passed else '**FAIL**'} | {outcome.seconds:.2f} | {detail} |")
+            lines += ["```", replay_command(_relative(outcome.counterexample, out)), "```", ""]
+    if passed:
+        lines += ["", f"<details><summary>{len(passed)} passing checks</summary>", "",
+                  "| check | result | seconds | detail |", "|---|---|---|---|"]
+        for outcome in passed:
+            detail = _cell(outcome.message)
+            if outcome.counterexample:
+                detail += f" — `{_relative(outcome.counterexample, out)}`"
+            lines.append(f"| `{outcome.key}` | pass | {outcome.seconds:.2f} | {detail} |")
+        lines += ["", "</details>"]
     if changes is not None:
         lines += ["", "### Behaviour compared with the baseline", ""]
         if not changes:

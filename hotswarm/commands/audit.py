@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from model_check.audit import PROFILES, AuditInputError, run_audit
-from model_check.audit_reports import behavioural_diff, json_report, junit_xml, markdown, terminal_table
+from model_check.audit_reports import (
+    behavioural_diff,
+    json_report,
+    junit_xml,
+    markdown,
+    terminal_footer,
+    terminal_header,
+    terminal_row,
+    terminal_table,
+)
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from ..reports import write_atomically
@@ -24,7 +32,7 @@ def register(subparsers) -> None:
     parser.add_argument("--json", metavar="FILE", help="write every figure as JSON (the input of a later --baseline)")
     parser.add_argument("--baseline", metavar="FILE", help="a previous audit's JSON: fail if reachable behaviour changed")
     parser.add_argument("--accept-changes", action="store_true", help="report behaviour changes against --baseline without failing")
-    parser.add_argument("--quiet", action="store_true", help="no per-check progress lines on stderr")
+    parser.add_argument("--quiet", action="store_true", help="print the table of checks at the end, not row by row as they finish")
     parser.set_defaults(handler=handle)
 
 
@@ -40,12 +48,13 @@ def _load_baseline(path: str) -> dict:
 def handle(args: argparse.Namespace) -> int:
     baseline = _load_baseline(args.baseline) if args.baseline else None
 
-    def progress(outcome) -> None:
-        if not args.quiet:
-            print(f"[{'pass' if outcome.passed else 'FAIL'}] {outcome.key} ({outcome.seconds:.1f} s): {outcome.message}", file=sys.stderr)
+    def progress(outcome) -> None:  # each check is printed once: as it finishes, or (--quiet) in the final table
+        print(terminal_row(outcome), flush=True)
 
+    if not args.quiet:
+        print(terminal_header(), flush=True)
     try:
-        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, progress)
+        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress)
     except AuditInputError as error:
         raise UsageError(str(error)) from None
     changes = None
@@ -59,7 +68,7 @@ def handle(args: argparse.Namespace) -> int:
             summary["diff_verdict"] = (f"Reachable behaviour changed in {len({c.key for c in changes})} checks"
                                        + (" (accepted with --accept-changes)." if args.accept_changes else "."))
         summary["behaviour_changed"] = bool(changes)
-    print(terminal_table(outcomes))
+    print(terminal_table(outcomes) if args.quiet else terminal_footer(outcomes))
     if changes is not None:
         print(summary["diff_verdict"])
         for change in changes:

@@ -18,6 +18,7 @@ def register(subparsers) -> None:
 
 def handle(args: argparse.Namespace) -> int:
     from adversaries.scenario import ReplayError, ScenarioError, Schedule
+    from model_check.explain import explain
     from model_check.render import sequence_chart, write_svg
     from model_check.replaying import replay_schedule
 
@@ -37,4 +38,6 @@ def handle(args: argparse.Namespace) -> int:
         if args.svg:
             write_svg(verdict.model, verdict.trace, args.svg, title=f"{args.file}: {verdict.property or 'no violation'}")
     print(verdict.summary)
+    if verdict.property is not None:
+        print(explain(schedule, verdict))
     return EXIT_VIOLATION if verdict.property is not None else EXIT_OK
