@@ -1,0 +1,45 @@
+"""Explaining a counterexample from its replay: who committed which conflicting blocks, who stalled, or why a property failed."""
+
+import hotswarm_corpus
+
+from adversaries.scenario import Schedule
+from hotswarm.cli import main
+from model_check import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
+from model_check.explain import explain
+
+
+def corpus_schedule(name: str) -> Schedule:
+    return Schedule.load(hotswarm_corpus.root() / name)
+
+
+def test_agreement_names_the_replicas_blocks_position_and_steps_of_the_conflict():
+    assert explain(corpus_schedule("model_check/no-lock-check-Agreement.json")) == (
+        "Agreement fails at step 37: at position 1 of the committed logs, "
+        "honest replica 0 committed the block of view 1 (proposed by replica 0) at step 25 and "
+        "honest replica 2 committed the block of view 4 (proposed by replica 3) at step 37.")
+
+
+def test_a_lasso_names_who_never_committed_and_from_which_view():
+    text = explain(corpus_schedule("model_check/no-timeout-view-change-EveryHonestCommits.json"))
+    assert text.startswith("EveryHonestCommits fails: steps 1..3 repeat forever: ")
+    assert "honest replica 1 never committed (stalled from view 1, still in view 1)" in text
+
+
+def test_a_fuzzer_liveness_schedule_names_the_stalled_replicas_against_its_bounds():
+    text = explain(corpus_schedule("fuzz/never-update-qc-high-EveryHonestCommits-walk-s1-r0.json"))
+    assert text.startswith("EveryHonestCommits fails: within 10 synchronous views after view 6: ")
+    assert "honest replica 0 never committed (stalled from view 1, still in view 18)" in text
+
+
+def test_another_safety_property_gives_its_reason_and_step():
+    text = explain(corpus_schedule("model_check/vote-twice-VoteOncePerView.json"))
+    # the two block ids come out in set order, which varies with the string hash seed
+    assert text.startswith("VoteOncePerView fails at step 11 of 11: honest replica 2 voted for two blocks in view 2: ")
+    assert {"55bd10f7", "4285a8f4"} <= set(text.replace(":", " ").split())
+
+
+def test_replay_prints_the_explanation(capsys):
+    path = hotswarm_corpus.root() / "twins/commit-no-consecutive-check-Agreement-twins-n4t1p2-1.1.7.1.7.1.11.json"
+    assert main(["replay", "--quiet", str(path)]) == 1
+    assert ("honest replica 1 committed the block of view 3 (proposed by replica 0) at step 94 and "
+            "honest replica 2 committed the block of view 2 (proposed by replica 0) at step 82.") in capsys.readouterr().out
