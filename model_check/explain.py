@@ -77,7 +77,7 @@ def _stall(schedule: Schedule, verdict: ReplayVerdict) -> str:
         after_view = int(bounds["after_view"])
         lagging = [n for n in model.honest_nodes
                    if not (final.nodes[n].committed and final.nodes[n].committed[-1].view > after_view)]
-        opening = f"EveryHonestCommits fails: within {bounds['sync_views']} synchronous views after view {after_view}"
+        opening = f"EveryHonestCommits fails: no commit of a view after {after_view} within {bounds['sync_views']} synchronous views"
     else:
         lagging = [n for n in model.honest_nodes if not final.nodes[n].committed]
         start = schedule.lasso_start if schedule.lasso_start is not None else len(verdict.trace.actions)

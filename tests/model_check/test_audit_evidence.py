@@ -43,6 +43,14 @@ def test_a_failing_check_saves_a_schedule_that_replay_reproduces(failures, which
     assert outcome.evidence["explanation"] in run.stdout  # replay explains the run the same way
 
 
+def test_a_fuzz_liveness_failure_saves_a_schedule_that_replay_reproduces(tmp_path):
+    [outcome] = fuzz_checks(PROFILES["quick"], "no-timeout-view-change", 0, tmp_path)
+    assert not outcome.passed and outcome.evidence["property"] == "EveryHonestCommits"
+    assert "honest replica 0 never committed (stalled from view 1" in outcome.evidence["explanation"]
+    run = replay(outcome.counterexample)
+    assert run.returncode == 1 and "(expected EveryHonestCommits: reproduced)" in run.stdout, run.stdout + run.stderr
+
+
 def test_the_markdown_puts_failures_first_with_a_relative_replay_command_and_collapses_passing_rows(failures):
     out, fuzz, twins = failures
     passing = CheckOutcome("mutants", "quorum-2f", True, 0.1, "caught: QuorumIntegrity, counterexample of 4 steps",

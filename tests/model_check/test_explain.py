@@ -27,7 +27,7 @@ def test_a_lasso_names_who_never_committed_and_from_which_view():
 
 def test_a_fuzzer_liveness_schedule_names_the_stalled_replicas_against_its_bounds():
     text = explain(corpus_schedule("fuzz/never-update-qc-high-EveryHonestCommits-walk-s1-r0.json"))
-    assert text.startswith("EveryHonestCommits fails: within 10 synchronous views after view 6: ")
+    assert text.startswith("EveryHonestCommits fails: no commit of a view after 6 within 10 synchronous views: ")
     assert "honest replica 0 never committed (stalled from view 1, still in view 18)" in text
 
 
