@@ -522,12 +522,12 @@ def reproduce(violation: dict, rules: str, seed: int, strategies: Sequence[str] 
 def save_campaign_counterexample(violation: dict, rules: str, seed: int, path: str, tool: str,
                                  strategies: Sequence[str] = DEFAULT_STRATEGIES, shrink_budget: float = 20.0):
     """Re-execute a campaign's violating run, shrink its events and save them as a Schedule at `path`.
-    Returns (saved path, the re-executed run, the shrunk events)."""
+    Returns the saved path and the Shrunk events."""
     plan, result = reproduce(violation, rules, seed, strategies)
     shrunk = shrink(plan, result.events, result.verdict, budget_seconds=shrink_budget)
     origin = {"tool": tool, "seed": seed, "campaign": violation["campaign"], "run": violation["index"],
               "label": violation["label"], "raw_length": shrunk.raw_length}
-    return schedule_of(plan, shrunk.events, result.verdict, origin).save(path), result, shrunk
+    return schedule_of(plan, shrunk.events, result.verdict, origin).save(path), shrunk
 
 
 # ----------------------------------------------------------------------------- Twins counterexamples

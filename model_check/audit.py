@@ -289,7 +289,7 @@ def fuzz_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Iter
         observed = {"runs": report.runs, "steps": report.steps, "violation": bool(report.violation)}
         if report.violation is not None:
             violation = report.violation
-            path, _, shrunk = fuzz.save_campaign_counterexample(
+            path, shrunk = fuzz.save_campaign_counterexample(
                 violation, rules_spec, seed, out / COUNTEREXAMPLES / f"fuzz-{_slug(rules_spec)}-{violation['property']}.json",
                 "hotswarm audit", shrink_budget=SHRINK_SECONDS)
             figures |= {"property": violation["property"], "raw_length": shrunk.raw_length, "trace_length": len(shrunk.events)}
@@ -304,22 +304,24 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Ite
     from adversaries import twins
     from adversaries.fuzz import save_counterexample
 
+    sync_views = 10  # views of synchronous healing after each scenario (twins.execute's default)
+
     def body():
         space = twins.TwinsSpace(n=4, twins=1, partitions=2)
         verdicts = {"safe and live": 0, "safe, not live": 0}
         steps = 0
         for scenario in space.sample(profile.twins_views, profile.twins_sample, seed):
-            result = twins.execute(space, scenario, rules_spec)
+            result = twins.execute(space, scenario, rules_spec, sync_views)
             steps += result.steps
             if result.safety is not None:
-                saved = save_counterexample(space, scenario, rules_spec, 10, str(out / COUNTEREXAMPLES), SHRINK_SECONDS,
+                saved = save_counterexample(space, scenario, rules_spec, sync_views, str(out / COUNTEREXAMPLES), SHRINK_SECONDS,
                                             name=f"twins-{_slug(rules_spec)}-{result.safety}.json")
                 figures = {"verdicts": verdicts, "property": result.safety}
                 if saved is not None:
                     figures |= {"raw_length": saved[1], "trace_length": saved[2]}
                 unconfirmed = "" if saved else " (the generic replay does not confirm it: no schedule saved)"
                 return False, f"VIOLATED {result.safety} in Twins scenario {list(scenario)}: {result.reason}{unconfirmed}", \
-                    figures, {"verdicts": verdicts}, saved and str(saved[0])
+                    figures, {"verdicts": verdicts}, str(saved[0]) if saved else None
             verdicts["safe and live" if result.live else "safe, not live"] += 1
         figures = {"scenarios": sum(verdicts.values()), "views": profile.twins_views, "verdicts": verdicts, "steps": steps, "seed": seed}
         return True, f"{sum(verdicts.values())} Twins scenarios of {profile.twins_views} views: {verdicts}", figures, \
