@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import difflib
 import sys
 from collections.abc import Sequence
+from importlib.metadata import PackageNotFoundError, version
 
 from .commands import COMMAND_MODULES
 from .exits import EXIT_USAGE, UsageError
@@ -16,15 +18,39 @@ def build_parser() -> argparse.ArgumentParser:
         description="Formally-checked Chained HotStuff: specification, model checking, adversaries, UAV swarm.",
         epilog="Exit codes: 0 = every checked property holds, 1 = a property was violated, 2 = bad input or usage.",
     )
+    parser.add_argument("--version", action="version", version=f"hotswarm {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for module in COMMAND_MODULES:
         module.register(subparsers)
     return parser
 
 
+def _version() -> str:
+    try:
+        return version("hotswarm")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        return "unknown (not installed)"
+
+
+def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """parse_args, except that an unknown option of a subcommand is reported with that subcommand's
+    usage and the closest option it does have (argparse would print the top-level usage)."""
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        command = next(a for a in parser._subparsers._group_actions if isinstance(a, argparse._SubParsersAction))
+        sub = command.choices[args.command]
+        options = [o for action in sub._actions for o in action.option_strings]
+        hints = []
+        for word in unknown:
+            close = difflib.get_close_matches(word.split("=")[0], options, n=1)
+            hints.append(f"{word} (did you mean {close[0]}?)" if close and word.startswith("-") else word)
+        sub.error(f"unrecognized arguments: {' '.join(hints)}")
+    return args
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = _parse(parser, argv)
     try:
         return int(args.handler(args))
     except UsageError as error:

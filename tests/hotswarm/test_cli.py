@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from hotswarm.cli import main
 
 
@@ -49,3 +51,18 @@ def test_the_console_script_runs_and_usage_errors_exit_2():
     assert result.returncode == 2 and "3f+1" in result.stderr
     result = subprocess.run([sys.executable, "-m", "hotswarm.cli", "no-such-command"], capture_output=True, text=True)
     assert result.returncode == 2
+
+
+def test_version_names_the_installed_package(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.startswith("hotswarm 0.")
+
+
+def test_a_misspelt_option_gets_the_subcommands_usage_and_a_suggestion(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["check", "--veiws", "3"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2
+    assert err.startswith("usage: hotswarm check") and "did you mean --views?" in err
