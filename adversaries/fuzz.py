@@ -37,6 +37,7 @@ from .fastcheck import Judge
 from .mutants import rules_named
 from .network import message_view, semantics
 from .scenario import Scenario, Schedule
+from .shrinking import shortest_schedule
 from .strategies import STRATEGIES
 
 CAMPAIGNS = ("walk", "byzzfuzz", "twins", "rotation")
@@ -347,11 +348,14 @@ class Shrunk:
     seconds: float
 
 
-def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000) -> Shrunk:
+def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000,
+           max_states: int = 20000, max_judgements: int = 400) -> Shrunk:
     """Delta debugging on the event list: remove chunks (halving their size down to single events)
     while the lenient replay (events no longer enabled are skipped; liveness is then decided by the
-    synchronous continuation) still ends in the same verdict. Deterministic: no clock decides which
-    candidate wins, the budget only stops the search early."""
+    synchronous continuation) still ends in the same verdict; then a breadth-first search over the
+    remaining events in any order (`shrinking.shortest_schedule`, at most `max_states` states and
+    `max_judgements` liveness judgements) for a shorter schedule with that verdict. Deterministic:
+    no clock decides which candidate wins, the budget only stops the search early."""
     model = plan.scenario.model()
     keys = [event_key(e) for e in events]
     best = keys
@@ -366,12 +370,22 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
             return [event_key(e) for e in result.events]
         return None
 
+    def finish(keys_left: list) -> Shrunk:
+        schedule = _events_of(plan, model, keys_left)
+        shorter = shortest_schedule(
+            model, schedule, verdict, fails, lambda state: _live(model, state, plan.adversarial_views, plan.progress),
+            liveness=verdict == LIVENESS, max_states=max_states, max_judgements=max_judgements,
+            deadline=start + budget_seconds)
+        if shorter is not None:
+            schedule = _events_of(plan, model, shorter)
+        return Shrunk(schedule, len(keys), evaluations, time.monotonic() - start)
+
     chunk = max(1, len(best) // 2)
     while chunk >= 1:
         i = 0
         while i < len(best):
             if evaluations >= max_evaluations or time.monotonic() - start > budget_seconds:
-                return Shrunk(_events_of(plan, model, best), len(keys), evaluations, time.monotonic() - start)
+                return finish(best)
             candidate = best[:i] + best[i + chunk:]
             found = fails(candidate)
             if found is not None and len(found) < len(best):
@@ -379,7 +393,7 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
             else:
                 i += chunk
         chunk //= 2
-    return Shrunk(_events_of(plan, model, best), len(keys), evaluations, time.monotonic() - start)
+    return finish(best)
 
 
 def _events_of(plan: Plan, model: SystemModel, keys: list) -> list:

@@ -1,0 +1,70 @@
+"""Shrinking to near-minimal: the breadth-first search over a schedule's events in any order."""
+
+from __future__ import annotations
+
+from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
+from adversaries.fuzz import _live as live_at
+from adversaries.shrinking import content_key, shortest_schedule
+from hotstuff_spec.system import event_key
+
+
+def _search(plan, schedule, verdict, **budgets):
+    model = plan.scenario.model()
+
+    def judge(keys):
+        result = execute_plan(plan, script=keys, model=model)
+        return [event_key(e) for e in result.events] if result.verdict == verdict else None
+
+    found = shortest_schedule(model, schedule, verdict, judge, lambda state: live_at(model, state, plan.adversarial_views),
+                              liveness=verdict == LIVENESS, **budgets)
+    return model, (None if found is None else execute_plan(plan, script=found, model=model).events)
+
+
+def _content_keys(model, events):
+    state, keys = model.initial_state(), set()
+    for event in events:
+        keys.add(content_key(model, state, event))
+        state, _ = model.apply(state, event)
+    return keys
+
+
+def test_search_over_a_raw_schedule_is_as_short_as_delta_debugging_and_uses_only_its_events():
+    plan, result = run_one("walk", "twin-votes-per-node", 1, 2)
+    delta_debugged = shrink(plan, result.events, result.verdict, max_states=0, max_judgements=0)
+    model, found = _search(plan, result.events, result.verdict)
+    assert (len(result.events), len(delta_debugged.events), len(found)) == (16, 6, 6)
+    assert _content_keys(model, found) <= _content_keys(model, result.events)
+    assert shows_violation(schedule_of(plan, found, result.verdict, {"tool": "test"})) == \
+        (True, "replay shows QuorumIntegrity at step 5, expected QuorumIntegrity at step 5")
+
+
+def test_search_is_deterministic():
+    plan, result = run_one("walk", "twin-votes-per-node", 1, 2)
+    assert _search(plan, result.events, result.verdict)[1] == _search(plan, result.events, result.verdict)[1]
+
+
+def test_search_returns_nothing_when_its_state_budget_is_spent_first():
+    plan, result = run_one("walk", "twin-votes-per-node", 1, 2)
+    assert _search(plan, result.events, result.verdict, max_states=5)[1] is None
+
+
+def test_liveness_is_judged_by_the_synchronous_continuation():
+    plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
+    assert result.verdict == LIVENESS
+    small = shrink(plan, result.events, result.verdict)
+    assert len(small.events) <= len(result.events)
+    assert shows_violation(schedule_of(plan, small.events, result.verdict, {"tool": "test"}))[0]
+
+
+def test_a_timeout_is_its_node_and_view_and_a_delivery_its_message_and_channel():
+    plan, result = run_one("walk", "quorum-2f", 1, 0)
+    model = plan.scenario.model()
+    state = model.initial_state()
+    kinds = set()
+    for event in result.events:
+        key = content_key(model, state, event)
+        kinds.add(key[0])
+        if key[0] == "timeout":
+            assert key == ("timeout", event.node, model.behaviours[event.node].timer_view(state.nodes[event.node]))
+        state, _ = model.apply(state, event)
+    assert {"timeout", "Deliver"} <= kinds
