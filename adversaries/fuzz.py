@@ -375,7 +375,7 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         shorter = shortest_schedule(
             model, schedule, verdict, fails, lambda state: _live(model, state, plan.adversarial_views, plan.progress),
             liveness=verdict == LIVENESS, max_states=max_states, max_judgements=max_judgements,
-            deadline=start + budget_seconds)
+            deadline=start + budget_seconds).schedule
         if shorter is not None:
             schedule = _events_of(plan, model, shorter)
         return Shrunk(schedule, len(keys), evaluations, time.monotonic() - start)

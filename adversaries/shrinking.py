@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Hashable, Sequence
+from dataclasses import dataclass
 
 from hotstuff_spec import SAFETY, Deliver, Drop, FireTimeout, SystemModel, SystemState, violations
 from hotstuff_spec.safety_rules import byzantine_quorum
@@ -71,13 +72,26 @@ class _SafetyCheck:
                 or (qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum))
 
 
+@dataclass
+class Search:
+    """What `shortest_schedule` found: the schedule (None: nothing shorter than the input), the
+    states it visited, the liveness judgements it made, and whether it covered every state it
+    could reach below its bound (so no shorter schedule over these events exists) or a budget
+    stopped it first."""
+
+    schedule: list | None
+    states: int
+    judgements: int
+    complete: bool
+
+
 def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], list | None],
                       live: Callable[[SystemState], bool], liveness: bool, max_states: int = 20000,
-                      max_judgements: int = 400, deadline: float | None = None, deliveries: bool = False) -> list | None:
+                      max_judgements: int = 400, deadline: float | None = None) -> Search:
     """The shortest event list, from the model's initial state over events whose `content_key`
     some event of `schedule` has, that `judge` (the caller's re-execution: the events it
     applied when the verdict is `verdict`, else None) confirms and that is shorter than
-    `schedule`; None when the budgets ran out before one was found.
+    `schedule`, as `Search.schedule`; None when there is none or the budgets ran out first.
 
     `live(state)`: the run would be judged live there (such states are not expanded). `liveness`:
     the verdict is a liveness one, judged at every state (at most `max_judgements` times);
@@ -102,25 +116,29 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
     best: list | None = None
     bound = len(schedule)  # a result must be shorter than this
     judgements = 0
+
+    def stopped() -> Search:
+        return Search(best, len(parents), judgements, False)
+
     frontier = [initial] if not live(initial) else []
     depth = 0
     while frontier and depth < bound:
         if liveness:
             for state in frontier:
                 if judgements >= max_judgements or (deadline is not None and time.monotonic() > deadline):
-                    return best
+                    return stopped()
                 judgements += 1
                 found = judge([event_key(e) for e in path_to(state)])
                 if found is not None and len(found) < bound:
                     best, bound = found, len(found)
                     if depth >= bound:
-                        return best
+                        return Search(best, len(parents), judgements, True)
         following = []
         for state in frontier:
             if deadline is not None and time.monotonic() > deadline:
-                return best
+                return stopped()
             for event in model.enabled_events(state):
-                if not (deliveries and isinstance(event, Deliver)) and content_key(model, state, event) not in allowed:
+                if content_key(model, state, event) not in allowed:
                     continue
                 after, outcome = model.apply(state, event)
                 if after in parents or after == state:
@@ -130,13 +148,13 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
                     if not liveness and broken == verdict:
                         found = judge([event_key(e) for e in path_to(state) + [event]])
                         if found is not None and len(found) < bound:
-                            return found  # breadth-first: no shorter one exists in this set
+                            return Search(found, len(parents), judgements, True)  # breadth-first: the shortest
                     continue  # a violating state is where a run ends
                 parents[after] = (state, event)
                 if len(parents) > max_states:
-                    return best
+                    return stopped()
                 if not live(after):
                     following.append(after)
         frontier = following
         depth += 1
-    return best
+    return Search(best, len(parents), judgements, True)

@@ -16,7 +16,7 @@ def _search(plan, schedule, verdict, **budgets):
         return [event_key(e) for e in result.events] if result.verdict == verdict else None
 
     found = shortest_schedule(model, schedule, verdict, judge, lambda state: live_at(model, state, plan.adversarial_views),
-                              liveness=verdict == LIVENESS, **budgets)
+                              liveness=verdict == LIVENESS, **budgets).schedule
     return model, (None if found is None else execute_plan(plan, script=found, model=model).events)
 
 
