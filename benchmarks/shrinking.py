@@ -62,11 +62,22 @@ def scenario_shortest(plan: Plan, verdict: str, max_view: int, max_states: int) 
     from model_check.hotstuff import Bounds, check_hotstuff
 
     report = check_hotstuff(plan.scenario, Bounds(max_view=max_view, max_states=max_states))
-    found = report.result.violations
-    return {"scenario_violation": found[0][0] if found else None,
+    found = report.violation
+    return {"scenario_violation": getattr(found.property, "name", str(found.property)) if found else None,
             "scenario_shortest": len(report.schedule.events) if report.schedule is not None else None,
             "scenario_states": report.result.distinct_states, "scenario_depth": report.result.max_depth,
             "scenario_complete": report.result.complete}
+
+
+def judged_prefix(plan: Plan, events: list, verdict: str) -> int:
+    """The fewest leading events of a liveness counterexample after which the synchronous
+    continuation alone still stalls: the rest is what the bounded-liveness judgement itself runs."""
+    keys = [event_key(e) for e in events]
+    model = plan.scenario.model()
+    for length in range(len(keys) + 1):
+        if execute_plan(plan, script=keys[:length], model=model).verdict == verdict:
+            return length
+    return len(keys)
 
 
 def table_row(path: str, mutant: str, plan: Plan, events: list, verdict: str, budget: float, bfs_shortest: int | None) -> dict:
@@ -75,10 +86,12 @@ def table_row(path: str, mutant: str, plan: Plan, events: list, verdict: str, bu
     search = closure_search(plan, delta_debugged.events, verdict)
     replays = shows_violation(schedule_of(plan, final.events, verdict, {"tool": "benchmarks/shrinking.py"}))[0]
     ratio = round(len(final.events) / bfs_shortest, 2) if bfs_shortest else None
+    prefix = {"judged_prefix": judged_prefix(plan, final.events, verdict)} if verdict == LIVENESS else {}
     return {"mutant": mutant, "path": path, "property": verdict, "raw": len(events),
             "delta_debugged": len(delta_debugged.events), "final": len(final.events), "bfs_shortest": bfs_shortest,
             "ratio": ratio, "shrink_seconds": round(final.seconds, 2), "replays": replays,
-            "closure_states": search.states, "closure_judgements": search.judgements, "closure_complete": search.complete}
+            "closure_states": search.states, "closure_judgements": search.judgements, "closure_complete": search.complete,
+            **prefix}
 
 
 def twins_counterexample(mutant: str, views: int = 7):
