@@ -133,6 +133,8 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
                     best, bound = found, len(found)
                     if depth >= bound:
                         return Search(best, len(parents), judgements, True)
+        if depth + 1 >= bound:
+            break  # the next level's schedules are no shorter than the bound
         following = []
         for state in frontier:
             if deadline is not None and time.monotonic() > deadline:
