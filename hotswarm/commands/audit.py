@@ -6,9 +6,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..audit import PROFILES, AuditInputError, run_audit
+from model_check.audit import PROFILES, AuditInputError, run_audit
+from model_check.audit_reports import behavioural_diff, json_report, junit_xml, markdown, terminal_table
+
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
-from ..reports import behavioural_diff, json_report, junit_xml, markdown, terminal_table, write_atomically
+from ..reports import write_atomically
 
 
 def register(subparsers) -> None:
@@ -27,7 +29,7 @@ def register(subparsers) -> None:
 
 
 def _load_baseline(path: str) -> dict:
-    from adversaries.scenario import read_json
+    from infrastructure.json_files import read_json
 
     document = read_json(path, "baseline", UsageError)
     if not isinstance(document, dict) or not isinstance(document.get("checks"), list):

@@ -7,9 +7,11 @@ import sys
 import time
 from pathlib import Path
 
-from adversaries.executors import add_executor_arguments, executor_from_args
+from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .common import executor_of, integers
+from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
 
@@ -46,27 +48,11 @@ def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
                         help="failure bound in rounds (default: 2 x the cells reachable from the start)")
 
 
-def _add_mavlink(parser: argparse.ArgumentParser) -> None:
-    try:
-        from swarm.mavlink.cli import add_mavlink_arguments
-    except ImportError:  # MAVLINK-HOOK: swarm.mavlink.cli not available; keep the flags parseable
-        group = parser.add_argument_group("MAVLink output (swarm.mavlink.cli not installed)")
-        group.add_argument("--mavlink", metavar="SPEC", help="MAVLink output (unavailable)")
-        group.add_argument("--plan", dest="mavlink_plan", metavar="DIR", help="QGroundControl plans (unavailable)")
-        group.add_argument("--realtime", dest="mavlink_realtime", action="store_true", help="pace live output (unavailable)")
-        return
-    add_mavlink_arguments(parser)
-
-
 def emit_mavlink(args: argparse.Namespace, flights: list, names: list[str]) -> None:
-    """Hand the flights to swarm.mavlink.cli when MAVLink output was asked for."""
-    if not getattr(args, "mavlink", None) and not getattr(args, "mavlink_plan", None):
-        return
-    try:
-        from swarm.mavlink.cli import emit_flights
-    except ImportError:
-        raise UsageError("MAVLink output needs swarm.mavlink.cli, which is not available") from None
-    print(emit_flights(args, flights, names))
+    """Print what the MAVLink flags wrote or sent (nothing when none was given)."""
+    summary = emit_flights(args, flights, names)
+    if summary:
+        print(summary)
 
 
 def base_spec(args: argparse.Namespace):
@@ -123,10 +109,7 @@ def _replace(spec, **changes):
 
 
 def _cell(text: str, flag: str) -> tuple[int, int]:
-    try:
-        row, col = (int(x) for x in text.split(","))
-    except ValueError:
-        raise UsageError(f"{flag} expects ROW,COL, got {text!r}") from None
+    row, col = integers(text, ",", f"{flag} expects ROW,COL, got {text!r}", count=2)
     if row < 0 or col < 0:
         raise UsageError(f"{flag} must not be negative, got {text!r}")
     return row, col
@@ -152,7 +135,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", default="swarm-trials", metavar="DIR", help="output directory (default swarm-trials)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_swarm_arguments(parser)
-    _add_mavlink(parser)
+    add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
 
 
@@ -177,10 +160,7 @@ def handle(args: argparse.Namespace) -> int:
         "map": args.map, "start": list(base.start), "target": list(base.target) if base.target else None, "radio_range": base.radio_range, "strategy": base.strategy,
         "lies": list(base.lies), "lie_rate": base.lie_rate, "max_rounds": base.max_rounds, "rules": base.rules, "exploration": base.exploration, "vouched_by": base.vouched_by,
     }
-    try:
-        executor = executor_from_args(args)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
+    executor = executor_of(args)
     started = time.perf_counter()
     with executor, OutputDirectory(out) as directory:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.

@@ -18,7 +18,7 @@ def _model(params: dict, **fields):
 
 
 def test_registered():
-    assert {"faulty", "partitions", "drops", "delays"} <= set(NETWORK_ADVERSARIES)
+    assert {"faulty", "partitions", "drops", "delays", "gst"} <= set(NETWORK_ADVERSARIES)
     assert make_network_adversary("partitions", {"partitions": [[[0, 1], [2, 3]]]}).partitions == ((0, 0, 1, 1),)
     assert FaultyNetwork(partitions=[[0, 0, 1, 1], None]).gst == 3
 
@@ -26,6 +26,13 @@ def test_registered():
 def _walk(model, seed: int, steps: int = 400):
     rng = random.Random(seed)
     return run(model, lambda m, s, events: events[rng.randrange(len(events))], max_steps=steps)
+
+
+def test_a_partition_cuts_only_links_between_its_blocks_and_only_in_its_view():
+    network = FaultyNetwork(partitions=[[[0, 1], [2, 3]], None])
+    assert network.cuts(1, 0, 2) and network.cuts(1, 3, 1)
+    assert not network.cuts(1, 0, 1) and not network.cuts(1, 3, 2)
+    assert not any(network.cuts(view, 0, 2) for view in (0, 2, 3))  # before, unpartitioned, past the list
 
 
 def test_partition_cuts_messages_of_its_view_only():
