@@ -28,8 +28,8 @@ from __future__ import annotations
 import os
 import random
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
 
 from hotstuff_spec import SAFETY, Act, ClientSubmit, Deliver, Drop, FireTimeout, SystemModel, SystemState
 from hotstuff_spec.system import event_key
@@ -37,8 +37,8 @@ from hotstuff_spec.system import event_key
 from .fastcheck import Judge
 from .mutants import rules_named
 from .network import message_view, semantics
-from .scenario import Scenario, Schedule, replay
-from .shrinking import shortest_schedule
+from .scenario import Scenario, ScenarioError, Schedule, replay
+from .shrinking import shortest_schedule, simpler_scenarios
 from .strategies import STRATEGIES
 from .twins import TwinsSpace, execute
 
@@ -237,6 +237,12 @@ class RunResult:
     reason: str | None
     events: list  # SystemEvent objects applied
     steps: int
+    scripted: int = 0  # how many of `events` (the first ones) came from the script
+
+    @property
+    def prefix(self) -> list:
+        """The scripted events: for a liveness verdict, what the synchronous continuation starts from."""
+        return self.events[:self.scripted]
 
     @property
     def violated(self) -> bool:
@@ -271,10 +277,11 @@ def execute_plan(plan: Plan, rng: random.Random | None = None, script: Sequence 
     horizon = None
     pending = [tupled(k) for k in script] if script is not None else None
     position = 0
+    scripted_applied = 0
     stuck = False
     while len(events_applied) < plan.max_steps:
         if _live(model, state, after_view, plan.progress):
-            return RunResult("ok", None, events_applied, len(events_applied))
+            return RunResult("ok", None, events_applied, len(events_applied), scripted_applied)
         if horizon is None and _gst_reached(model, state, after_view + 1):
             horizon = max(state.nodes[i].view for i in model.honest_nodes) + plan.sync_views
         if horizon is not None and _past(model, state, horizon):
@@ -305,18 +312,19 @@ def execute_plan(plan: Plan, rng: random.Random | None = None, script: Sequence 
                 break
             continue  # a no-op is not part of the schedule
         events_applied.append(event)
+        scripted_applied += scripted
         found = judge.step(state, after, outcome)
         state = after
         if found is not None:
-            return RunResult(found[0], found[1], events_applied, len(events_applied))
+            return RunResult(found[0], found[1], events_applied, len(events_applied), scripted_applied)
     if _live(model, state, after_view, plan.progress):
-        return RunResult("ok", None, events_applied, len(events_applied))
+        return RunResult("ok", None, events_applied, len(events_applied), scripted_applied)
     if len(events_applied) >= plan.max_steps:
-        return RunResult("undecided", "step budget exhausted", events_applied, len(events_applied))
+        return RunResult("undecided", "step budget exhausted", events_applied, len(events_applied), scripted_applied)
     lagging = [i for i in model.honest_nodes if not (state.nodes[i].committed and state.nodes[i].committed[-1].view > after_view)]
     how = "the run is stuck" if stuck or horizon is None else f"within {plan.sync_views} synchronous views after GST"
     return RunResult(LIVENESS, f"honest nodes {lagging} committed no block of a view after {after_view}: {how}",
-                     events_applied, len(events_applied))
+                     events_applied, len(events_applied), scripted_applied)
 
 
 def _same(a: SystemState, b: SystemState) -> bool:
@@ -342,62 +350,138 @@ def _gst_reached(model: SystemModel, state: SystemState, gst: int) -> bool:
 
 @dataclass
 class Shrunk:
+    """A shrunk counterexample: `events` run on `plan` (the simplified plan: save them with
+    `schedule_of(shrunk.plan, ...)`). For a liveness verdict `events` is the prefix the synchronous
+    continuation starts from (the replay regenerates the rest); `delta_debugged` is the length
+    before the breadth-first search, `simplified` the scenario simplifications made."""
+
     events: list
     raw_length: int
     evaluations: int
     seconds: float
+    plan: Plan | None = None
+    delta_debugged: int = 0
+    simplified: tuple[str, ...] = ()
+
+
+def simpler_plans(plan: Plan) -> Iterator[tuple[str, Plan]]:
+    """`shrinking.simpler_scenarios` of the plan's scenario, then one adversarial view fewer."""
+    for description, scenario in simpler_scenarios(plan.scenario):
+        yield description, replace(plan, scenario=scenario)
+    if plan.adversarial_views > 0:
+        yield f"adversarial views {plan.adversarial_views - 1}", replace(plan, adversarial_views=plan.adversarial_views - 1)
 
 
 def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000,
-           max_states: int = 20000, max_judgements: int = 400) -> Shrunk:
-    """Delta debugging on the event list: remove chunks (halving their size down to single events)
-    while the lenient replay (events no longer enabled are skipped; liveness is then decided by the
-    synchronous continuation) still ends in the same verdict; then a breadth-first search over the
-    remaining events in any order (`shrinking.shortest_schedule`, at most `max_states` states and
-    `max_judgements` liveness judgements) for a shorter schedule with that verdict. Deterministic:
-    no clock decides which candidate wins, the budget only stops the search early."""
-    model = plan.scenario.model()
+           max_states: int = 5000, max_judgements: int = 100, simplify: bool = True) -> Shrunk:
+    """Shrink a counterexample in three steps, each candidate judged by re-executing it
+    (`execute_plan` with the candidate as script: events no longer enabled are skipped, and a
+    liveness verdict is decided by the synchronous continuation):
+
+    1. scenario: greedily take the first of `simpler_plans` under which the schedule keeps its
+       verdict and gets no longer, until none does (a rejected simplification is not retried);
+    2. events: delta debugging, removing chunks (halving their size down to single events);
+    3. a breadth-first search over every enabled event of the simplified scenario's model
+       (`shrinking.shortest_schedule`, at most `max_states` states and `max_judgements` liveness
+       judgements) for a shorter schedule, the delta-debugged one as fallback.
+
+    A liveness schedule's length is its scripted prefix, not the continuation. A differential
+    (progress) verdict keeps only simplifications under which the unmutated spec still commits.
+    Deterministic: no clock decides which candidate wins, the budget only stops the search early."""
     keys = [event_key(e) for e in events]
-    best = keys
     start = time.monotonic()
     evaluations = 0
+    liveness = verdict == LIVENESS
+    # A liveness verdict is the mutant's only where the unmutated spec, given the same prefix,
+    # commits: without this guard an empty workload or an idle network "stalls" every spec.
+    guarded = liveness and execute_plan(_reference(plan), script=keys).verdict != LIVENESS
 
-    def fails(candidate: list) -> list | None:
+    def fails(plan: Plan, models: tuple[SystemModel, SystemModel], candidate: list) -> list | None:
         nonlocal evaluations
         evaluations += 1
-        result = execute_plan(plan, script=candidate, model=model)
-        if result.verdict == verdict:
-            return [event_key(e) for e in result.events]
-        return None
+        result = execute_plan(plan, script=candidate, model=models[0])
+        if result.verdict != verdict:
+            return None
+        found = [event_key(e) for e in (result.prefix if liveness else result.events)]
+        if guarded and execute_plan(_reference(plan), script=found, model=models[1]).verdict == LIVENESS:
+            return None
+        return found
 
-    def finish(keys_left: list) -> Shrunk:
-        schedule = _events_of(plan, model, keys_left)
-        shorter = shortest_schedule(
-            model, schedule, verdict, fails, lambda state: _live(model, state, plan.adversarial_views, plan.progress),
-            liveness=verdict == LIVENESS, max_states=max_states, max_judgements=max_judgements,
-            deadline=start + budget_seconds).schedule
-        if shorter is not None:
-            schedule = _events_of(plan, model, shorter)
-        return Shrunk(schedule, len(keys), evaluations, time.monotonic() - start)
+    def models_of(plan: Plan) -> tuple[SystemModel, SystemModel]:
+        return plan.scenario.model(), _reference(plan).scenario.model()
 
+    def spent() -> bool:
+        return evaluations >= max_evaluations or time.monotonic() - start > budget_seconds
+
+    simplified: list[str] = []
+    rejected: set[str] = set()
+    best = fails(plan, models_of(plan), keys) or keys
+
+    def simplify_scenario() -> bool:
+        nonlocal plan, best
+        changed = False
+        progress = True
+        while progress and simplify:
+            progress = False
+            for description, candidate in simpler_plans(plan):
+                if description in rejected:
+                    continue
+                if spent():
+                    return changed
+                try:
+                    models = models_of(candidate)
+                except ScenarioError:
+                    rejected.add(description)
+                    continue
+                found = fails(candidate, models, best)
+                if found is not None and len(found) <= len(best) and not (plan.progress and not guarded and _reference_stalls(candidate)):
+                    plan, best, progress, changed = candidate, found, True, True
+                    simplified.append(description)
+                    break
+                rejected.add(description)
+        return changed
+
+    simplify_scenario()
+    models = models_of(plan)
+    best = _delta_debug(best, lambda candidate: fails(plan, models, candidate), spent)
+    if simplify_scenario():
+        models = models_of(plan)
+        best = _delta_debug(best, lambda candidate: fails(plan, models, candidate), spent)
+    delta_debugged = len(best)
+    model = models[0]
+    if max_states and not spent():
+        search = shortest_schedule(
+            model, _events_of(plan, model, best, liveness), verdict, lambda candidate: fails(plan, models, candidate),
+            lambda state: _live(model, state, plan.adversarial_views, plan.progress), liveness=liveness,
+            max_states=max_states, max_judgements=max_judgements, deadline=start + budget_seconds, any_event=True)
+        if search.schedule is not None:
+            best = search.schedule
+    return Shrunk(_events_of(plan, model, best, liveness), len(keys), evaluations, time.monotonic() - start,
+                  plan, delta_debugged, tuple(simplified))
+
+
+def _delta_debug(keys: list, fails: Callable[[list], list | None], spent: Callable[[], bool]) -> list:
+    """Remove chunks of `keys` (halving their size down to single events) while `fails` confirms
+    a shorter schedule."""
+    best = keys
     chunk = max(1, len(best) // 2)
     while chunk >= 1:
         i = 0
         while i < len(best):
-            if evaluations >= max_evaluations or time.monotonic() - start > budget_seconds:
-                return finish(best)
-            candidate = best[:i] + best[i + chunk:]
-            found = fails(candidate)
+            if spent():
+                return best
+            found = fails(best[:i] + best[i + chunk:])
             if found is not None and len(found) < len(best):
                 best = found
             else:
                 i += chunk
         chunk //= 2
-    return finish(best)
+    return best
 
 
-def _events_of(plan: Plan, model: SystemModel, keys: list) -> list:
-    return execute_plan(plan, script=keys, model=model).events
+def _events_of(plan: Plan, model: SystemModel, keys: list, prefix: bool = False) -> list:
+    result = execute_plan(plan, script=keys, model=model)
+    return result.prefix if prefix else result.events
 
 
 # ----------------------------------------------------------------------------- campaigns
@@ -429,12 +513,14 @@ def run_one(campaign: str, rules: str, seed: int, index: int, strategies: Sequen
     return plan, execute_plan(plan, rng)
 
 
+def _reference(plan: Plan) -> Plan:
+    """The same plan under the unmutated spec."""
+    return replace(plan, scenario=replace(plan.scenario, rules="hotstuff"))
+
+
 def _reference_stalls(plan: Plan) -> bool:
     """Does the unmutated spec also fail to make progress on the plan's scenario?"""
-    from dataclasses import replace as _replace
-
-    reference = _replace(plan, scenario=_replace(plan.scenario, rules="hotstuff"))
-    return execute_plan(reference).verdict == LIVENESS
+    return execute_plan(_reference(plan)).verdict == LIVENESS
 
 
 def run_batch(task: FuzzTask) -> dict:
@@ -548,7 +634,7 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
     shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
     origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
               "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
-    schedule = schedule_of(plan, shrunk.events, confirmed.verdict, origin)
+    schedule = schedule_of(shrunk.plan, shrunk.events, confirmed.verdict, origin)
     name = f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
     return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
 
@@ -573,5 +659,6 @@ def shows_violation(schedule: Schedule) -> tuple[bool, str]:
     plan = Plan(schedule.scenario, int(bounds["after_view"]), "sync", int(bounds["sync_views"]), progress=bool(bounds.get("progress")))
     model = schedule.scenario.model()
     result = execute_plan(plan, script=schedule.events, model=model)
-    ok = result.verdict == LIVENESS and len(result.events) == len(schedule.events)
-    return ok, f"replay ends in {result.verdict} after {len(result.events)} of {len(schedule.events)} events"
+    ok = result.verdict == LIVENESS and result.scripted == len(schedule.events)
+    return ok, (f"replay ends in {result.verdict} after {result.scripted} of {len(schedule.events)} recorded events "
+                f"and {len(result.events) - result.scripted} of the synchronous continuation")

@@ -1,35 +1,93 @@
-"""Shrinking to near-minimal: a breadth-first search over the events of a delta-debugged schedule.
+"""Shrinking helpers: one-step scenario simplifications and a bounded breadth-first search for the shortest violating run.
 
-Delta debugging only removes events, so it keeps the order the run happened in and often stops at a
-local minimum (an event that cannot go alone, but could with a reordering). `shortest_schedule`
-searches the states reachable from the plan's initial state using only the events the
-delta-debugged schedule used, matched by a `content_key` that survives re-ordering (a delivery of
-the same message between the same nodes, the timeout of the same node in the same view, a client
-submission, the same Byzantine action), so messages sent as a consequence of kept events in
-another order still count. Breadth-first order makes the first violating sequence found the
-shortest one within that set.
+`simpler_scenarios` lists the ways a failing scenario can be made simpler (no network adversary, or
+fewer of its faults; honest or silent nodes instead of Byzantine ones, fewer strategy parameters; no
+twin; fewer workload commands; an earlier GST), for the fuzz shrinker to try greedily, each judged by
+the fuzz's own re-execution.
+
+`shortest_schedule` searches the states reachable from the model's initial state breadth-first,
+over every enabled event (`any_event`) or only over the events of a given schedule, matched by a
+`content_key` that survives re-ordering (a delivery of the same message between the same nodes, the
+timeout of the same node in the same view, a client submission, the same Byzantine action).
+Breadth-first order makes the first violating sequence found the shortest one within that set.
 
 Safety: the goal is a step whose first violated property is the schedule's (a state that violates
 another property, or where the run would already have been judged live, is not expanded).
 Liveness: the verdict is the fuzz's own (the synchronous continuation stalls), so every BFS state is
-judged by `execute_plan` on its path, in order of depth, and the shortest whole run (path plus
-continuation) is kept; the search stops once the depth reaches it.
+judged by the caller's `judge` on its path, in order of depth, and the shortest result is kept; the
+search stops once the depth reaches it.
 
 Deterministic: states and events are visited in the model's own order; the budgets (states, liveness
 judgements, seconds) only stop the search early, and the best schedule found so far is returned (or
-None, and the caller keeps its delta-debugged one). Every schedule returned has been re-executed by
-`execute_plan` with the same verdict.
+None, and the caller keeps its delta-debugged one). Every schedule returned has been confirmed by
+`judge`.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Hashable, Iterator, Sequence
+from dataclasses import dataclass, replace
 
 from hotstuff_spec import SAFETY, Deliver, Drop, FireTimeout, SystemModel, SystemState, violations
 from hotstuff_spec.safety_rules import byzantine_quorum
 from hotstuff_spec.system import Outcome, event_key, message_key
+
+from .scenario import NodeSpec, Scenario
+
+SIMPLE_FAULTS = (("drop_rate", 0.0), ("delay_rate", 0.0), ("early_timeouts", False), ("timers", None))
+
+
+def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
+    """One-step simplifications of `scenario`, each with a stable description, simplest first:
+    no network adversary, then one fault fewer (a rate or early timeouts off, no timer restriction,
+    one view's partition healed, GST one view earlier); per Byzantine node honest, silent, or one
+    strategy parameter back to its default; a twin removed; the last workload command removed."""
+    adversary = scenario.adversary
+    if adversary:
+        yield "no network adversary", replace(scenario, adversary=None)
+        params = dict(adversary.get("params") or {})
+
+        def faults(**changes) -> Scenario:
+            return replace(scenario, adversary={**adversary, "params": {**params, **changes}})
+
+        for name, plain in SIMPLE_FAULTS:
+            if params.get(name, plain) != plain:
+                yield f"{name}={plain}", faults(**{name: plain})
+        partitions = list(params.get("partitions") or ())
+        for view, labels in enumerate(partitions, 1):
+            if labels is not None:
+                yield f"no partition in view {view}", faults(partitions=partitions[:view - 1] + [None] + partitions[view:])
+        gst = params.get("gst")
+        if isinstance(gst, int) and gst > 1:
+            yield f"gst={gst - 1}", faults(gst=gst - 1)
+    nodes = list(scenario.nodes)
+    for index, node in enumerate(nodes):
+        if index >= scenario.n and not (adversary or {}).get("params", {}).get("timers"):
+            yield f"no twin of {node.identity}", _without_node(scenario, index)
+        if node.strategy == "honest":
+            continue
+        yield f"node {index} honest", replace(scenario, nodes=tuple(nodes[:index] + [NodeSpec(node.identity)] + nodes[index + 1:]))
+        if node.strategy != "silent":
+            yield f"node {index} silent", replace(scenario, nodes=tuple(nodes[:index] + [NodeSpec(node.identity, "silent")] + nodes[index + 1:]))
+        for key in sorted(node.params):
+            simpler = NodeSpec(node.identity, node.strategy, {k: v for k, v in node.params.items() if k != key})
+            yield f"node {index} default {key}", replace(scenario, nodes=tuple(nodes[:index] + [simpler] + nodes[index + 1:]))
+    if scenario.workload:
+        yield f"workload of {len(scenario.workload) - 1}", replace(scenario, workload=scenario.workload[:-1])
+
+
+def _without_node(scenario: Scenario, index: int) -> Scenario:
+    """The scenario without node `index` (a twin, after every replica's node), its label dropped
+    from every partition."""
+    nodes = scenario.nodes[:index] + scenario.nodes[index + 1:]
+    adversary = scenario.adversary
+    if adversary and (adversary.get("params") or {}).get("partitions"):
+        params = dict(adversary["params"])
+        params["partitions"] = [None if labels is None else list(labels[:index]) + list(labels[index + 1:])
+                                for labels in params["partitions"]]
+        adversary = {**adversary, "params": params}
+    return replace(scenario, nodes=nodes, adversary=adversary)
 
 
 def content_key(model: SystemModel, state: SystemState, event) -> Hashable:
@@ -87,11 +145,12 @@ class Search:
 
 def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], list | None],
                       live: Callable[[SystemState], bool], liveness: bool, max_states: int = 20000,
-                      max_judgements: int = 400, deadline: float | None = None) -> Search:
+                      max_judgements: int = 400, deadline: float | None = None, any_event: bool = False) -> Search:
     """The shortest event list, from the model's initial state over events whose `content_key`
-    some event of `schedule` has, that `judge` (the caller's re-execution: the events it
-    applied when the verdict is `verdict`, else None) confirms and that is shorter than
-    `schedule`, as `Search.schedule`; None when there is none or the budgets ran out first.
+    some event of `schedule` has (over every enabled event with `any_event`), that `judge` (the
+    caller's re-execution: the schedule it would keep when the verdict is `verdict`, else None)
+    confirms and that is shorter than `schedule`, as `Search.schedule`; None when there is none or
+    the budgets ran out first.
 
     `live(state)`: the run would be judged live there (such states are not expanded). `liveness`:
     the verdict is a liveness one, judged at every state (at most `max_judgements` times);
@@ -99,7 +158,7 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
     check = _SafetyCheck(model)
     allowed = set()
     state = model.initial_state()
-    for event in schedule:
+    for event in () if any_event else schedule:
         allowed.add(content_key(model, state, event))
         state, _ = model.apply(state, event)
 
@@ -140,7 +199,7 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
             if deadline is not None and time.monotonic() > deadline:
                 return stopped()
             for event in model.enabled_events(state):
-                if content_key(model, state, event) not in allowed:
+                if not any_event and content_key(model, state, event) not in allowed:
                     continue
                 after, outcome = model.apply(state, event)
                 if after in parents or after == state:

@@ -88,7 +88,7 @@ def handle(args: argparse.Namespace) -> int:
         shrunk = shrink(plan, result.events, result.verdict, budget_seconds=args.shrink_budget)
         origin = {"tool": "hotswarm fuzz", "seed": seed, "campaign": v["campaign"], "run": v["index"], "label": v["label"],
                   "raw_length": shrunk.raw_length}
-        schedule = schedule_of(plan, shrunk.events, result.verdict, origin)
+        schedule = schedule_of(shrunk.plan, shrunk.events, result.verdict, origin)
         name = f"{args.mutant}-{result.verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
         path = schedule.save(os.path.join(args.out, name))
         print(f"VIOLATION {result.verdict} found after {report.runs} runs, {report.seconds:.2f} s "
