@@ -33,11 +33,11 @@ def test_campaign_is_independent_of_batching():
 
 
 @pytest.mark.parametrize("mutant, index, prop, raw, shrunk", [
-    ("quorum-2f", 0, "QuorumIntegrity", 57, 13),
+    ("quorum-2f", 0, "QuorumIntegrity", 57, 4),
     ("vote-twice", 27, "VoteOncePerView", 28, 19),
     ("twin-votes-per-node", 2, "QuorumIntegrity", 16, 6),
-    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 93),
-    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 11),
+    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 0),
+    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 0),
     ("commit-two-chain", 170, "Agreement", 39, 26),
 ])
 def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
@@ -48,7 +48,7 @@ def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
     plan, result = run_one("walk", mutant, 1, index)
     small = shrink(plan, result.events, result.verdict, budget_seconds=1000, max_evaluations=3000)
     assert len(small.events) == shrunk
-    schedule = schedule_of(plan, small.events, result.verdict, {"tool": "test"})
+    schedule = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"})
     again = Schedule.from_json_text(json.dumps(schedule.to_json())) if hasattr(Schedule, "from_json_text") else schedule
     assert shows_violation(again)[0]
 
@@ -56,10 +56,10 @@ def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
 def test_shrunk_schedule_survives_a_json_round_trip(tmp_path):
     plan, result = run_one("walk", "quorum-2f", 1, 0)
     small = shrink(plan, result.events, result.verdict)
-    path = schedule_of(plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
+    path = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
     loaded = Schedule.load(path)
-    assert loaded.expect == {"property": "QuorumIntegrity", "step": 12}
-    assert shows_violation(loaded) == (True, "replay shows QuorumIntegrity at step 12, expected QuorumIntegrity at step 12")
+    assert loaded.expect == {"property": "QuorumIntegrity", "step": 3}
+    assert shows_violation(loaded) == (True, "replay shows QuorumIntegrity at step 3, expected QuorumIntegrity at step 3")
 
 
 def _hidden_qc_attack(rules: str, split: list[int], me: int = 0, round_robin: bool = True):
@@ -107,9 +107,9 @@ def test_fuzz_cli_finds_saves_and_reports(tmp_path, capsys):
     out = capsys.readouterr().out
     assert status == 1
     assert out.splitlines()[0] == "hotswarm fuzz: seed 1, rules quorum-2f, campaigns walk, 50 runs"
-    assert "schedules/s" in out and "shrunk to 13" in out
+    assert "schedules/s" in out and "shrunk to 4" in out
     summary = json.loads(out_json.read_text())
-    assert summary["violation"]["raw_length"] == 57 and summary["violation"]["shrunk_length"] == 13
+    assert summary["violation"]["raw_length"] == 57 and summary["violation"]["shrunk_length"] == 4
     assert Schedule.load(summary["violation"]["file"]).origin["seed"] == 1
 
 

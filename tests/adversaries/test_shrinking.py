@@ -1,10 +1,11 @@
-"""Shrinking to near-minimal: the breadth-first search over a schedule's events in any order."""
+"""Shrinking to near-minimal: scenario simplification, liveness prefixes, and the breadth-first search."""
 
 from __future__ import annotations
 
+from adversaries import fuzz
 from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
 from adversaries.fuzz import _live as live_at
-from adversaries.shrinking import content_key, shortest_schedule
+from adversaries.shrinking import content_key, shortest_schedule, simpler_scenarios
 from hotstuff_spec.system import event_key
 
 
@@ -53,7 +54,7 @@ def test_liveness_is_judged_by_the_synchronous_continuation():
     assert result.verdict == LIVENESS
     small = shrink(plan, result.events, result.verdict)
     assert len(small.events) <= len(result.events)
-    assert shows_violation(schedule_of(plan, small.events, result.verdict, {"tool": "test"}))[0]
+    assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
 
 
 def test_a_timeout_is_its_node_and_view_and_a_delivery_its_message_and_channel():
@@ -68,3 +69,30 @@ def test_a_timeout_is_its_node_and_view_and_a_delivery_its_message_and_channel()
             assert key == ("timeout", event.node, model.behaviours[event.node].timer_view(state.nodes[event.node]))
         state, _ = model.apply(state, event)
     assert {"timeout", "Deliver"} <= kinds
+
+
+def test_simpler_scenarios_heal_faults_calm_byzantine_nodes_and_trim_the_workload():
+    plan, _ = run_one("walk", "commit-two-chain", 1, 170)
+    descriptions = [description for description, _ in simpler_scenarios(plan.scenario)]
+    assert descriptions[0] == "no network adversary"
+    assert {"node 2 honest", "node 2 silent", "node 2 default depth", "workload of 3"} <= set(descriptions)
+    for _, scenario in simpler_scenarios(plan.scenario):
+        scenario.model()  # every candidate builds
+
+
+def test_the_shrunk_safety_counterexample_runs_on_the_simplified_scenario_and_is_bfs_short():
+    plan, result = run_one("walk", "quorum-2f", 1, 0)
+    small = shrink(plan, result.events, result.verdict)
+    assert (len(result.events), small.delta_debugged, len(small.events)) == (57, 12, 4)
+    assert small.plan.scenario.adversary is None and "node 2 honest" in small.simplified
+    assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
+
+
+def test_a_liveness_schedule_is_the_prefix_and_the_replay_regenerates_the_continuation():
+    plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
+    small = shrink(plan, result.events, result.verdict)
+    assert len(small.events) == 0  # the silent leader of view 1 is enough: the continuation stalls
+    ok, how = shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))
+    assert ok and how == "replay ends in EveryHonestCommits after 0 of 0 recorded events and 14 of the synchronous continuation"
+    # the unmutated spec commits on the simplified plan: the verdict is the mutant's, not the scenario's
+    assert execute_plan(fuzz._reference(small.plan), script=[]).verdict == "ok"
