@@ -56,7 +56,7 @@ def _check(args) -> tuple[list[str], list[str]]:
 
 def handle(args: argparse.Namespace) -> int:
     campaigns, strategies = _check(args)
-    from adversaries.fuzz import campaign, reproduce, schedule_of, shrink
+    from adversaries.fuzz import LIVENESS, campaign, reproduce, schedule_of, shrink
 
     executor = executor_of(args)
 
@@ -93,7 +93,8 @@ def handle(args: argparse.Namespace) -> int:
         path = schedule.save(os.path.join(args.out, name))
         print(f"VIOLATION {result.verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")
-        print(f"schedule of {shrunk.raw_length} events shrunk to {len(shrunk.events)} "
+        continuation = " plus the synchronous continuation the replay regenerates" if result.verdict == LIVENESS else ""
+        print(f"schedule of {shrunk.raw_length} events shrunk to {len(shrunk.events)}{continuation} "
               f"({shrunk.evaluations} replays, {shrunk.seconds:.1f} s): {path}")
         print(f"replay with: hotswarm replay {path}")
         summary["violation"] = {"property": result.verdict, "reason": v["reason"], "campaign": v["campaign"], "run": v["index"],
