@@ -3,8 +3,9 @@
     python benchmarks/shrinking.py [--seed S] [--mutant NAME ...] [--budget SECONDS] [--no-twins]
 
 For every corpus mutant: the raw counterexample `hotswarm fuzz --seed S --mutant NAME` finds (its
-own campaign, every kind), its length after delta debugging alone on the fuzz's own scenario (the
-old shrinker, `simplify=False, max_states=0`), after scenario simplification and delta debugging,
+own campaign, every kind), its length after delta debugging alone on the fuzz's own scenario
+(`simplify=False, max_states=0`: the shrinker before this change, but counting a liveness schedule's
+prefix as below), after scenario simplification and delta debugging,
 and final (after the bounded BFS over the simplified scenario's model too: `adversaries.fuzz.shrink`);
 the model checker's BFS-shortest (model_check/corpus.py: for liveness its lasso, stem + cycle); the
 final/BFS-shortest ratio; the CPU seconds of the old and the new shrinker; the simplifications made.
