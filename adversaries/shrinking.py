@@ -1,0 +1,221 @@
+"""Shrinking helpers: one-step scenario simplifications and a bounded breadth-first search for the shortest violating run.
+
+`simpler_scenarios` lists the ways a failing scenario can be made simpler (no network adversary, or
+fewer of its faults; honest or silent nodes instead of Byzantine ones, fewer strategy parameters; no
+twin; fewer workload commands; an earlier GST), for the fuzz shrinker to try greedily, each judged by
+the fuzz's own re-execution.
+
+`shortest_schedule` searches the states reachable from the model's initial state breadth-first,
+over every enabled event (`any_event`) or only over the events of a given schedule, matched by a
+`content_key` that survives re-ordering (a delivery of the same message between the same nodes, the
+timeout of the same node in the same view, a client submission, the same Byzantine action).
+Breadth-first order makes the first violating sequence found the shortest one within that set.
+
+Safety: the goal is a step whose first violated property is the schedule's (a state that violates
+another property, or where the run would already have been judged live, is not expanded).
+Liveness: the verdict is the fuzz's own (the synchronous continuation stalls), so every BFS state is
+judged by the caller's `judge` on its path, in order of depth, and the shortest result is kept; the
+search stops once the depth reaches it.
+
+Deterministic: states and events are visited in the model's own order; the budgets (states, liveness
+judgements, seconds) only stop the search early, and the best schedule found so far is returned (or
+None, and the caller keeps its delta-debugged one). Every schedule returned has been confirmed by
+`judge`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Hashable, Iterator, Sequence
+from dataclasses import dataclass, replace
+
+from hotstuff_spec import SAFETY, Deliver, Drop, FireTimeout, SystemModel, SystemState, violations
+from hotstuff_spec.safety_rules import byzantine_quorum
+from hotstuff_spec.system import Outcome, event_key, message_key
+
+from .scenario import NodeSpec, Scenario
+
+SIMPLE_FAULTS = (("drop_rate", 0.0), ("delay_rate", 0.0), ("early_timeouts", False), ("timers", None))
+
+
+def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
+    """One-step simplifications of `scenario`, each with a stable description, simplest first:
+    no network adversary, then one fault fewer (a rate or early timeouts off, no timer restriction,
+    one view's partition healed, GST one view earlier); per Byzantine node honest, silent, or one
+    strategy parameter back to its default; a twin removed; the last workload command removed."""
+    adversary = scenario.adversary
+    if adversary:
+        yield "no network adversary", replace(scenario, adversary=None)
+        params = dict(adversary.get("params") or {})
+
+        def faults(**changes) -> Scenario:
+            return replace(scenario, adversary={**adversary, "params": {**params, **changes}})
+
+        for name, plain in SIMPLE_FAULTS:
+            if params.get(name, plain) != plain:
+                yield f"{name}={plain}", faults(**{name: plain})
+        partitions = list(params.get("partitions") or ())
+        for view, labels in enumerate(partitions, 1):
+            if labels is not None:
+                yield f"no partition in view {view}", faults(partitions=partitions[:view - 1] + [None] + partitions[view:])
+        gst = params.get("gst")
+        if isinstance(gst, int) and gst > 1:
+            yield f"gst={gst - 1}", faults(gst=gst - 1)
+    nodes = list(scenario.nodes)
+    for index, node in enumerate(nodes):
+        if index >= scenario.n and not (adversary or {}).get("params", {}).get("timers"):
+            yield f"no twin of {node.identity}", _without_node(scenario, index)
+        if node.strategy == "honest":
+            continue
+        yield f"node {index} honest", replace(scenario, nodes=tuple(nodes[:index] + [NodeSpec(node.identity)] + nodes[index + 1:]))
+        if node.strategy != "silent":
+            yield f"node {index} silent", replace(scenario, nodes=tuple(nodes[:index] + [NodeSpec(node.identity, "silent")] + nodes[index + 1:]))
+        for key in sorted(node.params):
+            simpler = NodeSpec(node.identity, node.strategy, {k: v for k, v in node.params.items() if k != key})
+            yield f"node {index} default {key}", replace(scenario, nodes=tuple(nodes[:index] + [simpler] + nodes[index + 1:]))
+    if scenario.workload:
+        yield f"workload of {len(scenario.workload) - 1}", replace(scenario, workload=scenario.workload[:-1])
+
+
+def _without_node(scenario: Scenario, index: int) -> Scenario:
+    """The scenario without node `index` (a twin, after every replica's node), its label dropped
+    from every partition."""
+    nodes = scenario.nodes[:index] + scenario.nodes[index + 1:]
+    adversary = scenario.adversary
+    if adversary and (adversary.get("params") or {}).get("partitions"):
+        params = dict(adversary["params"])
+        params["partitions"] = [None if labels is None else list(labels[:index]) + list(labels[index + 1:])
+                                for labels in params["partitions"]]
+        adversary = {**adversary, "params": params}
+    return replace(scenario, nodes=nodes, adversary=adversary)
+
+
+def content_key(model: SystemModel, state: SystemState, event) -> Hashable:
+    """What an event is, independent of when it happens: deliveries and drops by their message and
+    channel (not by sequence number), a timeout by its node and the view it ends; others by
+    `event_key` (a client submission, a Byzantine node's action)."""
+    if isinstance(event, (Deliver, Drop)):
+        envelope = event.envelope
+        return (type(event).__name__, envelope.dst, envelope.src, message_key(envelope.message))
+    if isinstance(event, FireTimeout):
+        return ("timeout", event.node, model.behaviours[event.node].timer_view(state.nodes[event.node]))
+    return event_key(event)
+
+
+class _SafetyCheck:
+    """The first violated SAFETY property of a step, stateless (BFS states have many histories):
+    `violations()` is consulted only for a step that could make a property false, the same
+    changes `fastcheck.Judge` watches (without its path-dependent ledger)."""
+
+    def __init__(self, model: SystemModel) -> None:
+        self.model = model
+        self.honest = frozenset(model.honest_nodes)
+        self.quorum = byzantine_quorum(model.config.n, model.config.f)
+
+    def __call__(self, before: SystemState, after: SystemState, outcome: Outcome) -> str | None:
+        if not self._suspect(before, after, outcome):
+            return None
+        found = violations(self.model, after, before, SAFETY)
+        return found[0][0].name if found else None
+
+    def _suspect(self, before: SystemState, after: SystemState, outcome: Outcome) -> bool:
+        if after.signatures is not before.signatures and len(after.signatures) != len(before.signatures):
+            return True
+        node = outcome.node
+        if node is None or node not in self.honest or after.nodes[node] is before.nodes[node]:
+            return False
+        old, new = before.nodes[node], after.nodes[node]
+        qc = new.qc_high
+        return (new.committed is not old.committed or new.locked.view < old.locked.view
+                or (qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum))
+
+
+@dataclass
+class Search:
+    """What `shortest_schedule` found: the schedule (None: nothing shorter than the input), the
+    states it visited, the liveness judgements it made, and whether it covered every state it
+    could reach below its bound (so no shorter schedule over these events exists) or a budget
+    stopped it first."""
+
+    schedule: list | None
+    states: int
+    judgements: int
+    complete: bool
+
+
+def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], list | None],
+                      live: Callable[[SystemState], bool], liveness: bool, max_states: int = 20000,
+                      max_judgements: int = 400, deadline: float | None = None, any_event: bool = False) -> Search:
+    """The shortest event list, from the model's initial state over events whose `content_key`
+    some event of `schedule` has (over every enabled event with `any_event`), that `judge` (the
+    caller's re-execution: the schedule it would keep when the verdict is `verdict`, else None)
+    confirms and that is shorter than `schedule`, as `Search.schedule`; None when there is none or
+    the budgets ran out first.
+
+    `live(state)`: the run would be judged live there (such states are not expanded). `liveness`:
+    the verdict is a liveness one, judged at every state (at most `max_judgements` times);
+    otherwise the goal is a step whose first violated safety property is `verdict`."""
+    check = _SafetyCheck(model)
+    allowed = set()
+    state = model.initial_state()
+    for event in () if any_event else schedule:
+        allowed.add(content_key(model, state, event))
+        state, _ = model.apply(state, event)
+
+    initial = model.initial_state()
+    parents: dict[SystemState, tuple[SystemState, object] | None] = {initial: None}
+
+    def path_to(state: SystemState) -> list:
+        events = []
+        while parents[state] is not None:
+            state, event = parents[state]
+            events.append(event)
+        return events[::-1]
+
+    best: list | None = None
+    bound = len(schedule)  # a result must be shorter than this
+    judgements = 0
+
+    def stopped() -> Search:
+        return Search(best, len(parents), judgements, False)
+
+    frontier = [initial] if not live(initial) else []
+    depth = 0
+    while frontier and depth < bound:
+        if liveness:
+            for state in frontier:
+                if judgements >= max_judgements or (deadline is not None and time.monotonic() > deadline):
+                    return stopped()
+                judgements += 1
+                found = judge([event_key(e) for e in path_to(state)])
+                if found is not None and len(found) < bound:
+                    best, bound = found, len(found)
+                    if depth >= bound:
+                        return Search(best, len(parents), judgements, True)
+        if depth + 1 >= bound:
+            break  # the next level's schedules are no shorter than the bound
+        following = []
+        for state in frontier:
+            if deadline is not None and time.monotonic() > deadline:
+                return stopped()
+            for event in model.enabled_events(state):
+                if not any_event and content_key(model, state, event) not in allowed:
+                    continue
+                after, outcome = model.apply(state, event)
+                if after in parents or after == state:
+                    continue  # seen, or a no-op (a replay skips those)
+                broken = check(state, after, outcome)
+                if broken is not None:
+                    if not liveness and broken == verdict:
+                        found = judge([event_key(e) for e in path_to(state) + [event]])
+                        if found is not None and len(found) < bound:
+                            return Search(found, len(parents), judgements, True)  # breadth-first: the shortest
+                    continue  # a violating state is where a run ends
+                parents[after] = (state, event)
+                if len(parents) > max_states:
+                    return stopped()
+                if not live(after):
+                    following.append(after)
+        frontier = following
+        depth += 1
+    return Search(best, len(parents), judgements, True)
