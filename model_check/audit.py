@@ -337,11 +337,43 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
 
 
+# Seconds each unit of checks took on the clean spec (`hotswarm audit --profile P --json`, 2 shared
+# cores, 2026-12-17). run_audit runs the units cheapest first, so that under --fail-fast a broken
+# spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
+# runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
+MEASURED_SECONDS = {
+    "quick": {"twins": 0.12, "corpus": 0.43, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+              "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
+              "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
+              "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
+}
+
+
+def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed: int,
+                corpus: Path | None) -> list[tuple[str, Callable[[], Iterator[CheckOutcome]]]]:
+    """The audit's checks as (unit, run) pairs in the order run_audit runs them: cheapest first by
+    MEASURED_SECONDS. Each exhaustive check is a unit of its own (they range from 0.1 s to minutes)."""
+    exhaustive = [(f"exhaustive/{entry[0]}", functools.partial(exhaustive_checks, replace(profile, exhaustive=(entry,)), rules_spec, out))
+                  for entry in profile.exhaustive] or [("exhaustive", functools.partial(exhaustive_checks, profile, rules_spec, out))]
+    units = [
+        ("proofs", functools.partial(proof_checks, profile, rules)),
+        *exhaustive,
+        ("mutants", functools.partial(mutant_checks, profile, out)),
+        ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed)),
+        ("twins", functools.partial(twins_checks, profile, rules_spec, seed)),
+        ("corpus", functools.partial(corpus_checks, corpus)),
+    ]
+    measured = MEASURED_SECONDS.get(profile.name, {})
+    unmeasured = max(measured.values(), default=0.0) + 1.0
+    return sorted(units, key=lambda unit: measured.get(unit[0], unmeasured))  # stable: ties keep the listing order
+
+
 def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Path | None = None, seed: int = 0,
               on_outcome: Callable[[CheckOutcome], None] | None = None,
-              corpus: Path | None = None) -> tuple[list[CheckOutcome], dict]:
-    """Run every group in order; return the outcomes and the summary figures of the run. `corpus` is the
-    folder whose schedules are replayed (default: the installed corpus, hotswarm_corpus.root())."""
+              corpus: Path | None = None, fail_fast: bool = False) -> tuple[list[CheckOutcome], dict]:
+    """Run every check, cheapest first (check_units); return the outcomes and the summary figures of
+    the run. `corpus` is the folder whose schedules are replayed (default: the installed corpus,
+    hotswarm_corpus.root()). `fail_fast` stops at the first failed check (what a mutation run wants)."""
     if profile_name not in PROFILES:
         raise AuditInputError(f"unknown profile {profile_name!r}; known: {', '.join(PROFILES)}")
     profile = PROFILES[profile_name]
@@ -350,23 +382,21 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     outcomes: list[CheckOutcome] = []
-    groups = (
-        proof_checks(profile, rules),
-        exhaustive_checks(profile, rules_spec, out),
-        mutant_checks(profile, out),
-        fuzz_checks(profile, rules_spec, seed),
-        twins_checks(profile, rules_spec, seed),
-        corpus_checks(corpus),
-    )
-    for group in groups:
-        for outcome in group:
+    for _unit, run in check_units(profile, rules, rules_spec, out, seed, corpus):
+        for outcome in run():
             outcomes.append(outcome)
             if on_outcome is not None:
                 on_outcome(outcome)
+            if fail_fast and not outcome.passed:
+                break
+        if fail_fast and outcomes and not outcomes[-1].passed:
+            break
     summary = {
         "profile": profile_name, "rules": rules.describe(), "rules_spec": rules_spec, "seed": seed,
         "spec_digest": spec_digest(), "rules_digest": rules_digest(rules),
         "seconds": round(time.perf_counter() - started, 2),
         "passed": all(o.passed for o in outcomes), "checks": len(outcomes),
     }
+    if fail_fast:
+        summary["fail_fast"] = True
     return outcomes, summary

@@ -25,6 +25,8 @@ def register(subparsers) -> None:
     parser.add_argument("--baseline", metavar="FILE", help="a previous audit's JSON: fail if reachable behaviour changed")
     parser.add_argument("--accept-changes", action="store_true", help="report behaviour changes against --baseline without failing")
     parser.add_argument("--quiet", action="store_true", help="no per-check progress lines on stderr")
+    parser.add_argument("--fail-fast", action="store_true",
+                        help="stop at the first failed check and exit 1 (checks run cheapest first; what `hotswarm mutation` uses)")
     parser.set_defaults(handler=handle)
 
 
@@ -45,7 +47,7 @@ def handle(args: argparse.Namespace) -> int:
             print(f"[{'pass' if outcome.passed else 'FAIL'}] {outcome.key} ({outcome.seconds:.1f} s): {outcome.message}", file=sys.stderr)
 
     try:
-        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, progress)
+        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, progress, fail_fast=args.fail_fast)
     except AuditInputError as error:
         raise UsageError(str(error)) from None
     changes = None

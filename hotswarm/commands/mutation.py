@@ -1,0 +1,43 @@
+"""`hotswarm mutation`: the audit's mutation score over the spec (Cosmic Ray; opt-in, `pip install hotswarm[mutation]`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from model_check.audit import PROFILES
+from model_check.mutation import SPEC_MODULES, MutationInputError
+
+from ..exits import EXIT_OK, UsageError
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("mutation", help="mutation score: run an audit profile against every first-order mutant of the spec")
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="quick", help="audit profile used as the kill command (default quick)")
+    parser.add_argument("--modules", nargs="+", default=["hotstuff_spec/safety_rules.py"], metavar="PATH",
+                        help=f"spec files to mutate, relative to the repository (default safety_rules.py; all four: {' '.join(SPEC_MODULES)})")
+    parser.add_argument("--sample", type=int, help="run only N mutants, drawn with --seed (default: all)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
+    parser.add_argument("--jobs", type=int, default=2, help="parallel workers, each in its own copy of the repository (default 2)")
+    parser.add_argument("--out", default="mutation-out", help="directory for the session, log and report.json (default mutation-out)")
+    parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
+    parser.set_defaults(handler=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    try:
+        import cosmic_ray  # noqa: F401
+    except ImportError:
+        raise UsageError("Cosmic Ray is not installed: pip install 'hotswarm[mutation]'") from None
+    from model_check.mutation import run_mutation
+
+    try:
+        report = run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
+                              progress=lambda message: print(message, file=sys.stderr))
+    except MutationInputError as error:
+        raise UsageError(str(error)) from None
+    print(json.dumps(report.to_json(), indent=1) if args.json else report.table())
+    return EXIT_OK

@@ -1,0 +1,392 @@
+"""Mutation score of the audit: Cosmic Ray mutates the spec, an audit profile is the kill command.
+
+Cosmic Ray edits source files in place, so nothing here ever mutates the checkout it was started
+from: every worker gets a disposable copy of the repository (a temp folder), and the audit it runs
+imports the copy's `hotstuff_spec` (PYTHONPATH). Cosmic Ray's HTTP distributor feeds the workers.
+A mutant is killed when `hotswarm audit --profile P --fail-fast` exits non-zero; a survivor listed
+in docs/mutation-equivalent.toml, with its argument, is equivalent and leaves the score.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import random
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from infrastructure.errors import InputError
+
+REPOSITORY = Path(__file__).resolve().parents[1]
+SPEC_MODULES = ("hotstuff_spec/safety_rules.py", "hotstuff_spec/replica.py", "hotstuff_spec/validation.py",
+                "hotstuff_spec/system.py")
+EQUIVALENTS_FILE = Path("docs/mutation-equivalent.toml")
+# Code that is not behaviour: reports and descriptions. Type annotations and docstrings are excluded
+# by position (with `from __future__ import annotations` no annotation is ever evaluated).
+NOT_BEHAVIOUR_DEFINITIONS = ("describe", "__repr__")
+# What a worker's copy leaves out: environments, caches, build and run outputs.
+NOT_COPIED = (".git", ".venv", ".ci-venv", ".ci-audit", "__pycache__", "*.egg-info", ".pytest_cache", ".hypothesis",
+              ".ruff_cache", "audit-out", "swarm-trials", "out", "build", "dist", "mutation-out")
+
+
+class MutationInputError(InputError):
+    """Bad input to a mutation run (unknown profile or module, unreadable equivalents list): exit 2."""
+
+
+@dataclass(frozen=True)
+class Mutant:
+    """One first-order mutant as Cosmic Ray generated it, with the source line it changes."""
+
+    job_id: str
+    module: str
+    operator: str
+    occurrence: int
+    line_number: int
+    column: int
+    line: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.module}:{self.line_number}:{self.column} {self.operator} #{self.occurrence}"
+
+
+@dataclass
+class MutationReport:
+    """Counts of one mutation run, per outcome, and every survivor with its verdict."""
+
+    profile: str
+    modules: list[str]
+    commit: str
+    sample: int | None
+    seed: int
+    generated: int = 0
+    killed: int = 0
+    survived: int = 0
+    timed_out: int = 0
+    equivalent: int = 0
+    errors: int = 0
+    excluded: dict[str, int] = field(default_factory=dict)
+    not_sampled: int = 0
+    seconds: float = 0.0
+    baseline_seconds: float = 0.0
+    jobs: int = 1
+    survivors: list[dict] = field(default_factory=list)
+    equivalent_but_killed: list[dict] = field(default_factory=list)
+    per_module: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def score(self) -> float:
+        """killed / (generated - equivalent); a timed-out mutant is not counted as killed."""
+        scored = self.generated - self.equivalent
+        return self.killed / scored if scored else 1.0
+
+    @property
+    def seconds_per_mutant(self) -> float:
+        return self.seconds / self.generated if self.generated else 0.0
+
+    def to_json(self) -> dict:
+        return asdict(self) | {"score": round(self.score, 4), "seconds_per_mutant": round(self.seconds_per_mutant, 2)}
+
+    def table(self) -> str:
+        rows = [("profile", self.profile), ("modules", ", ".join(self.modules)), ("commit", self.commit),
+                ("sample", f"{self.sample} (seed {self.seed})" if self.sample else "all"),
+                ("generated", self.generated), ("killed", self.killed), ("survived", self.survived),
+                ("timed out", self.timed_out), ("equivalent", self.equivalent), ("errors", self.errors),
+                ("score", f"{self.score:.1%} = {self.killed} / ({self.generated} - {self.equivalent})"),
+                ("seconds per mutant", f"{self.seconds_per_mutant:.2f} ({self.seconds:.0f} s on {self.jobs} workers)"),
+                ("clean audit", f"{self.baseline_seconds:.1f} s"),
+                ("excluded (not behaviour)", ", ".join(f"{k}: {v}" for k, v in sorted(self.excluded.items())) or "none"),
+                ("not sampled", self.not_sampled)]
+        width = max(len(label) for label, _ in rows)
+        lines = [f"{label:<{width}}  {value}" for label, value in rows]
+        for survivor in self.survivors:
+            lines.append(f"survivor: {survivor['name']}: {survivor['line']}" + (f"  [equivalent: {survivor['why']}]" if survivor.get("why") else ""))
+        for entry in self.equivalent_but_killed:
+            lines.append(f"listed equivalent but killed (fix docs/mutation-equivalent.toml): {entry['name']}")
+        return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- exclusions and sampling
+
+
+def _not_behaviour_spans(source: str) -> list[tuple[str, tuple[int, int], tuple[int, int]]]:
+    """(reason, start, end) of every annotation, docstring and NOT_BEHAVIOUR_DEFINITIONS body."""
+    spans = []
+
+    def span(reason: str, node: ast.AST) -> None:
+        spans.append((reason, (node.lineno, node.col_offset), (node.end_lineno, node.end_col_offset)))
+
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.name in NOT_BEHAVIOUR_DEFINITIONS:
+            span(f"{node.name}()", node)
+        if isinstance(node, ast.arg) and node.annotation is not None:
+            span("annotation", node.annotation)
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.returns is not None:
+            span("annotation", node.returns)
+        elif isinstance(node, ast.AnnAssign):
+            span("annotation", node.annotation)
+        if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef) and node.body:
+            first = node.body[0]
+            if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(first.value.value, str):
+                span("docstring", first)
+    return spans
+
+
+def exclusion_reason(spans, start: tuple[int, int], end: tuple[int, int]) -> str | None:
+    for reason, span_start, span_end in spans:
+        if span_start <= start and end <= span_end:
+            return reason
+    return None
+
+
+def choose_sample(mutants: list[Mutant], size: int | None, seed: int) -> set[str]:
+    """The job ids of a seeded sample, drawn over a stable order (module, operator, occurrence), so
+    the same seed names the same mutants in every session (Cosmic Ray's job ids are random)."""
+    ordered = sorted(mutants, key=lambda m: (m.module, m.operator, m.occurrence))
+    if size is None or size >= len(ordered):
+        return {m.job_id for m in ordered}
+    return {m.job_id for m in random.Random(seed).sample(ordered, size)}
+
+
+# ----------------------------------------------------------------------------- equivalents
+
+
+@dataclass(frozen=True)
+class Equivalent:
+    """A reviewed equivalent mutant, matched by module, operator and the exact source line and column."""
+
+    module: str
+    operator: str
+    line: str
+    column: int
+    why: str
+
+
+def load_equivalents(path: Path) -> list[Equivalent]:
+    try:
+        document = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        return []
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise MutationInputError(f"cannot read the equivalent mutants in {path}: {error}") from None
+    try:
+        return [Equivalent(e["module"], e["operator"], e["line"], int(e["column"]), e["why"]) for e in document.get("equivalent", [])]
+    except (KeyError, TypeError, ValueError) as error:
+        raise MutationInputError(f"{path}: every [[equivalent]] needs module, operator, line, column and why ({error})") from None
+
+
+def equivalent_for(mutant: Mutant, equivalents: Iterable[Equivalent]) -> Equivalent | None:
+    for entry in equivalents:
+        if (entry.module, entry.operator, entry.line, entry.column) == (mutant.module, mutant.operator, mutant.line, mutant.column):
+            return entry
+    return None
+
+
+# ----------------------------------------------------------------------------- running
+
+
+def copy_repository(source: Path, destination: Path) -> Path:
+    shutil.copytree(source, destination, ignore=shutil.ignore_patterns(*NOT_COPIED), symlinks=True)
+    return destination
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _commit(repository: Path) -> str:
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=repository, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "hotstuff_spec"], cwd=repository, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+uncommitted hotstuff_spec changes" if dirty else "")
+
+
+def audit_command(profile: str) -> str:
+    """The kill command, run by a worker inside its copy (relative --out stays in the copy)."""
+    return f"{sys.executable} -m hotswarm.cli audit --profile {profile} --fail-fast --quiet --out audit-out"
+
+
+def _config(modules: list[str], profile: str, timeout: float, worker_urls: list[str]) -> str:
+    urls = ", ".join(json.dumps(url) for url in worker_urls)
+    modules_toml = ", ".join(json.dumps(module) for module in modules)
+    return (f"[cosmic-ray]\nmodule-path = [{modules_toml}]\ntimeout = {timeout}\nexcluded-modules = []\n"
+            f"test-command = {json.dumps(audit_command(profile))}\n\n"
+            f"[cosmic-ray.distributor]\nname = \"http\"\n\n[cosmic-ray.distributor.http]\nworker-urls = [{urls}]\n")
+
+
+def _mutants(session: Path, copy: Path) -> list[Mutant]:
+    from cosmic_ray.work_db import WorkDB, use_db
+
+    found = []
+    lines_of: dict[str, list[str]] = {}
+    with use_db(str(session), WorkDB.Mode.open) as database:
+        for item in database.work_items:
+            [mutation] = item.mutations
+            module = str(mutation.module_path)
+            lines = lines_of.setdefault(module, (copy / module).read_text().splitlines())
+            line_number, column = mutation.start_pos
+            found.append(Mutant(item.job_id, module, mutation.operator_name, mutation.occurrence, line_number, column,
+                                lines[line_number - 1].strip()))
+    return found
+
+
+def _skip(session: Path, reasons: dict[str, str]) -> None:
+    """Mark mutants as skipped in the session, the way Cosmic Ray's own filters do."""
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+
+    with use_db(str(session), WorkDB.Mode.open) as database:
+        for job_id, reason in reasons.items():
+            database.set_result(job_id, WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output=reason))
+
+
+def _run(command: list[str], cwd: Path, env: dict, log: Path) -> None:
+    with log.open("a") as output:
+        completed = subprocess.run(command, cwd=cwd, env=env, stdout=output, stderr=subprocess.STDOUT)
+    if completed.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed with exit {completed.returncode}; see {log}")
+
+
+def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spec/safety_rules.py",), sample: int | None = None,
+                 seed: int = 0, jobs: int = 2, out: Path | None = None, timeout: float | None = None,
+                 repository: Path = REPOSITORY, progress=None) -> MutationReport:
+    """Generate every first-order mutant of `modules`, drop what is not behaviour, keep a seeded
+    `sample` if asked, and run the audit `profile` against each in `jobs` disposable copies."""
+    from model_check.audit import PROFILES
+
+    if profile not in PROFILES:
+        raise MutationInputError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
+    modules = list(modules)
+    for module in modules:
+        if not (repository / module).is_file():
+            raise MutationInputError(f"no module {module} in {repository}")
+    if jobs < 1 or (sample is not None and sample < 1):
+        raise MutationInputError("--jobs and --sample must be at least 1")
+    equivalents = load_equivalents(repository / EQUIVALENTS_FILE)
+    say = progress or (lambda message: None)
+    out = Path(out or "mutation-out").resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    session, log = out / "session.sqlite", out / "cosmic-ray.log"
+    session.unlink(missing_ok=True)
+    log.write_text("")
+    report = MutationReport(profile, modules, _commit(repository), sample, seed, jobs=jobs)
+
+    with tempfile.TemporaryDirectory(prefix="hotswarm-mutation-") as scratch:
+        copies = [copy_repository(repository, Path(scratch) / f"worker-{index}") for index in range(jobs)]
+        environments = [dict(os.environ, PYTHONPATH=str(copy), PYTHONDONTWRITEBYTECODE="1") for copy in copies]
+
+        # The kill command must pass on the unmutated copy, or every mutant would count as killed.
+        started = time.perf_counter()
+        clean = subprocess.run(audit_command(profile).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
+        report.baseline_seconds = round(time.perf_counter() - started, 2)
+        if clean.returncode != 0:
+            raise RuntimeError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
+        say(f"clean audit passes in {report.baseline_seconds:.1f} s")
+        if timeout is None:
+            timeout = max(60.0, 4 * report.baseline_seconds)
+
+        ports = [_free_port() for _ in copies]
+        config = out / "cosmic-ray.toml"
+        config.write_text(_config(modules, profile, timeout, [f"http://127.0.0.1:{port}" for port in ports]))
+        _run([sys.executable, "-m", "cosmic_ray.cli", "init", str(config), str(session)], copies[0], environments[0], log)
+
+        mutants = _mutants(session, copies[0])
+        spans = {module: _not_behaviour_spans((copies[0] / module).read_text()) for module in modules}
+        skipped: dict[str, str] = {}
+        in_scope = []
+        positions = _positions(session)
+        for mutant in mutants:
+            start, end = positions[mutant.job_id]
+            reason = exclusion_reason(spans[mutant.module], start, end)
+            if reason is None:
+                in_scope.append(mutant)
+            else:
+                skipped[mutant.job_id] = f"excluded: {reason}"
+                report.excluded[reason] = report.excluded.get(reason, 0) + 1
+        chosen = choose_sample(in_scope, sample, seed)
+        for mutant in in_scope:
+            if mutant.job_id not in chosen:
+                skipped[mutant.job_id] = "not in the sample"
+                report.not_sampled += 1
+        _skip(session, skipped)
+        report.generated = len(chosen)
+        say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen)} to run")
+
+        workers = [subprocess.Popen([sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)], cwd=copy,
+                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                   for copy, env, port in zip(copies, environments, ports)]
+        try:
+            _wait_for_ports(ports)
+            started = time.perf_counter()
+            _run([sys.executable, "-m", "cosmic_ray.cli", "exec", str(config), str(session)], copies[0], environments[0], log)
+            report.seconds = round(time.perf_counter() - started, 1)
+        finally:
+            for worker in workers:
+                worker.terminate()
+            for worker in workers:
+                worker.wait(timeout=30)
+    _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
+    (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
+    return report
+
+
+def _positions(session: Path) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
+    from cosmic_ray.work_db import WorkDB, use_db
+
+    with use_db(str(session), WorkDB.Mode.open) as database:
+        return {item.job_id: (tuple(item.mutations[0].start_pos), tuple(item.mutations[0].end_pos)) for item in database.work_items}
+
+
+def _wait_for_ports(ports: list[int], seconds: float = 60.0) -> None:
+    deadline = time.monotonic() + seconds
+    for port in ports:
+        while True:
+            try:
+                with socket.create_connection(("127.0.0.1", port), timeout=1):
+                    break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"no Cosmic Ray worker answers on port {port}") from None
+                time.sleep(0.2)
+
+
+def _tally(report: MutationReport, session: Path, run: dict[str, Mutant], equivalents: list[Equivalent]) -> None:
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    per_module: dict[str, Counter] = {}
+    with use_db(str(session), WorkDB.Mode.open) as database:
+        results = dict(database.results)
+    for job_id, mutant in sorted(run.items(), key=lambda item: (item[1].module, item[1].line_number, item[1].column, item[1].operator)):
+        result = results.get(job_id)
+        listed = equivalent_for(mutant, equivalents)
+        entry = {"name": mutant.name, "module": mutant.module, "operator": mutant.operator, "line": mutant.line,
+                 "column": mutant.column, "diff": (result.diff if result else None)}
+        if result is None or result.worker_outcome != WorkerOutcome.NORMAL or result.test_outcome == TestOutcome.INCOMPETENT:
+            verdict = "errors"
+        elif result.test_outcome == TestOutcome.SURVIVED:
+            verdict = "equivalent" if listed else "survived"
+            report.survivors.append(entry | ({"why": listed.why} if listed else {}))
+        elif (result.output or "").strip() == "timeout":
+            verdict = "timed_out"
+        else:
+            verdict = "killed"
+            if listed:
+                report.equivalent_but_killed.append(entry)
+        setattr(report, verdict, getattr(report, verdict) + 1)
+        per_module.setdefault(mutant.module, Counter())[verdict] += 1
+    report.per_module = {module: dict(counts) for module, counts in per_module.items()}
