@@ -346,6 +346,10 @@ MEASURED_SECONDS = {
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
+    "ci": {"corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+           "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
+           "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
+           "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
 }
 
 
