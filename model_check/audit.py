@@ -207,6 +207,81 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
         yield _timed("proofs", f"bounded-agreement n={n} f={f} views={views}", bounded)
 
 
+DECISION_SHIFT = 10**6  # views far past CPython's cache of small ints, so a view compared by identity shows
+
+
+def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[CheckOutcome]:
+    """The audited rules decide on values, not on objects or view magnitudes: on random valid block
+    trees, every decision equals the decision on the same tree rebuilt from distinct but equal
+    objects (as a replica receives a chain over a network: a block's parent and its justify's
+    block are separate copies) with every non-genesis view shifted by DECISION_SHIFT (the rules
+    compare views with each other and with small offsets, so an order-preserving shift keeps
+    every decision). Shifted three-chains that reach genesis are skipped: genesis stays at view 0."""
+    import random
+
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block
+
+    def body():
+        rng = random.Random(seed)
+        compared = dict.fromkeys(("safe_node", "lock_update", "commit_rule", "is_fresh_vote", "update_qc_high"), 0)
+
+        def shifted(view: int) -> int:
+            return view + DECISION_SHIFT if view else view
+
+        copies: dict[tuple[str, str], Block] = {}
+
+        def copy(block: Block, role: str = "parent") -> Block:
+            """An equal block, as a fresh object: a block's parent and its justify's block are two
+            different copies (`role`), so no two references the rules compare are one object."""
+            key = (block.id, role)
+            if key not in copies:
+                if block == GENESIS:
+                    copies[key] = Block(parent=None, view=0, commands=(), justify=None, proposer=None)
+                else:
+                    justify = QC(shifted(block.justify.view), copy(block.justify.block, "justify"), tuple(block.justify.voters))
+                    copies[key] = Block(parent=copy(block.parent), view=shifted(block.view), commands=block.commands,
+                                        justify=justify, proposer=block.proposer)
+            return copies[key]
+
+        def copy_qc(qc: QC) -> QC:
+            return QC(shifted(qc.view), copy(qc.block, "justify"), tuple(qc.voters))
+
+        def same(original, on_copy) -> bool:  # a decision that is a block or QC is compared by its (unique) view
+            if isinstance(original, Block | QC) and isinstance(on_copy, Block | QC):
+                return type(original) is type(on_copy) and shifted(original.view) == on_copy.view
+            return original == on_copy
+
+        for _ in range(samples):
+            copies.clear()
+            blocks = [GENESIS]
+            for view in sorted(rng.sample(range(1, 7), rng.randint(1, 6))):
+                parent = blocks[-1] if rng.random() < 0.6 else rng.choice(blocks)  # long chains, so three-chains occur
+                justify = GENESIS_QC if parent is GENESIS else QC(parent.view, parent, (0, 1, 2))
+                blocks.append(Block(parent=parent, view=view, commands=(), justify=justify, proposer=0))
+            block, locked, other = rng.choice(blocks[1:]), rng.choice(blocks), rng.choice(blocks[1:])
+            qc, other_qc = QC(block.view, block, (0, 1, 2)), QC(other.view, other, (0, 1, 3))
+            decisions = [
+                ("safe_node", (block, block.justify, locked), (copy(block), copy_qc(block.justify), copy(locked))),
+                ("lock_update", (locked, qc), (copy(locked), copy_qc(qc))),
+                ("update_qc_high", (qc, other_qc), (copy_qc(qc), copy_qc(other_qc))),
+                ("is_fresh_vote", (block.view, locked.view), (shifted(block.view), shifted(locked.view))),
+            ]
+            if GENESIS not in (block.parent, block.parent.parent):
+                decisions.append(("commit_rule", (qc,), (copy_qc(qc),)))
+            for rule, original, on_copy in decisions:
+                before, after = getattr(rules, rule)(*original), getattr(rules, rule)(*on_copy)
+                if not same(before, after):
+                    chain = " <- ".join(f"v{b.view}" for b in block.ancestors())
+                    return False, (f"{rule} decides differently on equal copies with views shifted by {DECISION_SHIFT}: "
+                                   f"{before!r} on the original, {after!r} on the copy (chain {chain}, lock v{locked.view})"), \
+                        {"compared": compared}, {"agrees": False, "rule": rule}, None
+                compared[rule] += 1
+        return True, f"the same {sum(compared.values())} decisions on equal copies with views shifted by {DECISION_SHIFT}", \
+            {"compared": compared, "samples": samples, "seed": seed}, {"agrees": True}, None
+
+    yield _timed("decisions", "same decisions on copies at large views", body)
+
+
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from .checking import check_hotstuff
@@ -342,11 +417,11 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"twins": 0.12, "corpus": 0.43, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"twins": 0.12, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
            "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
@@ -361,6 +436,7 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
                   for entry in profile.exhaustive] or [("exhaustive", functools.partial(exhaustive_checks, profile, rules_spec, out))]
     units = [
         ("proofs", functools.partial(proof_checks, profile, rules)),
+        ("decisions", functools.partial(decision_checks, rules, seed)),
         *exhaustive,
         ("mutants", functools.partial(mutant_checks, profile, out)),
         ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed)),

@@ -263,9 +263,11 @@ def _run(command: list[str], cwd: Path, env: dict, log: Path) -> None:
 
 def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spec/safety_rules.py",), sample: int | None = None,
                  seed: int = 0, jobs: int = 2, out: Path | None = None, timeout: float | None = None,
-                 repository: Path = REPOSITORY, progress=None) -> MutationReport:
+                 repository: Path = REPOSITORY, progress=None, check_clean: bool = True) -> MutationReport:
     """Generate every first-order mutant of `modules`, drop what is not behaviour, keep a seeded
-    `sample` if asked, and run the audit `profile` against each in `jobs` disposable copies."""
+    `sample` if asked, and run the audit `profile` against each in `jobs` disposable copies.
+    `check_clean` first runs the kill command on the unmutated copy: it must pass, or every mutant
+    would count as killed (tests that already know it passes skip it)."""
     from model_check.audit import PROFILES
 
     if profile not in PROFILES:
@@ -290,40 +292,20 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
         environments = [dict(os.environ, PYTHONPATH=str(copy), PYTHONDONTWRITEBYTECODE="1") for copy in copies]
 
         # The kill command must pass on the unmutated copy, or every mutant would count as killed.
-        started = time.perf_counter()
-        clean = subprocess.run(audit_command(profile).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
-        report.baseline_seconds = round(time.perf_counter() - started, 2)
-        if clean.returncode != 0:
-            raise RuntimeError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
-        say(f"clean audit passes in {report.baseline_seconds:.1f} s")
+        if check_clean:
+            started = time.perf_counter()
+            clean = subprocess.run(audit_command(profile).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
+            report.baseline_seconds = round(time.perf_counter() - started, 2)
+            if clean.returncode != 0:
+                raise RuntimeError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
+            say(f"clean audit passes in {report.baseline_seconds:.1f} s")
         if timeout is None:
-            timeout = max(60.0, 4 * report.baseline_seconds)
+            timeout = max(60.0, 4 * report.baseline_seconds)  # generous: the machine may be shared
 
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
         config.write_text(_config(modules, profile, timeout, [f"http://127.0.0.1:{port}" for port in ports]))
-        _run([sys.executable, "-m", "cosmic_ray.cli", "init", str(config), str(session)], copies[0], environments[0], log)
-
-        mutants = _mutants(session, copies[0])
-        spans = {module: _not_behaviour_spans((copies[0] / module).read_text()) for module in modules}
-        skipped: dict[str, str] = {}
-        in_scope = []
-        positions = _positions(session)
-        for mutant in mutants:
-            start, end = positions[mutant.job_id]
-            reason = exclusion_reason(spans[mutant.module], start, end)
-            if reason is None:
-                in_scope.append(mutant)
-            else:
-                skipped[mutant.job_id] = f"excluded: {reason}"
-                report.excluded[reason] = report.excluded.get(reason, 0) + 1
-        chosen = choose_sample(in_scope, sample, seed)
-        for mutant in in_scope:
-            if mutant.job_id not in chosen:
-                skipped[mutant.job_id] = "not in the sample"
-                report.not_sampled += 1
-        _skip(session, skipped)
-        report.generated = len(chosen)
+        mutants, chosen = plan_mutants(config, session, copies[0], environments[0], log, sample, seed, report)
         say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen)} to run")
 
         workers = [subprocess.Popen([sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)], cwd=copy,
@@ -342,6 +324,33 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
     _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
     (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
     return report
+
+
+def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, sample: int | None, seed: int,
+                 report: MutationReport) -> tuple[list[Mutant], set[str]]:
+    """`cosmic-ray init` in `copy`, then mark as skipped what is not behaviour and what is not in the
+    seeded sample; returns every generated mutant and the job ids left to run."""
+    _run([sys.executable, "-m", "cosmic_ray.cli", "init", str(config), str(session)], copy, env, log)
+    mutants = _mutants(session, copy)
+    positions = _positions(session)
+    spans = {module: _not_behaviour_spans((copy / module).read_text()) for module in {m.module for m in mutants}}
+    skipped: dict[str, str] = {}
+    in_scope = []
+    for mutant in mutants:
+        reason = exclusion_reason(spans[mutant.module], *positions[mutant.job_id])
+        if reason is None:
+            in_scope.append(mutant)
+        else:
+            skipped[mutant.job_id] = f"excluded: {reason}"
+            report.excluded[reason] = report.excluded.get(reason, 0) + 1
+    chosen = choose_sample(in_scope, sample, seed)
+    for mutant in in_scope:
+        if mutant.job_id not in chosen:
+            skipped[mutant.job_id] = "not in the sample"
+            report.not_sampled += 1
+    _skip(session, skipped)
+    report.generated = len(chosen)
+    return mutants, chosen
 
 
 def _positions(session: Path) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:

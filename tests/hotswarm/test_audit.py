@@ -50,7 +50,7 @@ def test_a_clean_audit_passes_and_writes_every_report(baseline):
     assert code == 0
     document = json.loads(paths["json"].read_text())
     groups = {check["group"] for check in document["checks"]}
-    assert groups == {"proofs", "exhaustive", "mutants", "fuzz", "twins", "corpus"}
+    assert groups == {"proofs", "decisions", "exhaustive", "mutants", "fuzz", "twins", "corpus"}
     assert document["passed"] and len(document["spec_digest"]) == 64 and len(document["rules_digest"]) == 64
     exhaustive = {c["name"]: c for c in document["checks"] if c["group"] == "exhaustive"}
     assert exhaustive["honest n=4 v<=1"]["observed"]["distinct_states"] == 222
@@ -101,3 +101,10 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["audit", "--baseline", str(tmp_path / "bad.json")]) == 2
     assert "not a hotswarm audit JSON report" in capsys.readouterr().err
     assert main(["audit", "--rules", "json:dumps"]) == 2
+
+
+def test_fail_fast_exits_1_after_the_first_failed_check(tmp_path, capsys):
+    report = tmp_path / "fail-fast.json"
+    assert main(["audit", "--quiet", "--fail-fast", "--rules", "quorum-2f", "--out", str(tmp_path), "--json", str(report)]) == 1
+    checks = json.loads(report.read_text())["checks"]
+    assert len(checks) == 1 and not checks[0]["passed"]

@@ -1,0 +1,45 @@
+"""The decisions check: the audited rules decide the same on equal copies with large views, and a
+rule that compares objects or views by identity fails it."""
+
+from dataclasses import replace
+
+from hotstuff_spec import HOTSTUFF
+from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
+from model_check.audit import decision_checks
+
+
+def commit_comparing_views_by_identity(qc):
+    """The commit rule with `is` for `==` on views: the same for views below 257 (CPython caches small ints)."""
+    b2 = qc.block
+    b1 = b2.justify.block if b2.justify is not None else None
+    b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
+    if b1 is None or b0 is None:
+        return None
+    if b2.parent == b1 and b1.parent == b0 and b2.view is b1.view + 1 == b0.view + 2:
+        return b0
+    return None
+
+
+def commit_comparing_parents_by_identity(qc):
+    """The commit rule with `is` for `==` on blocks: the same as long as a chain is one object graph."""
+    b2 = qc.block
+    b1 = b2.justify.block if b2.justify is not None else None
+    b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
+    if b1 is None or b0 is None:
+        return None
+    if b2.parent is b1 and b1.parent == b0 and b2.view == b1.view + 1 == b0.view + 2:
+        return b0
+    return None
+
+
+def test_the_specified_rules_decide_the_same_on_copies_with_large_views():
+    [outcome] = decision_checks(HOTSTUFF, seed=0)
+    assert outcome.passed, outcome.message
+    assert outcome.figures["compared"]["commit_rule"] > 0 and outcome.key == "decisions/same decisions on copies at large views"
+    assert replace(HOTSTUFF).commit_rule is commit_on_consecutive_three_chain
+
+
+def test_identity_comparisons_fail_the_check():
+    for rule in (commit_comparing_views_by_identity, commit_comparing_parents_by_identity):
+        [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=rule), seed=0)
+        assert not outcome.passed and outcome.message.startswith("commit_rule decides differently on equal copies"), rule.__name__
