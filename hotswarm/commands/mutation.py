@@ -23,6 +23,8 @@ def register(subparsers) -> None:
     parser.add_argument("--jobs", type=int, default=2, help="parallel workers, each in its own copy of the repository (default 2)")
     parser.add_argument("--out", default="mutation-out", help="directory for the session, log and report.json (default mutation-out)")
     parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
+    parser.add_argument("--skip-clean-check", action="store_true",
+                        help="do not first run the audit on the unmutated copy (only when it is known to pass: else every mutant counts as killed)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
     parser.set_defaults(handler=handle)
 
@@ -36,7 +38,7 @@ def handle(args: argparse.Namespace) -> int:
 
     try:
         report = run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
-                              progress=lambda message: print(message, file=sys.stderr))
+                              progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
     print(json.dumps(report.to_json(), indent=1) if args.json else report.table())
