@@ -353,6 +353,28 @@ def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, 
     return mutants, chosen
 
 
+def retally(out: Path, repository: Path = REPOSITORY) -> MutationReport:
+    """The report of a finished run in `out`, recounted with the current equivalents list (a
+    survivor reviewed after the run); the figures of the run itself are kept from its report.json."""
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import WorkerOutcome
+
+    out = Path(out)
+    try:
+        saved = json.loads((out / "report.json").read_text())
+    except (OSError, ValueError) as error:
+        raise MutationInputError(f"no finished mutation run in {out}: {error}") from None
+    report = MutationReport(**{key: saved[key] for key in ("profile", "modules", "commit", "sample", "seed", "excluded",
+                                                           "not_sampled", "seconds", "baseline_seconds", "jobs")})
+    session = out / "session.sqlite"
+    with use_db(str(session), WorkDB.Mode.open) as database:
+        skipped = {job_id for job_id, result in database.results if result.worker_outcome == WorkerOutcome.SKIPPED}
+    run = {m.job_id: m for m in _mutants(session, repository) if m.job_id not in skipped}
+    report.generated = len(run)
+    _tally(report, session, run, load_equivalents(repository / EQUIVALENTS_FILE))
+    return report
+
+
 def _positions(session: Path) -> dict[str, tuple[tuple[int, int], tuple[int, int]]]:
     from cosmic_ray.work_db import WorkDB, use_db
 

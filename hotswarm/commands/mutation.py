@@ -25,6 +25,8 @@ def register(subparsers) -> None:
     parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
     parser.add_argument("--skip-clean-check", action="store_true",
                         help="do not first run the audit on the unmutated copy (only when it is known to pass: else every mutant counts as killed)")
+    parser.add_argument("--retally", action="store_true",
+                        help="run nothing: recount the finished run in --out with the current docs/mutation-equivalent.toml")
     parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
     parser.set_defaults(handler=handle)
 
@@ -34,10 +36,10 @@ def handle(args: argparse.Namespace) -> int:
         import cosmic_ray  # noqa: F401
     except ImportError:
         raise UsageError("Cosmic Ray is not installed: pip install 'hotswarm[mutation]'") from None
-    from model_check.mutation import run_mutation
+    from model_check.mutation import retally, run_mutation
 
     try:
-        report = run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
+        report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
                               progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
