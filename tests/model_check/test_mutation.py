@@ -1,0 +1,104 @@
+"""The mutation runner: what it excludes, how it samples, how it matches reviewed equivalents, and a
+fixed sample of safety_rules.py mutants through the real runner (Cosmic Ray, the quick audit)."""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from model_check.mutation import (
+    REPOSITORY,
+    Equivalent,
+    Mutant,
+    _not_behaviour_spans,
+    choose_sample,
+    equivalent_for,
+    exclusion_reason,
+    load_equivalents,
+)
+
+SOURCE = '''"""Module docstring."""
+from __future__ import annotations
+
+
+def rule(view: int, last: int | None = None) -> bool:
+    """Docstring."""
+    limit: int = 3
+    return view > last + 1
+
+
+class Thing:
+    def describe(self) -> dict[str, str]:
+        return {"a": 1 + 2}
+'''
+
+
+def test_annotations_docstrings_and_describe_are_not_behaviour():
+    spans = _not_behaviour_spans(SOURCE)
+    assert exclusion_reason(spans, (5, 30), (5, 31)) == "annotation"  # the | of `int | None`
+    assert exclusion_reason(spans, (7, 11), (7, 14)) == "annotation"  # limit: int
+    assert exclusion_reason(spans, (5, 48), (5, 52)) == "annotation"  # -> bool
+    assert exclusion_reason(spans, (13, 25), (13, 26)) == "describe()"
+    assert exclusion_reason(spans, (8, 16), (8, 17)) is None  # view > last: behaviour
+    assert exclusion_reason(spans, (5, 39), (5, 43)) is None  # the default value None: behaviour
+    assert exclusion_reason(spans, (1, 0), (1, 5)) == "docstring"
+
+
+def _mutant(job_id: str, operator: str = "core/NumberReplacer", occurrence: int = 0) -> Mutant:
+    return Mutant(job_id, "hotstuff_spec/safety_rules.py", operator, occurrence, 45, 70, "line")
+
+
+def test_a_seeded_sample_names_the_same_mutants_whatever_the_job_ids():
+    mutants = [_mutant(f"id{i}", occurrence=i) for i in range(20)]
+    renamed = [_mutant(f"other{i}", occurrence=i) for i in reversed(range(20))]
+    picked = {m.occurrence for m in mutants if m.job_id in choose_sample(mutants, 5, seed=3)}
+    assert picked == {m.occurrence for m in renamed if m.job_id in choose_sample(renamed, 5, seed=3)}
+    assert len(picked) == 5 and choose_sample(mutants, None, 0) == {m.job_id for m in mutants}
+
+
+def test_an_equivalent_matches_only_its_exact_line_and_column():
+    entry = Equivalent("hotstuff_spec/safety_rules.py", "core/NumberReplacer", "line", 70, "why")
+    assert equivalent_for(_mutant("a"), [entry]) is entry
+    assert equivalent_for(Mutant("b", entry.module, entry.operator, 0, 45, 71, "line"), [entry]) is None
+    assert equivalent_for(Mutant("c", entry.module, entry.operator, 0, 45, 70, "edited line"), [entry]) is None
+
+
+def test_the_reviewed_equivalents_load_and_each_names_a_current_source_line():
+    entries = load_equivalents(REPOSITORY / "docs" / "mutation-equivalent.toml")
+    assert entries
+    for entry in entries:
+        lines = [line.strip() for line in (REPOSITORY / entry.module).read_text().splitlines()]
+        assert entry.line in lines and entry.why, entry
+
+
+def _cosmic_ray():
+    if os.environ.get("CI"):  # CI installs the mutation extra: a missing Cosmic Ray must fail there, not skip
+        import cosmic_ray
+    else:
+        cosmic_ray = pytest.importorskip("cosmic_ray")
+    return cosmic_ray
+
+
+def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
+    """Seed 56 draws six of the 118 in-scope mutants of safety_rules.py: four killed by the quick
+    audit's first checks, one (views compared with `is`) killed only by the decisions check, and
+    one listed equivalent (b2.view <= b1.view + 1). An edit of safety_rules.py moves the sample."""
+    _cosmic_ray()
+    from model_check.mutation import run_mutation
+
+    report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], sample=6, seed=56, jobs=2, out=tmp_path,
+                          timeout=900, check_clean=False)
+    assert report.excluded == {"annotation": 44, "describe()": 9} and report.not_sampled == 112
+    assert (report.generated, report.killed, report.survived, report.timed_out, report.equivalent, report.errors) == (6, 5, 0, 0, 1, 0)
+    [equivalent] = report.survivors
+    assert equivalent["operator"] == "core/ReplaceComparisonOperator_Eq_LtE" and equivalent["column"] == 55 and equivalent["why"]
+    assert report.score == 1.0 and (Path(tmp_path) / "report.json").is_file()
+
+
+@pytest.mark.slow
+def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_path):
+    _cosmic_ray()
+    from model_check.mutation import run_mutation
+
+    report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], jobs=2, out=tmp_path)
+    assert report.generated == 118 and report.survived == 0 and report.timed_out == 0 and report.score >= 0.95, report.table()
