@@ -282,6 +282,56 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
     yield _timed("decisions", "same decisions on copies at large views", body)
 
 
+def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
+    """Malformed messages, one defect each (a view that is not an int, a QC with duplicate, unsorted,
+    unknown or too few voters, a justify that is not for the parent, a proposer that is not a
+    replica), delivered to a replica in view 1: every one must be rejected as InvalidMessage, never
+    accepted and never crash the replica. The bounded checks deliver only what replicas and
+    adversaries send, which is well-formed, so only this reaches the validation of junk."""
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
+    from hotstuff_spec.replica import initial_state
+
+    def body():
+        config = Config(4, 1)
+        state, _ = initial_state(config, rules, 1)
+        first = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=0)
+
+        def certified(voters) -> QC:
+            return QC(1, first, voters)
+
+        def child(**fields) -> Block:
+            values = {"parent": first, "view": 2, "commands": (), "justify": certified((0, 1, 2)), "proposer": 1} | fields
+            return Block(**values)
+
+        hostile = {
+            "block view a string": (0, Proposal(Block(parent=GENESIS, view="1", commands=(), justify=GENESIS_QC, proposer=0))),
+            "block view a bool": (0, Proposal(Block(parent=GENESIS, view=True, commands=(), justify=GENESIS_QC, proposer=0))),
+            "block view a float": (0, Proposal(Block(parent=GENESIS, view=1.0, commands=(), justify=GENESIS_QC, proposer=0))),
+            "NEW-VIEW view a string": (2, NewView("2", GENESIS_QC, 2)),
+            "QC with a duplicate voter": (1, Proposal(child(justify=certified((0, 1, 1))))),
+            "QC voters unsorted": (1, Proposal(child(justify=certified((2, 1, 0))))),
+            "QC with an unknown voter": (1, Proposal(child(justify=certified((0, 1, 9))))),
+            "QC below the quorum": (1, Proposal(child(justify=certified((0, 1))))),
+            "QC view not its block's": (1, Proposal(child(justify=QC(2, first, (0, 1, 2)), view=3))),
+            "justify not for the parent": (1, Proposal(child(parent=GENESIS))),
+            "proposer not a replica": (1, Proposal(child(proposer=9))),
+            "vote for a block of view 0": (2, Vote(Block(parent=GENESIS, view=0, commands=(), justify=GENESIS_QC, proposer=0), 2)),
+        }
+        for defect, (sender, message) in hostile.items():
+            try:
+                step(config, rules, state, Receive(sender, message))
+            except InvalidMessage:
+                continue
+            except Exception as error:  # a replica crashing on junk is the failure this check exists for
+                return False, f"{defect}: the replica crashed ({type(error).__name__}: {error}) instead of rejecting it", \
+                    {"rejected_before": defect}, {"rejected": False, "defect": defect}, None
+            return False, f"{defect}: accepted, not rejected as InvalidMessage", {}, {"rejected": False, "defect": defect}, None
+        return True, f"all {len(hostile)} malformed messages rejected as InvalidMessage", {"messages": len(hostile)}, \
+            {"rejected": True}, None
+
+    yield _timed("hostile-input", "malformed messages are rejected", body)
+
+
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from .checking import check_hotstuff
@@ -417,11 +467,11 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"twins": 0.12, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "twins": 0.12, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
            "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
@@ -437,6 +487,7 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
     units = [
         ("proofs", functools.partial(proof_checks, profile, rules)),
         ("decisions", functools.partial(decision_checks, rules, seed)),
+        ("hostile-input", functools.partial(hostile_input_checks, rules)),
         *exhaustive,
         ("mutants", functools.partial(mutant_checks, profile, out)),
         ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed)),

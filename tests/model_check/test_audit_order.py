@@ -16,16 +16,16 @@ def test_every_unit_of_the_quick_and_ci_profiles_is_measured_and_runs_cheapest_f
         assert set(units) == set(MEASURED_SECONDS[name]), name
         costs = [MEASURED_SECONDS[name][unit] for unit in units]
         assert costs == sorted(costs), name
-    assert _units("quick")[0] == "exhaustive/honest n=4 v<=1"
+    assert _units("quick")[:2] == ["hostile-input", "exhaustive/honest n=4 v<=1"]
 
 
 def test_an_unmeasured_profile_keeps_its_listing_order():
-    assert _units("deep") == ["proofs", "decisions", *(f"exhaustive/{entry[0]}" for entry in PROFILES["deep"].exhaustive),
+    assert _units("deep") == ["proofs", "decisions", "hostile-input", *(f"exhaustive/{entry[0]}" for entry in PROFILES["deep"].exhaustive),
                               "mutants", "fuzz", "twins", "corpus"]
 
 
 def test_fail_fast_stops_at_the_first_failed_check(tmp_path):
     outcomes, summary = run_audit("quick", "quorum-2f", tmp_path, fail_fast=True)
-    assert [o.key for o in outcomes] == ["exhaustive/honest n=4 v<=1"]
-    assert not outcomes[0].passed and "QuorumIntegrity" in outcomes[0].message
+    assert [o.key for o in outcomes] == ["hostile-input/malformed messages are rejected"]  # a 2-voter QC is a quorum to it
+    assert not outcomes[0].passed and outcomes[0].message.startswith("QC below the quorum: accepted")
     assert summary["passed"] is False and summary["fail_fast"] is True and summary["checks"] == 1

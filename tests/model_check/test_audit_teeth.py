@@ -1,11 +1,12 @@
-"""The decisions check: the audited rules decide the same on equal copies with large views, and a
-rule that compares objects or views by identity fails it."""
+"""The checks added for the mutation score: the decisions check (the audited rules decide the same
+on equal copies with large views; a rule comparing by identity fails it) and the hostile-input
+check (malformed messages are rejected; a validation that lets junk through fails it)."""
 
 from dataclasses import replace
 
-from hotstuff_spec import HOTSTUFF
+from hotstuff_spec import HOTSTUFF, replica, validation
 from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
-from model_check.audit import decision_checks
+from model_check.audit import decision_checks, hostile_input_checks
 
 
 def commit_comparing_views_by_identity(qc):
@@ -43,3 +44,18 @@ def test_identity_comparisons_fail_the_check():
     for rule in (commit_comparing_views_by_identity, commit_comparing_parents_by_identity):
         [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=rule), seed=0)
         assert not outcome.passed and outcome.message.startswith("commit_rule decides differently on equal copies"), rule.__name__
+
+
+def test_the_specified_replica_rejects_every_malformed_message():
+    [outcome] = hostile_input_checks(HOTSTUFF)
+    assert outcome.passed and outcome.figures["messages"] == 12, outcome.message
+
+
+def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check(monkeypatch):
+    def is_int_or_anything_but_bool(value):
+        return isinstance(value, int) or not isinstance(value, bool)
+
+    for module in (validation, replica):
+        monkeypatch.setattr(module, "is_int", is_int_or_anything_but_bool)
+    [outcome] = hostile_input_checks(HOTSTUFF)
+    assert not outcome.passed and outcome.message.startswith("block view a string: the replica crashed (TypeError")
