@@ -2,6 +2,7 @@
 on equal copies with large views; a rule comparing by identity fails it) and the hostile-input
 check (malformed messages are rejected; a validation that lets junk through fails it)."""
 
+import operator
 from dataclasses import replace
 
 from hotstuff_spec import HOTSTUFF, replica, validation
@@ -9,28 +10,20 @@ from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
 from model_check.audit import decision_checks, hostile_input_checks
 
 
-def commit_comparing_views_by_identity(qc):
-    """The commit rule with `is` for `==` on views: the same for views below 257 (CPython caches small ints)."""
-    b2 = qc.block
-    b1 = b2.justify.block if b2.justify is not None else None
-    b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
-    if b1 is None or b0 is None:
-        return None
-    if b2.parent == b1 and b1.parent == b0 and b2.view is b1.view + 1 == b0.view + 2:
-        return b0
-    return None
+def commit_rule_comparing(same_block, same_view):
+    """The specified commit rule with its block and view equality replaced by the given comparisons."""
 
-
-def commit_comparing_parents_by_identity(qc):
-    """The commit rule with `is` for `==` on blocks: the same as long as a chain is one object graph."""
-    b2 = qc.block
-    b1 = b2.justify.block if b2.justify is not None else None
-    b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
-    if b1 is None or b0 is None:
+    def rule(qc):
+        b2 = qc.block
+        b1 = b2.justify.block if b2.justify is not None else None
+        b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
+        if b1 is None or b0 is None:
+            return None
+        if same_block(b2.parent, b1) and b1.parent == b0 and same_view(b2.view, b1.view + 1) and b1.view + 1 == b0.view + 2:
+            return b0
         return None
-    if b2.parent is b1 and b1.parent == b0 and b2.view == b1.view + 1 == b0.view + 2:
-        return b0
-    return None
+
+    return rule
 
 
 def test_the_specified_rules_decide_the_same_on_copies_with_large_views():
@@ -41,9 +34,13 @@ def test_the_specified_rules_decide_the_same_on_copies_with_large_views():
 
 
 def test_identity_comparisons_fail_the_check():
-    for rule in (commit_comparing_views_by_identity, commit_comparing_parents_by_identity):
-        [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=rule), seed=0)
-        assert not outcome.passed and outcome.message.startswith("commit_rule decides differently on equal copies"), rule.__name__
+    # `is` for `==` on views: the same below 257 (CPython caches small ints); on blocks: the same
+    # while a chain is one object graph
+    for same_block, same_view in ((operator.eq, operator.is_), (operator.is_, operator.eq)):
+        [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=commit_rule_comparing(same_block, same_view)), seed=0)
+        assert not outcome.passed and outcome.message.startswith("commit_rule decides differently on equal copies")
+    [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=commit_rule_comparing(operator.eq, operator.eq)), seed=0)
+    assert outcome.passed
 
 
 def test_the_specified_replica_rejects_every_malformed_message():
