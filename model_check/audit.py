@@ -332,6 +332,53 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     yield _timed("hostile-input", "malformed messages are rejected", body)
 
 
+def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
+    """The last SetTimer(v) of a step names the view its replica is in after it, from the initial
+    states on, in seeded random walks of the default model (Config(4, 1), one honest node per
+    replica). The system model fires timeouts from the replica's own view (timer_view) and never
+    reads the effect, so only this check looks at the timer a runtime would arm."""
+    import random
+
+    from hotstuff_spec import Config, SetTimer, SystemModel
+    from hotstuff_spec.replica import initial_state
+
+    def body():
+        config = Config(4, 1)
+        armed = 0
+
+        def wrong_timer(effects, view) -> str | None:
+            """The last timer a step arms is the one left running (a step may pass through views)."""
+            nonlocal armed
+            timers = [effect.view for effect in effects if isinstance(effect, SetTimer)]
+            armed += len(timers)
+            if timers and timers[-1] != view:
+                return f"SetTimer({timers[-1]}) left running by a replica in view {view}"
+            return None
+
+        for identity in config.replicas:
+            state, effects = initial_state(config, rules, identity)
+            problem = wrong_timer(effects, state.view)
+            if problem:
+                return False, f"initial state of replica {identity}: {problem}", {}, {"timers_agree": False}, None
+        model = SystemModel(config, rules, workload=("a", "b"))
+        rng = random.Random(seed)
+        for walk in range(walks):
+            state = model.initial_state()
+            for _ in range(steps):
+                events = model.enabled_events(state)
+                if not events:
+                    break
+                state, outcome = model.apply(state, rng.choice(events))
+                if outcome.node is not None:
+                    problem = wrong_timer(outcome.effects, state.nodes[outcome.node].view)
+                    if problem:
+                        return False, f"walk {walk}: {problem}", {}, {"timers_agree": False}, None
+        return True, f"{armed} timers armed, each for the view its replica is in", {"timers": armed, "walks": walks, "seed": seed}, \
+            {"timers_agree": True}, None
+
+    yield _timed("timers", "SetTimer names the replica's view", body)
+
+
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from .checking import check_hotstuff
@@ -467,11 +514,11 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"hostile-input": 0.01, "twins": 0.12, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "twins": 0.12, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"hostile-input": 0.01, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
            "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
@@ -488,6 +535,7 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
         ("proofs", functools.partial(proof_checks, profile, rules)),
         ("decisions", functools.partial(decision_checks, rules, seed)),
         ("hostile-input", functools.partial(hostile_input_checks, rules)),
+        ("timers", functools.partial(timer_checks, rules, seed)),
         *exhaustive,
         ("mutants", functools.partial(mutant_checks, profile, out)),
         ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed)),

@@ -1,13 +1,14 @@
 """The checks added for the mutation score: the decisions check (the audited rules decide the same
-on equal copies with large views; a rule comparing by identity fails it) and the hostile-input
-check (malformed messages are rejected; a validation that lets junk through fails it)."""
+on equal copies with large views; a rule comparing by identity fails it), the hostile-input check
+(malformed messages are rejected; a validation that lets junk through fails it) and the timers
+check (the timer a step leaves running is for the replica's view)."""
 
 import operator
 from dataclasses import replace
 
 from hotstuff_spec import HOTSTUFF, replica, validation
 from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
-from model_check.audit import decision_checks, hostile_input_checks
+from model_check.audit import decision_checks, hostile_input_checks, timer_checks
 
 
 def commit_rule_comparing(same_block, same_view):
@@ -56,3 +57,20 @@ def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check
         monkeypatch.setattr(module, "is_int", is_int_or_anything_but_bool)
     [outcome] = hostile_input_checks(HOTSTUFF)
     assert not outcome.passed and outcome.message.startswith("block view a string: the replica crashed (TypeError")
+
+
+def test_every_timer_left_running_is_for_the_replicas_view():
+    [outcome] = timer_checks(HOTSTUFF, seed=0)
+    assert outcome.passed and outcome.figures["timers"] > 100, outcome.message
+
+
+def test_a_timeout_arming_the_view_it_leaves_fails_the_timers_check(monkeypatch):
+    real_on_timeout = replica.on_timeout
+
+    def on_timeout_arming_the_old_view(config, rules, state, view):  # SetTimer(view + 1) becomes SetTimer(view)
+        after, effects = real_on_timeout(config, rules, state, view)
+        return after, tuple(replica.SetTimer(view) if isinstance(e, replica.SetTimer) else e for e in effects)
+
+    monkeypatch.setattr(replica, "on_timeout", on_timeout_arming_the_old_view)
+    [outcome] = timer_checks(HOTSTUFF, seed=0)
+    assert not outcome.passed and "left running by a replica in view" in outcome.message
