@@ -379,6 +379,42 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
     yield _timed("timers", "SetTimer names the replica's view", body)
 
 
+def fifo_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
+    """On a network with ordered (FIFO) channels, the only envelope deliverable on a channel is its
+    oldest in flight, in seeded random walks of the default model (Config(4, 1)). No audit
+    scenario orders its channels, so without this walk nothing runs the ordered delivery."""
+    import random
+
+    from hotstuff_spec import Config, Deliver, NetworkSemantics, SystemModel
+
+    def body():
+        model = SystemModel(Config(4, 1), rules, network=NetworkSemantics(ordered=True), workload=("a", "b"))
+        rng = random.Random(seed)
+        deliveries = 0
+        for walk in range(walks):
+            state = model.initial_state()
+            for _ in range(steps):
+                events = model.enabled_events(state)
+                oldest: dict[tuple, int] = {}
+                for envelope in state.in_flight:
+                    channel = (envelope.src, envelope.dst)
+                    oldest[channel] = min(oldest.get(channel, envelope.seq), envelope.seq)
+                for event in events:
+                    if isinstance(event, Deliver):
+                        envelope = event.envelope
+                        if envelope.seq != oldest[(envelope.src, envelope.dst)]:
+                            return False, (f"walk {walk}: message {envelope.seq} of channel {envelope.src}->{envelope.dst} is "
+                                           f"deliverable before message {oldest[(envelope.src, envelope.dst)]}"), {}, {"fifo": False}, None
+                        deliveries += 1
+                if not events:
+                    break
+                state, _ = model.apply(state, rng.choice(events))
+        return True, f"{deliveries} deliverable envelopes, each its channel's oldest", {"deliverable": deliveries, "walks": walks,
+                                                                                       "seed": seed}, {"fifo": True}, None
+
+    yield _timed("fifo", "ordered channels deliver oldest first", body)
+
+
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from .checking import check_hotstuff
@@ -514,11 +550,11 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"hostile-input": 0.01, "twins": 0.12, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"hostile-input": 0.01, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
            "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
@@ -536,6 +572,7 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
         ("decisions", functools.partial(decision_checks, rules, seed)),
         ("hostile-input", functools.partial(hostile_input_checks, rules)),
         ("timers", functools.partial(timer_checks, rules, seed)),
+        ("fifo", functools.partial(fifo_checks, rules, seed)),
         *exhaustive,
         ("mutants", functools.partial(mutant_checks, profile, out)),
         ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed)),

@@ -1,14 +1,15 @@
 """The checks added for the mutation score: the decisions check (the audited rules decide the same
 on equal copies with large views; a rule comparing by identity fails it), the hostile-input check
-(malformed messages are rejected; a validation that lets junk through fails it) and the timers
-check (the timer a step leaves running is for the replica's view)."""
+(malformed messages are rejected; a validation that lets junk through fails it), the timers
+check (the timer a step leaves running is for the replica's view) and the fifo check (an ordered
+channel delivers its oldest message first)."""
 
 import operator
 from dataclasses import replace
 
-from hotstuff_spec import HOTSTUFF, replica, validation
+from hotstuff_spec import HOTSTUFF, replica, system, validation
 from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
-from model_check.audit import decision_checks, hostile_input_checks, timer_checks
+from model_check.audit import decision_checks, fifo_checks, hostile_input_checks, timer_checks
 
 
 def commit_rule_comparing(same_block, same_view):
@@ -74,3 +75,20 @@ def test_a_timeout_arming_the_view_it_leaves_fails_the_timers_check(monkeypatch)
     monkeypatch.setattr(replica, "on_timeout", on_timeout_arming_the_old_view)
     [outcome] = timer_checks(HOTSTUFF, seed=0)
     assert not outcome.passed and "left running by a replica in view" in outcome.message
+
+
+def test_ordered_channels_deliver_their_oldest_message_first():
+    [outcome] = fifo_checks(HOTSTUFF, seed=0)
+    assert outcome.passed and outcome.figures["deliverable"] > 100, outcome.message
+
+
+def test_a_network_delivering_the_newest_message_first_fails_the_fifo_check(monkeypatch):
+    def newest_first(self, state):
+        heads = {}
+        for envelope in sorted(state.in_flight, key=lambda e: -e.seq):
+            heads.setdefault((envelope.src, envelope.dst), envelope)
+        return list(heads.values())
+
+    monkeypatch.setattr(system.SystemModel, "_deliverable", newest_first)
+    [outcome] = fifo_checks(HOTSTUFF, seed=0)
+    assert not outcome.passed and "is deliverable before message" in outcome.message
