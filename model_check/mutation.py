@@ -43,6 +43,10 @@ class MutationInputError(InputError):
     """Bad input to a mutation run (unknown profile or module, unreadable equivalents list): exit 2."""
 
 
+class MutationRunError(RuntimeError):
+    """The run cannot measure anything: the clean audit fails in the copy, or Cosmic Ray failed."""
+
+
 @dataclass(frozen=True)
 class Mutant:
     """One first-order mutant as Cosmic Ray generated it, with the source line it changes."""
@@ -258,7 +262,7 @@ def _run(command: list[str], cwd: Path, env: dict, log: Path) -> None:
     with log.open("a") as output:
         completed = subprocess.run(command, cwd=cwd, env=env, stdout=output, stderr=subprocess.STDOUT)
     if completed.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed with exit {completed.returncode}; see {log}")
+        raise MutationRunError(f"{' '.join(command)} failed with exit {completed.returncode}; see {log}")
 
 
 def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spec/safety_rules.py",), sample: int | None = None,
@@ -272,6 +276,8 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
 
     if profile not in PROFILES:
         raise MutationInputError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
+    if not (repository / "pyproject.toml").is_file():  # an installed package: nothing to copy and mutate
+        raise MutationInputError(f"{repository} is not a source checkout of hotswarm (no pyproject.toml); run from a clone")
     modules = list(modules)
     for module in modules:
         if not (repository / module).is_file():
@@ -297,7 +303,7 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
             clean = subprocess.run(audit_command(profile).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
             report.baseline_seconds = round(time.perf_counter() - started, 2)
             if clean.returncode != 0:
-                raise RuntimeError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
+                raise MutationRunError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
             say(f"clean audit passes in {report.baseline_seconds:.1f} s")
         if timeout is None:
             timeout = max(60.0, 4 * report.baseline_seconds)  # generous: the machine may be shared
@@ -391,7 +397,7 @@ def _wait_for_ports(ports: list[int], seconds: float = 60.0) -> None:
                     break
             except OSError:
                 if time.monotonic() > deadline:
-                    raise RuntimeError(f"no Cosmic Ray worker answers on port {port}") from None
+                    raise MutationRunError(f"no Cosmic Ray worker answers on port {port}") from None
                 time.sleep(0.2)
 
 

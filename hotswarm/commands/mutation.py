@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 from model_check.audit import PROFILES
-from model_check.mutation import SPEC_MODULES, MutationInputError
+from model_check.mutation import SPEC_MODULES, MutationInputError, MutationRunError
 
-from ..exits import EXIT_OK, UsageError
+from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 
 
 def register(subparsers) -> None:
@@ -43,5 +43,8 @@ def handle(args: argparse.Namespace) -> int:
                               progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
+    except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did
+        print(f"hotswarm mutation: {error}", file=sys.stderr)
+        return EXIT_VIOLATION
     print(json.dumps(report.to_json(), indent=1) if args.json else report.table())
     return EXIT_OK

@@ -102,3 +102,11 @@ def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_p
 
     report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], jobs=2, out=tmp_path)
     assert report.generated == 118 and report.survived == 0 and report.timed_out == 0 and report.score >= 0.95, report.table()
+
+
+def test_bad_input_is_a_mutation_input_error(tmp_path):
+    from model_check.mutation import MutationInputError, run_mutation
+
+    for arguments in ({"profile": "nope"}, {"modules": ["hotstuff_spec/absent.py"]}, {"jobs": 0}, {"repository": tmp_path}):
+        with pytest.raises(MutationInputError):
+            run_mutation(**{"out": tmp_path / "out"} | arguments)
