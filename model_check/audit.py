@@ -332,12 +332,28 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     yield _timed("hostile-input", "malformed messages are rejected", body)
 
 
+def _seeded_walks(model, seed: int, walks: int, steps: int):
+    """(walk, state, enabled events, next state, outcome) for each step of `walks` seeded random
+    walks of `model`, each from its initial state, at most `steps` long."""
+    import random
+
+    rng = random.Random(seed)
+    for walk in range(walks):
+        state = model.initial_state()
+        for _ in range(steps):
+            events = model.enabled_events(state)
+            if not events:
+                break
+            after, outcome = model.apply(state, rng.choice(events))
+            yield walk, state, events, after, outcome
+            state = after
+
+
 def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
     """The last SetTimer(v) of a step names the view its replica is in after it, from the initial
     states on, in seeded random walks of the default model (Config(4, 1), one honest node per
     replica). The system model fires timeouts from the replica's own view (timer_view) and never
     reads the effect, so only this check looks at the timer a runtime would arm."""
-    import random
 
     from hotstuff_spec import Config, SetTimer, SystemModel
     from hotstuff_spec.replica import initial_state
@@ -361,18 +377,11 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
             if problem:
                 return False, f"initial state of replica {identity}: {problem}", {}, {"timers_agree": False}, None
         model = SystemModel(config, rules, workload=("a", "b"))
-        rng = random.Random(seed)
-        for walk in range(walks):
-            state = model.initial_state()
-            for _ in range(steps):
-                events = model.enabled_events(state)
-                if not events:
-                    break
-                state, outcome = model.apply(state, rng.choice(events))
-                if outcome.node is not None:
-                    problem = wrong_timer(outcome.effects, state.nodes[outcome.node].view)
-                    if problem:
-                        return False, f"walk {walk}: {problem}", {}, {"timers_agree": False}, None
+        for walk, _, _, after, outcome in _seeded_walks(model, seed, walks, steps):
+            if outcome.node is not None:
+                problem = wrong_timer(outcome.effects, after.nodes[outcome.node].view)
+                if problem:
+                    return False, f"walk {walk}: {problem}", {}, {"timers_agree": False}, None
         return True, f"{armed} timers armed, each for the view its replica is in", {"timers": armed, "walks": walks, "seed": seed}, \
             {"timers_agree": True}, None
 
@@ -383,32 +392,24 @@ def fifo_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> It
     """On a network with ordered (FIFO) channels, the only envelope deliverable on a channel is its
     oldest in flight, in seeded random walks of the default model (Config(4, 1)). No audit
     scenario orders its channels, so without this walk nothing runs the ordered delivery."""
-    import random
 
     from hotstuff_spec import Config, Deliver, NetworkSemantics, SystemModel
 
     def body():
         model = SystemModel(Config(4, 1), rules, network=NetworkSemantics(ordered=True), workload=("a", "b"))
-        rng = random.Random(seed)
         deliveries = 0
-        for walk in range(walks):
-            state = model.initial_state()
-            for _ in range(steps):
-                events = model.enabled_events(state)
-                oldest: dict[tuple, int] = {}
-                for envelope in state.in_flight:
-                    channel = (envelope.src, envelope.dst)
-                    oldest[channel] = min(oldest.get(channel, envelope.seq), envelope.seq)
-                for event in events:
-                    if isinstance(event, Deliver):
-                        envelope = event.envelope
-                        if envelope.seq != oldest[(envelope.src, envelope.dst)]:
-                            return False, (f"walk {walk}: message {envelope.seq} of channel {envelope.src}->{envelope.dst} is "
-                                           f"deliverable before message {oldest[(envelope.src, envelope.dst)]}"), {}, {"fifo": False}, None
-                        deliveries += 1
-                if not events:
-                    break
-                state, _ = model.apply(state, rng.choice(events))
+        for walk, state, events, _, _ in _seeded_walks(model, seed, walks, steps):
+            oldest: dict[tuple, int] = {}
+            for envelope in state.in_flight:
+                channel = (envelope.src, envelope.dst)
+                oldest[channel] = min(oldest.get(channel, envelope.seq), envelope.seq)
+            for event in events:
+                if isinstance(event, Deliver):
+                    envelope = event.envelope
+                    if envelope.seq != oldest[(envelope.src, envelope.dst)]:
+                        return False, (f"walk {walk}: message {envelope.seq} of channel {envelope.src}->{envelope.dst} is "
+                                       f"deliverable before message {oldest[(envelope.src, envelope.dst)]}"), {}, {"fifo": False}, None
+                    deliveries += 1
         return True, f"{deliveries} deliverable envelopes, each its channel's oldest", {"deliverable": deliveries, "walks": walks,
                                                                                        "seed": seed}, {"fifo": True}, None
 
