@@ -215,6 +215,215 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
         yield _timed("proofs", f"bounded-agreement n={n} f={f} views={views}", bounded)
 
 
+DECISION_SHIFT = 10**6  # views far past CPython's cache of small ints, so a view compared by identity shows
+
+
+def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[CheckOutcome]:
+    """The audited rules decide on values, not on objects or view magnitudes: on random valid block
+    trees, every decision equals the decision on the same tree rebuilt from distinct but equal
+    objects (as a replica receives a chain over a network: a block's parent and its justify's
+    block are separate copies) with every non-genesis view shifted by DECISION_SHIFT (the rules
+    compare views with each other and with small offsets, so an order-preserving shift keeps
+    every decision). Shifted three-chains that reach genesis are skipped: genesis stays at view 0."""
+    import random
+
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block
+
+    def body():
+        rng = random.Random(seed)
+        compared = dict.fromkeys(("safe_node", "lock_update", "commit_rule", "is_fresh_vote", "update_qc_high"), 0)
+
+        def shifted(view: int) -> int:
+            return view + DECISION_SHIFT if view else view
+
+        copies: dict[tuple[str, str], Block] = {}
+
+        def copy(block: Block, role: str = "parent") -> Block:
+            """An equal block, as a fresh object: a block's parent and its justify's block are two
+            different copies (`role`), so no two references the rules compare are one object."""
+            key = (block.id, role)
+            if key not in copies:
+                if block == GENESIS:
+                    copies[key] = Block(parent=None, view=0, commands=(), justify=None, proposer=None)
+                else:
+                    justify = QC(shifted(block.justify.view), copy(block.justify.block, "justify"), tuple(block.justify.voters))
+                    copies[key] = Block(parent=copy(block.parent), view=shifted(block.view), commands=block.commands,
+                                        justify=justify, proposer=block.proposer)
+            return copies[key]
+
+        def copy_qc(qc: QC) -> QC:
+            return QC(shifted(qc.view), copy(qc.block, "justify"), tuple(qc.voters))
+
+        def same(original, on_copy) -> bool:  # a decision that is a block or QC is compared by its (unique) view
+            if isinstance(original, Block | QC) and isinstance(on_copy, Block | QC):
+                return type(original) is type(on_copy) and shifted(original.view) == on_copy.view
+            return original == on_copy
+
+        for _ in range(samples):
+            copies.clear()
+            blocks = [GENESIS]
+            for view in sorted(rng.sample(range(1, 7), rng.randint(1, 6))):
+                parent = blocks[-1] if rng.random() < 0.6 else rng.choice(blocks)  # long chains, so three-chains occur
+                justify = GENESIS_QC if parent is GENESIS else QC(parent.view, parent, (0, 1, 2))
+                blocks.append(Block(parent=parent, view=view, commands=(), justify=justify, proposer=0))
+            block, locked, other = rng.choice(blocks[1:]), rng.choice(blocks), rng.choice(blocks[1:])
+            qc, other_qc = QC(block.view, block, (0, 1, 2)), QC(other.view, other, (0, 1, 3))
+            decisions = [
+                ("safe_node", (block, block.justify, locked), (copy(block), copy_qc(block.justify), copy(locked))),
+                ("lock_update", (locked, qc), (copy(locked), copy_qc(qc))),
+                ("update_qc_high", (qc, other_qc), (copy_qc(qc), copy_qc(other_qc))),
+                ("is_fresh_vote", (block.view, locked.view), (shifted(block.view), shifted(locked.view))),
+            ]
+            if GENESIS not in (block.parent, block.parent.parent):
+                decisions.append(("commit_rule", (qc,), (copy_qc(qc),)))
+            for rule, original, on_copy in decisions:
+                before, after = getattr(rules, rule)(*original), getattr(rules, rule)(*on_copy)
+                if not same(before, after):
+                    chain = " <- ".join(f"v{b.view}" for b in block.ancestors())
+                    return False, (f"{rule} decides differently on equal copies with views shifted by {DECISION_SHIFT}: "
+                                   f"{before!r} on the original, {after!r} on the copy (chain {chain}, lock v{locked.view})"), \
+                        {"compared": compared}, {"agrees": False, "rule": rule}, None
+                compared[rule] += 1
+        return True, f"the same {sum(compared.values())} decisions on equal copies with views shifted by {DECISION_SHIFT}", \
+            {"compared": compared, "samples": samples, "seed": seed}, {"agrees": True}, None
+
+    yield _timed("decisions", "same decisions on copies at large views", body)
+
+
+def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
+    """Malformed messages, one defect each (a view that is not an int, a QC with duplicate, unsorted,
+    unknown or too few voters, a justify that is not for the parent, a proposer that is not a
+    replica), delivered to a replica in view 1: every one must be rejected as InvalidMessage, never
+    accepted and never crash the replica. The bounded checks deliver only what replicas and
+    adversaries send, which is well-formed, so only this reaches the validation of junk."""
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
+    from hotstuff_spec.replica import initial_state
+
+    def body():
+        config = Config(4, 1)
+        state, _ = initial_state(config, rules, 1)
+        first = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=0)
+
+        def certified(voters) -> QC:
+            return QC(1, first, voters)
+
+        def child(**fields) -> Block:
+            values = {"parent": first, "view": 2, "commands": (), "justify": certified((0, 1, 2)), "proposer": 1} | fields
+            return Block(**values)
+
+        hostile = {
+            "block view a string": (0, Proposal(Block(parent=GENESIS, view="1", commands=(), justify=GENESIS_QC, proposer=0))),
+            "block view a bool": (0, Proposal(Block(parent=GENESIS, view=True, commands=(), justify=GENESIS_QC, proposer=0))),
+            "block view a float": (0, Proposal(Block(parent=GENESIS, view=1.0, commands=(), justify=GENESIS_QC, proposer=0))),
+            "NEW-VIEW view a string": (2, NewView("2", GENESIS_QC, 2)),
+            "QC with a duplicate voter": (1, Proposal(child(justify=certified((0, 1, 1))))),
+            "QC voters unsorted": (1, Proposal(child(justify=certified((2, 1, 0))))),
+            "QC with an unknown voter": (1, Proposal(child(justify=certified((0, 1, 9))))),
+            "QC below the quorum": (1, Proposal(child(justify=certified((0, 1))))),
+            "QC view not its block's": (1, Proposal(child(justify=QC(2, first, (0, 1, 2)), view=3))),
+            "justify not for the parent": (1, Proposal(child(parent=GENESIS))),
+            "proposer not a replica": (1, Proposal(child(proposer=9))),
+            "vote for a block of view 0": (2, Vote(Block(parent=GENESIS, view=0, commands=(), justify=GENESIS_QC, proposer=0), 2)),
+        }
+        for defect, (sender, message) in hostile.items():
+            try:
+                step(config, rules, state, Receive(sender, message))
+            except InvalidMessage:
+                continue
+            except Exception as error:  # a replica crashing on junk is the failure this check exists for
+                return False, f"{defect}: the replica crashed ({type(error).__name__}: {error}) instead of rejecting it", \
+                    {"rejected_before": defect}, {"rejected": False, "defect": defect}, None
+            return False, f"{defect}: accepted, not rejected as InvalidMessage", {}, {"rejected": False, "defect": defect}, None
+        return True, f"all {len(hostile)} malformed messages rejected as InvalidMessage", {"messages": len(hostile)}, \
+            {"rejected": True}, None
+
+    yield _timed("hostile-input", "malformed messages are rejected", body)
+
+
+def _seeded_walks(model, seed: int, walks: int, steps: int):
+    """(walk, state, enabled events, next state, outcome) for each step of `walks` seeded random
+    walks of `model`, each from its initial state, at most `steps` long."""
+    import random
+
+    rng = random.Random(seed)
+    for walk in range(walks):
+        state = model.initial_state()
+        for _ in range(steps):
+            events = model.enabled_events(state)
+            if not events:
+                break
+            after, outcome = model.apply(state, rng.choice(events))
+            yield walk, state, events, after, outcome
+            state = after
+
+
+def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
+    """The last SetTimer(v) of a step names the view its replica is in after it, from the initial
+    states on, in seeded random walks of the default model (Config(4, 1), one honest node per
+    replica). The system model fires timeouts from the replica's own view (timer_view) and never
+    reads the effect, so only this check looks at the timer a runtime would arm."""
+
+    from hotstuff_spec import Config, SetTimer, SystemModel
+    from hotstuff_spec.replica import initial_state
+
+    def body():
+        config = Config(4, 1)
+        armed = 0
+
+        def wrong_timer(effects, view) -> str | None:
+            """The last timer a step arms is the one left running (a step may pass through views)."""
+            nonlocal armed
+            timers = [effect.view for effect in effects if isinstance(effect, SetTimer)]
+            armed += len(timers)
+            if timers and timers[-1] != view:
+                return f"SetTimer({timers[-1]}) left running by a replica in view {view}"
+            return None
+
+        for identity in config.replicas:
+            state, effects = initial_state(config, rules, identity)
+            problem = wrong_timer(effects, state.view)
+            if problem:
+                return False, f"initial state of replica {identity}: {problem}", {}, {"timers_agree": False}, None
+        model = SystemModel(config, rules, workload=("a", "b"))
+        for walk, _, _, after, outcome in _seeded_walks(model, seed, walks, steps):
+            if outcome.node is not None:
+                problem = wrong_timer(outcome.effects, after.nodes[outcome.node].view)
+                if problem:
+                    return False, f"walk {walk}: {problem}", {}, {"timers_agree": False}, None
+        return True, f"{armed} timers armed, each for the view its replica is in", {"timers": armed, "walks": walks, "seed": seed}, \
+            {"timers_agree": True}, None
+
+    yield _timed("timers", "SetTimer names the replica's view", body)
+
+
+def fifo_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
+    """On a network with ordered (FIFO) channels, the only envelope deliverable on a channel is its
+    oldest in flight, in seeded random walks of the default model (Config(4, 1)). No audit
+    scenario orders its channels, so without this walk nothing runs the ordered delivery."""
+
+    from hotstuff_spec import Config, Deliver, NetworkSemantics, SystemModel
+
+    def body():
+        model = SystemModel(Config(4, 1), rules, network=NetworkSemantics(ordered=True), workload=("a", "b"))
+        deliveries = 0
+        for walk, state, events, _, _ in _seeded_walks(model, seed, walks, steps):
+            oldest: dict[tuple, int] = {}
+            for envelope in state.in_flight:
+                channel = (envelope.src, envelope.dst)
+                oldest[channel] = min(oldest.get(channel, envelope.seq), envelope.seq)
+            for event in events:
+                if isinstance(event, Deliver):
+                    envelope = event.envelope
+                    if envelope.seq != oldest[(envelope.src, envelope.dst)]:
+                        return False, (f"walk {walk}: message {envelope.seq} of channel {envelope.src}->{envelope.dst} is "
+                                       f"deliverable before message {oldest[(envelope.src, envelope.dst)]}"), {}, {"fifo": False}, None
+                    deliveries += 1
+        return True, f"{deliveries} deliverable envelopes, each its channel's oldest", {"deliverable": deliveries, "walks": walks,
+                                                                                       "seed": seed}, {"fifo": True}, None
+
+    yield _timed("fifo", "ordered channels deliver oldest first", body)
+
+
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
     from .checking import check_hotstuff
@@ -362,11 +571,51 @@ def _slug(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text).strip("-").lower()
 
 
+# Seconds each unit of checks took on the clean spec (`hotswarm audit --profile P --json`, 2 shared
+# cores, 2026-12-17). run_audit runs the units cheapest first, so that under --fail-fast a broken
+# spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
+# runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
+MEASURED_SECONDS = {
+    "quick": {"hostile-input": 0.01, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+              "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
+              "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
+              "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
+    "ci": {"hostile-input": 0.01, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+           "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
+           "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
+           "exhaustive/equivocating leader n=4 v<=2": 39.39, "exhaustive/silent replica n=4 v<=5 (por)": 64.07},
+}
+
+
+def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed: int,
+                corpus: Path | None) -> list[tuple[str, Callable[[], Iterator[CheckOutcome]]]]:
+    """The audit's checks as (unit, run) pairs in the order run_audit runs them: cheapest first by
+    MEASURED_SECONDS. Each exhaustive check is a unit of its own (they range from 0.1 s to minutes)."""
+    exhaustive = [(f"exhaustive/{entry[0]}", functools.partial(exhaustive_checks, replace(profile, exhaustive=(entry,)), rules_spec, out))
+                  for entry in profile.exhaustive] or [("exhaustive", functools.partial(exhaustive_checks, profile, rules_spec, out))]
+    units = [
+        ("proofs", functools.partial(proof_checks, profile, rules)),
+        ("decisions", functools.partial(decision_checks, rules, seed)),
+        ("hostile-input", functools.partial(hostile_input_checks, rules)),
+        ("timers", functools.partial(timer_checks, rules, seed)),
+        ("fifo", functools.partial(fifo_checks, rules, seed)),
+        *exhaustive,
+        ("mutants", functools.partial(mutant_checks, profile, out)),
+        ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed, out)),
+        ("twins", functools.partial(twins_checks, profile, rules_spec, seed, out)),
+        ("corpus", functools.partial(corpus_checks, corpus)),
+    ]
+    measured = MEASURED_SECONDS.get(profile.name, {})
+    unmeasured = max(measured.values(), default=0.0) + 1.0
+    return sorted(units, key=lambda unit: measured.get(unit[0], unmeasured))  # stable: ties keep the listing order
+
+
 def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Path | None = None, seed: int = 0,
               on_outcome: Callable[[CheckOutcome], None] | None = None,
-              corpus: Path | None = None) -> tuple[list[CheckOutcome], dict]:
-    """Run every group in order; return the outcomes and the summary figures of the run. `corpus` is the
-    folder whose schedules are replayed (default: the installed corpus, hotswarm_corpus.root())."""
+              corpus: Path | None = None, fail_fast: bool = False) -> tuple[list[CheckOutcome], dict]:
+    """Run every check, cheapest first (check_units); return the outcomes and the summary figures of
+    the run. `corpus` is the folder whose schedules are replayed (default: the installed corpus,
+    hotswarm_corpus.root()). `fail_fast` stops at the first failed check (what a mutation run wants)."""
     if profile_name not in PROFILES:
         raise AuditInputError(f"unknown profile {profile_name!r}; known: {', '.join(PROFILES)}")
     profile = PROFILES[profile_name]
@@ -375,23 +624,21 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     outcomes: list[CheckOutcome] = []
-    groups = (
-        proof_checks(profile, rules),
-        exhaustive_checks(profile, rules_spec, out),
-        mutant_checks(profile, out),
-        fuzz_checks(profile, rules_spec, seed, out),
-        twins_checks(profile, rules_spec, seed, out),
-        corpus_checks(corpus),
-    )
-    for group in groups:
-        for outcome in group:
+    for _unit, run in check_units(profile, rules, rules_spec, out, seed, corpus):
+        for outcome in run():
             outcomes.append(outcome)
             if on_outcome is not None:
                 on_outcome(outcome)
+            if fail_fast and not outcome.passed:
+                break
+        if fail_fast and outcomes and not outcomes[-1].passed:
+            break
     summary = {
         "profile": profile_name, "rules": rules.describe(), "rules_spec": rules_spec, "seed": seed, "out": str(out),
         "spec_digest": spec_digest(), "rules_digest": rules_digest(rules),
         "seconds": round(time.perf_counter() - started, 2),
         "passed": all(o.passed for o in outcomes), "checks": len(outcomes),
     }
+    if fail_fast:
+        summary["fail_fast"] = True
     return outcomes, summary

@@ -33,6 +33,8 @@ def register(subparsers) -> None:
     parser.add_argument("--baseline", metavar="FILE", help="a previous audit's JSON: fail if reachable behaviour changed")
     parser.add_argument("--accept-changes", action="store_true", help="report behaviour changes against --baseline without failing")
     parser.add_argument("--quiet", action="store_true", help="print the table of checks at the end, not row by row as they finish")
+    parser.add_argument("--fail-fast", action="store_true",
+                        help="stop at the first failed check and exit 1 (checks run cheapest first; what `hotswarm mutation` uses)")
     parser.set_defaults(handler=handle)
 
 
@@ -54,7 +56,8 @@ def handle(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(terminal_header(), flush=True)
     try:
-        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress)
+        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress,
+                                      fail_fast=args.fail_fast)
     except AuditInputError as error:
         raise UsageError(str(error)) from None
     changes = None

@@ -84,7 +84,7 @@ def test_each_check_is_printed_once_on_the_console(failures, monkeypatch, tmp_pa
     _, fuzz, twins = failures
     passing = CheckOutcome("proofs", "quorum-intersection", True, 0.2, "proved")
 
-    def fake_audit(profile, rules, out, seed, on_outcome=None):
+    def fake_audit(profile, rules, out, seed, on_outcome=None, fail_fast=False):
         for outcome in (passing, fuzz, twins):
             if on_outcome is not None:
                 on_outcome(outcome)

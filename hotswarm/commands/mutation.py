@@ -1,0 +1,50 @@
+"""`hotswarm mutation`: the audit's mutation score over the spec (Cosmic Ray; opt-in, `pip install hotswarm[mutation]`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from model_check.audit import PROFILES
+from model_check.mutation import SPEC_MODULES, MutationInputError, MutationRunError
+
+from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser("mutation", help="mutation score: run an audit profile against every first-order mutant of the spec")
+    parser.add_argument("--profile", choices=sorted(PROFILES), default="quick", help="audit profile used as the kill command (default quick)")
+    parser.add_argument("--modules", nargs="+", default=["hotstuff_spec/safety_rules.py"], metavar="PATH",
+                        help=f"spec files to mutate, relative to the repository (default safety_rules.py; all four: {' '.join(SPEC_MODULES)})")
+    parser.add_argument("--sample", type=int, help="run only N mutants, drawn with --seed (default: all)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
+    parser.add_argument("--jobs", type=int, default=2, help="parallel workers, each in its own copy of the repository (default 2)")
+    parser.add_argument("--out", default="mutation-out", help="directory for the session, log and report.json (default mutation-out)")
+    parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
+    parser.add_argument("--skip-clean-check", action="store_true",
+                        help="do not first run the audit on the unmutated copy (only when it is known to pass: else every mutant counts as killed)")
+    parser.add_argument("--retally", action="store_true",
+                        help="run nothing: recount the finished run in --out with the current docs/mutation-equivalent.toml")
+    parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
+    parser.set_defaults(handler=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    try:
+        import cosmic_ray  # noqa: F401
+    except ImportError:
+        raise UsageError("Cosmic Ray is not installed: pip install 'hotswarm[mutation]'") from None
+    from model_check.mutation import retally, run_mutation
+
+    try:
+        report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
+                              progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
+    except MutationInputError as error:
+        raise UsageError(str(error)) from None
+    except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did
+        print(f"hotswarm mutation: {error}", file=sys.stderr)
+        return EXIT_VIOLATION
+    print(json.dumps(report.to_json(), indent=1) if args.json else report.table())
+    return EXIT_OK

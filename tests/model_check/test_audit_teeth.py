@@ -1,0 +1,94 @@
+"""The checks added for the mutation score: the decisions check (the audited rules decide the same
+on equal copies with large views; a rule comparing by identity fails it), the hostile-input check
+(malformed messages are rejected; a validation that lets junk through fails it), the timers
+check (the timer a step leaves running is for the replica's view) and the fifo check (an ordered
+channel delivers its oldest message first)."""
+
+import operator
+from dataclasses import replace
+
+from hotstuff_spec import HOTSTUFF, replica, system, validation
+from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
+from model_check.audit import decision_checks, fifo_checks, hostile_input_checks, timer_checks
+
+
+def commit_rule_comparing(same_block, same_view):
+    """The specified commit rule with its block and view equality replaced by the given comparisons."""
+
+    def rule(qc):
+        b2 = qc.block
+        b1 = b2.justify.block if b2.justify is not None else None
+        b0 = b1.justify.block if b1 is not None and b1.justify is not None else None
+        if b1 is None or b0 is None:
+            return None
+        if same_block(b2.parent, b1) and b1.parent == b0 and same_view(b2.view, b1.view + 1) and b1.view + 1 == b0.view + 2:
+            return b0
+        return None
+
+    return rule
+
+
+def test_the_specified_rules_decide_the_same_on_copies_with_large_views():
+    [outcome] = decision_checks(HOTSTUFF, seed=0)
+    assert outcome.passed, outcome.message
+    assert outcome.figures["compared"]["commit_rule"] > 0 and outcome.key == "decisions/same decisions on copies at large views"
+    assert replace(HOTSTUFF).commit_rule is commit_on_consecutive_three_chain
+
+
+def test_identity_comparisons_fail_the_check():
+    # `is` for `==` on views: the same below 257 (CPython caches small ints); on blocks: the same
+    # while a chain is one object graph
+    for same_block, same_view in ((operator.eq, operator.is_), (operator.is_, operator.eq)):
+        [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=commit_rule_comparing(same_block, same_view)), seed=0)
+        assert not outcome.passed and outcome.message.startswith("commit_rule decides differently on equal copies")
+    [outcome] = decision_checks(replace(HOTSTUFF, commit_rule=commit_rule_comparing(operator.eq, operator.eq)), seed=0)
+    assert outcome.passed
+
+
+def test_the_specified_replica_rejects_every_malformed_message():
+    [outcome] = hostile_input_checks(HOTSTUFF)
+    assert outcome.passed and outcome.figures["messages"] == 12, outcome.message
+
+
+def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check(monkeypatch):
+    def is_int_or_anything_but_bool(value):
+        return isinstance(value, int) or not isinstance(value, bool)
+
+    for module in (validation, replica):
+        monkeypatch.setattr(module, "is_int", is_int_or_anything_but_bool)
+    [outcome] = hostile_input_checks(HOTSTUFF)
+    assert not outcome.passed and outcome.message.startswith("block view a string: the replica crashed (TypeError")
+
+
+def test_every_timer_left_running_is_for_the_replicas_view():
+    [outcome] = timer_checks(HOTSTUFF, seed=0)
+    assert outcome.passed and outcome.figures["timers"] > 100, outcome.message
+
+
+def test_a_timeout_arming_the_view_it_leaves_fails_the_timers_check(monkeypatch):
+    real_on_timeout = replica.on_timeout
+
+    def on_timeout_arming_the_old_view(config, rules, state, view):  # SetTimer(view + 1) becomes SetTimer(view)
+        after, effects = real_on_timeout(config, rules, state, view)
+        return after, tuple(replica.SetTimer(view) if isinstance(e, replica.SetTimer) else e for e in effects)
+
+    monkeypatch.setattr(replica, "on_timeout", on_timeout_arming_the_old_view)
+    [outcome] = timer_checks(HOTSTUFF, seed=0)
+    assert not outcome.passed and "left running by a replica in view" in outcome.message
+
+
+def test_ordered_channels_deliver_their_oldest_message_first():
+    [outcome] = fifo_checks(HOTSTUFF, seed=0)
+    assert outcome.passed and outcome.figures["deliverable"] > 100, outcome.message
+
+
+def test_a_network_delivering_the_newest_message_first_fails_the_fifo_check(monkeypatch):
+    def newest_first(self, state):
+        heads = {}
+        for envelope in sorted(state.in_flight, key=lambda e: -e.seq):
+            heads.setdefault((envelope.src, envelope.dst), envelope)
+        return list(heads.values())
+
+    monkeypatch.setattr(system.SystemModel, "_deliverable", newest_first)
+    [outcome] = fifo_checks(HOTSTUFF, seed=0)
+    assert not outcome.passed and "is deliverable before message" in outcome.message
