@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 from hotstuff_spec.errors import InvalidMessage
+from hotstuff_spec.properties import Property
 from hotstuff_spec.replica import Receive, ReplicaState
 from hotstuff_spec.replica import step as replica_step
 from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
@@ -69,7 +70,9 @@ class GlobalStabilisation:
 
     horizon: a replica whose view exceeds it takes no further steps (no deliveries to it, no
     timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
-    Its state is the number of steps taken, saturating at `gst`.
+    Its state is the number of steps taken before GST; at GST (`gst` > 0) it becomes
+    `(gst, v)`, v being the highest honest view then, from which the premise window is sought
+    (`premise_window`). With `gst` = 0 it stays 0: the view at GST is the first view.
 
     The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
     synchronous views lie between GST and the horizon; early timeouts before GST eat into them
@@ -83,7 +86,7 @@ class GlobalStabilisation:
     the receiver can still reach: anything sent to a silent node, or at an honest replica what
     model_check/por.py calls stale) is admitted first and alone. This prunes interleavings only,
     like the partial-order reduction of por.py, and is exact for both the safety verdicts and
-    EveryHonestCommits: a dead delivery changes nothing but the in-flight set; while pending it
+    the liveness properties: a dead delivery changes nothing but the in-flight set; while pending it
     holds back every timer anyway (after GST a timer waits for all deliverable messages), and
     only its receiver freezing at the horizon disables it, which leaves the node states, hence
     every verdict, as they were. Each such step shrinks the in-flight set, so every cycle still
@@ -112,7 +115,7 @@ class GlobalStabilisation:
             return False
         if isinstance(event, FireTimeout) and self._frozen(model, state, event.node):
             return False
-        if state.adversary < self.gst:
+        if not self.stabilised(state.adversary):
             return True
         if isinstance(event, Drop):
             return False
@@ -155,6 +158,115 @@ class GlobalStabilisation:
         memo[:] = [state, model, found]
         return found
 
-    def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
-        return min(state.adversary + 1, self.gst)
+    def stabilised(self, adversary_state: Hashable) -> bool:
+        """Whether GST has been reached, given the adversary's state."""
+        return not isinstance(adversary_state, int) or adversary_state >= self.gst
 
+    def advance(self, model: SystemModel, state: SystemState, event: object, after: SystemState) -> Hashable:
+        steps = state.adversary
+        if not isinstance(steps, int) or steps >= self.gst:
+            return steps
+        if steps + 1 < self.gst:
+            return steps + 1
+        return (self.gst, highest_honest_view(model, after))  # GST now: remember where the window is sought from
+
+    def view_at_gst(self, adversary_state: Hashable) -> int | None:
+        """The highest honest view at GST, or None before GST."""
+        if self.gst <= 0:
+            return FIRST_VIEW
+        return adversary_state[1] if isinstance(adversary_state, tuple) else None
+
+
+FIRST_VIEW = 1  # every replica starts in view 1 (hotstuff_spec.replica.ReplicaState)
+
+# The premise window (docs/liveness.md): K consecutive views led by honest replicas. A commit needs
+# QCs of three consecutive views (no dummy blocks), the votes of view v being collected by the
+# leader of v + 1 (directly, or re-sent in NEW-VIEWs past a faulty leader), so K = 3.
+PREMISE_VIEWS = 3
+
+
+def highest_honest_view(model: SystemModel, state: SystemState) -> int:
+    views = [model.behaviours[i].timer_view(state.nodes[i]) for i in model.honest_nodes]
+    return max((v for v in views if v is not None), default=FIRST_VIEW)
+
+
+@dataclass(frozen=True)
+class PremiseWindow:
+    """Views `start` .. `start` + K - 1 are led by honest replicas; `due` is the view in which the
+    correct protocol's commit of a block of view >= `start` - 1 reaches every honest replica: the
+    last view of the window when the next leader is honest (its proposal, sent from the view
+    after, is received in `due`), else the next honest-led view (its leader forms the missed QC
+    from re-sent votes there)."""
+
+    start: int
+    due: int
+
+    @property
+    def oldest_new_block(self) -> int:
+        # A block of view start - 1 (a faulty leader's, extended by the window) may be what commits;
+        # it needs QCs of views start and start + 1, so no honest replica commits it before the window.
+        return self.start - 1
+
+
+def premise_windows(config, faulty, since: int, until: int) -> list[PremiseWindow]:
+    """The premise windows starting at views `since`.. whose commit is due by view `until`."""
+    honest = [None] + [config.leader(v) not in faulty for v in range(1, until + PREMISE_VIEWS + 2)]
+    windows = []
+    for start in range(max(since, 1), until + 1):
+        last = start + PREMISE_VIEWS - 1
+        if not all(honest[start:last + 1]):
+            continue
+        due = last if honest[last + 1] else next((v for v in range(last + 2, len(honest)) if honest[v]), None)
+        if due is not None and due <= until:
+            windows.append(PremiseWindow(start, due))
+    return windows
+
+
+def premise_window(model: SystemModel, adversary_state: Hashable) -> PremiseWindow | None:
+    """The window a bounded run is held to: the latest premise window starting at or after the view
+    at GST whose commit is due by the GST adversary's view horizon; None if there is none (before
+    GST, no horizon, or a leader schedule or horizon that leaves no room: no verdict)."""
+    adversary = model.adversary
+    horizon = getattr(adversary, "horizon", None)
+    if horizon is None:
+        return None
+    since = adversary.view_at_gst(adversary_state)
+    if since is None:
+        return None
+    found = _windows(model.config, model.faulty_identities, since, horizon)
+    return found[-1] if found else None
+
+
+@lru_cache(maxsize=1024)
+def _windows(config, faulty, since: int, until: int) -> tuple[PremiseWindow, ...]:
+    return tuple(premise_windows(config, faulty, since, until))
+
+
+def commits_in_window(model: SystemModel, state: SystemState) -> str | None:
+    """Bounded response: every honest replica has committed a block of a view >= the premise
+    window's start - 1 (a commit made after GST, within the window; see `PremiseWindow`). A run
+    after GST with no window is not judged (it holds; `NO_PREMISE_WINDOW` reports such runs)."""
+    window = premise_window(model, state.adversary)
+    if window is None:
+        return None if model.adversary.stabilised(state.adversary) else "before GST"
+    oldest = window.oldest_new_block
+    lagging = [i for i in model.honest_nodes
+               if not state.nodes[i].committed or state.nodes[i].committed[-1].view < oldest]
+    if lagging:
+        return (f"honest nodes {lagging} have committed no block of a view >= {oldest} (the premise window "
+                f"starts at view {window.start}; the commit is due in view {window.due})")
+    return None
+
+
+def no_premise_window(model: SystemModel, state: SystemState) -> str | None:
+    """Holds in a state after GST where the horizon leaves no premise window: reached, the
+    liveness check has no verdict on that run."""
+    if model.adversary.stabilised(state.adversary) and premise_window(model, state.adversary) is None:
+        return None
+    return "a premise window fits (or GST is still ahead)"
+
+
+COMMITS_IN_WINDOW = Property("CommitsInWindow", "eventually", commits_in_window,
+                             "liveness: after GST, every honest replica commits a new block within the premise window")
+NO_PREMISE_WINDOW = Property("NoPremiseWindow", "sometimes", no_premise_window,
+                             "a run after GST whose horizon leaves no premise window (liveness is not judged there)")

@@ -181,6 +181,18 @@ def some_block_committed(model: SystemModel, state: SystemState) -> str | None:
     return "no honest replica has committed a block"
 
 
+def some_view_change(model: SystemModel, state: SystemState) -> str | None:
+    if any(replica.view > 1 for _, replica in _honest(model, state)):
+        return None
+    return "every honest replica is still in view 1"
+
+
+def some_qc_formed(model: SystemModel, state: SystemState) -> str | None:
+    if any(replica.qc_high.view > 0 for _, replica in _honest(model, state)):
+        return None
+    return "no honest replica holds a QC other than genesis"
+
+
 def every_honest_committed(model: SystemModel, state: SystemState) -> str | None:
     lagging = [node for node, replica in _honest(model, state) if not replica.committed]
     return None if not lagging else f"honest nodes {lagging} have committed nothing"
@@ -336,11 +348,17 @@ COMMIT_MONOTONE = Property("CommitMonotone", "always", commit_monotone, "committ
                            reads=EACH_HONEST_NODE, incremental=_CommitSteps)
 SOME_BLOCK_COMMITTED = Property("SomeBlockCommitted", "sometimes", some_block_committed, "witness: some honest replica commits a block",
                                 reads=HONEST_NODES)
+SOME_VIEW_CHANGE = Property("SomeViewChange", "sometimes", some_view_change, "witness: some honest replica leaves view 1",
+                            reads=HONEST_NODES)
+SOME_QC_FORMED = Property("SomeQCFormed", "sometimes", some_qc_formed, "witness: some honest replica holds a QC past genesis",
+                          reads=HONEST_NODES)
 EVERY_HONEST_COMMITS = Property("EveryHonestCommits", "eventually", every_honest_committed, "liveness: every honest replica commits a block",
                                 reads=HONEST_NODES)
 
 SAFETY = (AGREEMENT, VALIDITY, UNIQUE_QC_PER_VIEW, VOTE_ONCE_PER_VIEW, QUORUM_INTEGRITY, LOCK_MONOTONE, COMMIT_MONOTONE)
-ALL_PROPERTIES = SAFETY + (SOME_BLOCK_COMMITTED, EVERY_HONEST_COMMITS)
+# What an exhaustive check may have to reach to count as a check at all (not vacuous; see the audit).
+WITNESSES = (SOME_BLOCK_COMMITTED, SOME_VIEW_CHANGE, SOME_QC_FORMED)
+ALL_PROPERTIES = SAFETY + WITNESSES + (EVERY_HONEST_COMMITS,)
 
 
 def violations(model: SystemModel, state: SystemState, before: SystemState | None = None, properties=SAFETY) -> list[tuple[Property, str]]:

@@ -1,8 +1,10 @@
-"""Exit codes shared by every subcommand, and the error that means "bad input" (exit 2)."""
+"""Exit codes shared by every subcommand (0 ok, 1 violation, 2 bad input, 3 no verdict), and the bad-input error."""
 
 from infrastructure.errors import InputError
 
 EXIT_OK, EXIT_VIOLATION, EXIT_USAGE = 0, 1, 2
+# No verdict: an incomplete search (state, depth, memory or time limit) or an inconclusive liveness check.
+EXIT_NO_VERDICT = 3
 
 
 class UsageError(InputError):

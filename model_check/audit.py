@@ -32,13 +32,35 @@ from .audit_reports import CheckOutcome
 CORPUS_DIRECTORIES = ("model_check", "fuzz", "twins")  # folders of the corpus root whose schedules are replayed
 
 
+COMMIT, VIEW_CHANGE, QC = "SomeBlockCommitted", "SomeViewChange", "SomeQCFormed"  # witnesses (hotstuff_spec.properties)
+
+
+@dataclass(frozen=True)
+class Exhaustive:
+    """One bounded exhaustive check of a profile. `witnesses`: what it must reach, else it passes
+    vacuously and fails as such. `no_verdict_expected`: why the check may end without a verdict
+    (an incomplete search, inconclusive liveness); without it, no verdict is a failure."""
+
+    label: str
+    scenario: dict  # Scenario.make keyword arguments (n=4)
+    max_view: int
+    horizon: int = 0  # liveness view horizon, or 0: safety only
+    por: bool = False  # the partial-order reduction
+    witnesses: tuple[str, ...] = (COMMIT, VIEW_CHANGE, QC)
+    no_verdict_expected: str = ""
+
+
+# A commit needs a QC of a block's grandchild two views on (formed as its leader enters the view
+# after): with a view bound of 2 or less none is reachable, but a QC and a view change are.
+BELOW_COMMIT = (VIEW_CHANGE, QC)
+
+
 @dataclass(frozen=True)
 class Profile:
     """How much each group of checks does."""
 
     name: str
-    # (label, Scenario.make kwargs, max_view, liveness horizon or 0, partial-order reduction)
-    exhaustive: tuple[tuple[str, dict, int, int, bool], ...]
+    exhaustive: tuple[Exhaustive, ...]
     mutants_in_ci_only: bool
     fuzz_runs: int
     twins_views: int
@@ -50,38 +72,41 @@ PROFILES = {
     "quick": Profile(
         "quick",
         exhaustive=(
-            ("honest n=4 v<=1", {}, 1, 0, False),
-            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0, False),
-            ("equivocating leader n=4 v<=1", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 1, 0, False),
-            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8, False),
-            ("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, 0, True),
+            Exhaustive("honest n=4 v<=1", {}, 1, witnesses=BELOW_COMMIT),
+            Exhaustive("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("equivocating leader n=4 v<=1", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 1,
+                       witnesses=BELOW_COMMIT),
+            Exhaustive("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8),
+            Exhaustive("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10),
+            Exhaustive("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, por=True),
         ),
         mutants_in_ci_only=True, fuzz_runs=40, twins_views=2, twins_sample=24, bounded_proof_sizes=((7, 2, 2),),
     ),
     "ci": Profile(
         "ci",
         exhaustive=(
-            ("honest n=4 v<=1", {}, 1, 0, False),
-            ("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, 0, False),
-            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a",)}, 2, 0, False),
-            ("twin n=4 v<=1", {"twins": (3,)}, 1, 0, False),
-            ("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8, False),
-            ("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, 0, True),
-            ("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, 0, True),
+            Exhaustive("honest n=4 v<=1", {}, 1, witnesses=BELOW_COMMIT),
+            Exhaustive("silent replica n=4 v<=2", {"byzantine": {3: "silent"}}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a",)}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("twin n=4 v<=1", {"twins": (3,)}, 1, witnesses=BELOW_COMMIT),
+            Exhaustive("liveness, crashed leader n=4 horizon 8", {"byzantine": {0: "silent"}}, 9, 8),
+            Exhaustive("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10),
+            Exhaustive("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, por=True),
+            Exhaustive("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, por=True),
         ),
         mutants_in_ci_only=True, fuzz_runs=300, twins_views=3, twins_sample=200, bounded_proof_sizes=((7, 2, 3), (10, 3, 2)),
     ),
     "deep": Profile(
         "deep",
         exhaustive=(
-            ("honest n=4 v<=2", {}, 2, 0, False),
-            ("silent replica n=4 v<=3", {"byzantine": {3: "silent"}}, 3, 0, False),
-            ("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 2, 0, False),
-            ("twin n=4 v<=2", {"twins": (3,)}, 2, 0, False),
-            ("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10, False),
-            ("synchronous honest n=4 v<=5 (por)", {"network": {"timeouts": "never"}}, 5, 0, True),
-            ("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, 0, True),
-            ("honest n=4 v<=3 (por)", {}, 3, 0, True),
+            Exhaustive("honest n=4 v<=2", {}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("silent replica n=4 v<=3", {"byzantine": {3: "silent"}}, 3),
+            Exhaustive("equivocating leader n=4 v<=2", {"byzantine": {0: "equivocating-leader"}, "workload": ("a", "b")}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("twin n=4 v<=2", {"twins": (3,)}, 2, witnesses=BELOW_COMMIT),
+            Exhaustive("liveness, crashed leader n=4 horizon 10", {"byzantine": {0: "silent"}}, 11, 10),
+            Exhaustive("synchronous honest n=4 v<=5 (por)", {"network": {"timeouts": "never"}}, 5, por=True),
+            Exhaustive("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, por=True),
+            Exhaustive("honest n=4 v<=3 (por)", {}, 3, por=True),
         ),
         mutants_in_ci_only=False, fuzz_runs=3000, twins_views=4, twins_sample=2000, bounded_proof_sizes=((7, 2, 4), (10, 3, 3)),
     ),
@@ -209,33 +234,44 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
 
 @_never_empty("exhaustive", "the profile lists no bounded exhaustive check")
 def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[CheckOutcome]:
+    from hotstuff_spec.properties import SAFETY, WITNESSES
+
     from .checking import check_hotstuff
     from .hotstuff import Bounds, liveness_scenario
 
-    for label, kwargs, max_view, horizon, por in profile.exhaustive:
-        def body(label=label, kwargs=kwargs, max_view=max_view, horizon=horizon, por=por):
-            scenario = Scenario.make(4, **kwargs)
-            if horizon:
-                scenario = liveness_scenario(scenario, horizon)
-            bounds = Bounds(max_view=max_view)
+    for entry in profile.exhaustive:
+        def body(entry=entry):
+            scenario = Scenario.make(4, **entry.scenario)
+            if entry.horizon:
+                scenario = liveness_scenario(scenario, entry.horizon)
+            bounds = Bounds(max_view=entry.max_view)
             scenario = replace(scenario, rules=rules_spec)
             system = scenario.model()
-            report = check_hotstuff(scenario, bounds, liveness=bool(horizon), por=por,
+            report = check_hotstuff(scenario, bounds, liveness=bool(entry.horizon), por=entry.por, properties=SAFETY + WITNESSES,
                                     observe=lambda state: committed_views_signature(system, state))
             outcomes = report.result.outcomes
             result = report.result
             figures = {"distinct_states": result.distinct_states, "transitions": result.transitions,
                        "states_per_second": round(result.states_per_second), "complete": result.complete,
-                       "bounds": bounds.to_json(), "outcomes": len(outcomes), "reduction": "por" if por else "none"}
+                       "bounds": bounds.to_json(), "outcomes": len(outcomes), "reduction": "por" if entry.por else "none",
+                       "verdict": report.verdict}
             observed = {"distinct_states": result.distinct_states, "transitions": result.transitions,
                         "outcomes": sorted(outcomes)}
             if report.violation is not None:
-                path = report.schedule.save(out / f"exhaustive-{_slug(label)}.json")
+                path = report.schedule.save(out / f"exhaustive-{_slug(entry.label)}.json")
                 figures["trace_length"] = len(report.violation.trace.actions)
                 return False, f"VIOLATED {report.violation.property.name}: {report.violation.reason}", figures, observed, str(path)
+            if report.verdict == "inconclusive":
+                why = report.inconclusive or f"the search is incomplete ({result.stopped})"
+                if entry.no_verdict_expected:
+                    return True, f"no verdict, as the profile expects ({entry.no_verdict_expected}): {why}", figures, observed, None
+                return False, f"no verdict: {why}", figures, observed, None
+            missed = [name for name in entry.witnesses if result.witnesses.get(name) is None]
+            if missed:
+                return False, f"vacuous: never reached {', '.join(missed)} within the bounds", figures, observed, None
             return True, f"{result.distinct_states} states, {result.transitions} transitions, {len(outcomes)} outcomes", figures, observed, None
 
-        yield _timed("exhaustive", label, body)
+        yield _timed("exhaustive", entry.label, body)
 
 
 @_never_empty("mutants", "no mutant of model_check/corpus.py is selected (caught by a bounded check, in CI if the profile says so)")

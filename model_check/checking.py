@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 
+from adversaries.gst import COMMITS_IN_WINDOW, NO_PREMISE_WINDOW, PREMISE_VIEWS, premise_window, premise_windows
 from adversaries.scenario import Scenario, Schedule
-from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import SystemState
 from infrastructure.errors import InputError
@@ -37,17 +38,26 @@ class HotStuffReport:
     violation: Violation | None
     liveness: bool
     schedule: Schedule | None = None
+    inconclusive: str | None = None  # why there is no verdict on liveness (None: there is one)
 
     @property
     def ok(self) -> bool:
         return self.violation is None
 
+    @property
+    def verdict(self) -> str:
+        """"violation", "inconclusive" (no verdict: an incomplete search, or liveness the bounds
+        cannot judge) or "ok"."""
+        if self.violation is not None:
+            return "violation"
+        return "inconclusive" if self.inconclusive is not None or not self.result.complete else "ok"
+
     def to_json(self) -> dict:
         violation = self.violation
         return {
-            "result": "ok" if self.ok else "violation",
+            "result": self.verdict,
             "property": None if violation is None else violation.property.name,
-            "reason": None if violation is None else violation.reason,
+            "reason": self.inconclusive if violation is None else violation.reason,
             "distinct_states": self.result.distinct_states,
             "transitions": self.result.transitions,
             "boundary_states": self.result.boundary_states,
@@ -80,7 +90,7 @@ def check_hotstuff(
     por: bool = False,
     max_memory_mb: float | None = None,
 ) -> HotStuffReport:
-    """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
+    """Check the safety properties (and, with `liveness`, CommitsInWindow on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
     over the visited states is collected in `report.result.outcomes` (what an audit compares); it
     is given a SystemState, or on packed states a read-only stand-in with the same attributes.
@@ -91,8 +101,8 @@ def check_hotstuff(
     `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
     `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
-    if liveness and EVERY_HONEST_COMMITS not in chosen:
-        chosen += (EVERY_HONEST_COMMITS,)
+    if liveness and COMMITS_IN_WINDOW not in chosen:
+        chosen += (COMMITS_IN_WINDOW, NO_PREMISE_WINDOW)
     from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
 
     packed = packed and cluster is None and packable(scenario)
@@ -128,14 +138,29 @@ def check_hotstuff(
                        record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
                        max_memory_mb=max_memory_mb)
     violation = result.violations[0] if result.violations else None
-    if violation is None and liveness and result.complete:
-        eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
-        violation = check_eventually(model, result, eventual)
+    inconclusive = None
+    if violation is None and liveness:
+        if not result.complete:
+            inconclusive = f"the search stopped ({result.stopped or 'a bound was hit'}) before liveness could be judged"
+        else:
+            eventual = next(p for p in model.properties() if p.name == COMMITS_IN_WINDOW.name)
+            violation = check_eventually(model, result, eventual)
+            if violation is None:
+                unjudged = result.witnesses.get(NO_PREMISE_WINDOW.name)
+                if unjudged is not None:  # a reachable run that no premise window covers
+                    end = model.decode_trace(unjudged).states[-1] if packed else unjudged.states[-1]
+                    inconclusive = no_window_reason(scenario.model(), end.adversary)
+                else:
+                    inconclusive = _unexpanded_before_commit(result.graph, eventual.name)
     if packed:  # what the search returned, back in the spec's objects
         result.violations = [model.decode_violation(v) for v in result.violations]
         result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
         violation = None if violation is None else model.decode_violation(violation)
-    report = HotStuffReport(scenario, bounds, result, violation, liveness)
+    if violation is not None and violation.property.name == COMMITS_IN_WINDOW.name:
+        system = scenario.model()
+        if premise_window(system, violation.trace.states[-1].adversary) is None:  # a run ending before GST
+            inconclusive, violation = no_window_reason(system, violation.trace.states[-1].adversary), None
+    report = HotStuffReport(scenario, bounds, result, violation, liveness, inconclusive=inconclusive)
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
             full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
@@ -144,6 +169,32 @@ def check_hotstuff(
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)
     return report
+
+
+def _unexpanded_before_commit(graph, name: str) -> str | None:
+    """Why a liveness pass is no verdict: states past the bounds (view or in-flight), left
+    unexpanded before the property held there, might lead anywhere; None if there are none."""
+    open_ends = sum(1 for _, data in graph.nodes(data=True) if not data["expanded"] and name not in data["holds"])
+    if not open_ends:
+        return None
+    return (f"{open_ends:,} states past the bounds were left unexpanded before {name} held there; "
+            "raise the bounds (--max-in-flight, --views) to judge them")
+
+
+def no_window_reason(system, adversary_state) -> str:
+    """Why the GST adversary's horizon leaves no premise window, and what to change."""
+    adversary = system.adversary
+    since = adversary.view_at_gst(adversary_state)
+    if since is None:
+        return f"the run ends before GST (step {adversary.gst}); lower --gst or raise --views"
+    horizon = adversary.horizon
+    later = premise_windows(system.config, system.faulty_identities, since, horizon + 4 * len(system.config.replicas) + 8)
+    if not later:
+        return (f"the leader schedule has no {PREMISE_VIEWS} consecutive honest-led views after GST (view {since}); "
+                "give --leaders with an honest window")
+    return (f"the view horizon v{horizon} ends before the premise can hold: the first window of {PREMISE_VIEWS} "
+            f"honest-led views after GST (view {since}) starts at view {later[0].start} and its commit is due in "
+            f"view {later[0].due}; raise --views to {later[0].due}, or give --leaders with an earlier honest window")
 
 
 def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:

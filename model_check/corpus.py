@@ -123,7 +123,7 @@ CORPUS: dict[str, CorpusEntry] = {
     # leaders follow, synchronously from the start (GST at step 0). The horizon is what the spec
     # needs: it commits at every honest replica by then in every run (checked exhaustively below).
     "no-liveness-clause": _liveness(
-        "no-liveness-clause", 5, "EveryHonestCommits", 39, in_ci=False, max_in_flight=7, dead_first=True,
+        "no-liveness-clause", 5, "CommitsInWindow", 39, in_ci=False, max_in_flight=7, dead_first=True,
         byzantine={2: ("equivocating-leader", {"split": [3]})}, leaders=(0, 1, 2) + (3, 0, 1) * 4,
         note="divergent locks: the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 3 (it and the "
              "leader's own core lock b1) and a fork b3' on genesis to 0 and 1, certified with the leader's vote. "
@@ -132,7 +132,7 @@ CORPUS: dict[str, CorpusEntry] = {
              "quorum (argued, not checked: horizon v7 is past 1.2M states). The spec votes past the older lock and commits b3' on QC(b5) (197,459 states, ~16 CPU-s; "
              "the spec on the same bounds: 1,029,594 states, ~100 CPU-s, 4.2 GB)"),
     "lock-one-chain": _liveness(
-        "lock-one-chain", 5, "EveryHonestCommits", 48, in_ci=False, max_in_flight=7, dead_first=True,
+        "lock-one-chain", 5, "CommitsInWindow", 48, in_ci=False, max_in_flight=7, dead_first=True,
         byzantine={1: ("equivocating-leader", {"split": [3], "withhold": True, "stale_new_view": True})},
         leaders=(0, 1) + (2, 0) * 6,
         note="hidden lock: the leader of view 2 forms QC(b1) and shows b2 only to replica 3, which locks b1 (one-chain); "
@@ -141,8 +141,8 @@ CORPUS: dict[str, CorpusEntry] = {
              "locks only genesis there and commits b3 on QC(b5). A latency violation (one view more than the spec "
              "needs), not a permanent stall: honest leaders learn the hidden QC from late NEW-VIEWs (142,884 states, "
              "~13 CPU-s; the spec on the same bounds: 244,446 states, ~25 CPU-s)"),
-    "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "EveryHonestCommits", 3, byzantine={0: "silent"}),
-    "never-update-qc-high": _liveness("never-update-qc-high", 8, "EveryHonestCommits", 63, byzantine={3: "silent"}),
+    "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "CommitsInWindow", 3, byzantine={0: "silent"}),
+    "never-update-qc-high": _liveness("never-update-qc-high", 8, "CommitsInWindow", 63, byzantine={3: "silent"}),
 }
 
 # Mutants bounded BFS does not catch, and why (empty now: every mutant has a bounded check above;

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from adversaries.gst import COMMITS_IN_WINDOW
 from adversaries.scenario import Schedule, describe_event, replay
 from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, violations
 from hotstuff_spec.system import SystemModel
@@ -24,7 +25,8 @@ class ReplayVerdict:
 def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     """Safety: the first `always` property failing along the run. A lasso (lasso_start set):
     its cycle must lead back to where it began (or, when empty, end where nothing is enabled),
-    and EveryHonestCommits must fail on every state of it."""
+    and its liveness property (CommitsInWindow, the checker's, or EveryHonestCommits, older
+    schedules') must fail on every state of it."""
     played = replay(schedule, ALL_PROPERTIES)
     run, model = played.trace, played.model
     states = [run.initial] + list(run.states) if run.states else [run.initial]
@@ -62,10 +64,11 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
         else:
             closed = bool(played.lasso_closed)
             shape = f"steps {schedule.lasso_start + 1}..{len(run.events)} lead back to the state after step {schedule.lasso_start}"
-        never = all(EVERY_HONEST_COMMITS.check(model, s) is not None for s in states)
+        eventual = COMMITS_IN_WINDOW if expected == COMMITS_IN_WINDOW.name else EVERY_HONEST_COMMITS
+        never = all(eventual.check(model, s) is not None for s in states)
         if closed and never:
-            violated = EVERY_HONEST_COMMITS.name
-            summary = f"VIOLATED {violated} on a lasso: {shape}, and no state of it has every honest replica committed"
+            violated = eventual.name
+            summary = f"VIOLATED {violated} on a lasso: {shape}, and it holds in no state of it"
         else:
             summary = f"the lasso does not show a liveness violation (closed={closed}, never committed={never})"
     matches = None if expected is None else expected == violated

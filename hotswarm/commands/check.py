@@ -9,7 +9,7 @@ from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
 
-from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, integers, write_json
 
 NETWORKS = ("reliable", "lossy", "duplicating", "reordering", "fifo")
@@ -32,7 +32,7 @@ def register(subparsers) -> None:
     parser.add_argument("--max-states", type=int, default=None, help="state bound (the result is then incomplete)")
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
-    parser.add_argument("--liveness", action="store_true", help="also check EveryHonestCommits on fair lassos after GST")
+    parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0)")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
                         help="state-space reduction: symmetry (twin pairs), por (dead deliveries first; safety only), "
@@ -154,10 +154,14 @@ def handle(args: argparse.Namespace) -> int:
         print(f"{kind} reduction: {count:,} {what}")
     status = EXIT_OK
     if report.violation is None:
-        if result.complete:
-            print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
-        else:
+        if not result.complete:
             print("no violation in the states explored; the search is INCOMPLETE, so this is not a verdict on the bounds")
+            status = EXIT_NO_VERDICT
+        elif report.inconclusive is not None:
+            print("safety holds; liveness inconclusive: " + report.inconclusive)
+            status = EXIT_NO_VERDICT
+        else:
+            print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
     else:
         violation = report.violation
         out = Path(args.out or f"counterexample-{scenario.rules}.json")

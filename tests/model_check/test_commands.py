@@ -27,7 +27,7 @@ def test_liveness_lasso_round_trip(tmp_path, capsys):
     assert main(["check", "--mutant", "no-timeout-view-change", "--quiet", "--out", str(schedule)]) == 1
     assert json.loads(schedule.read_text())["lasso_start"] == 0
     assert main(["replay", str(schedule)]) == 1
-    assert "VIOLATED EveryHonestCommits on a lasso" in capsys.readouterr().out
+    assert "VIOLATED CommitsInWindow on a lasso" in capsys.readouterr().out
 
 
 def test_check_with_partial_order_reduction(tmp_path, capsys):
@@ -43,11 +43,11 @@ def test_check_with_partial_order_reduction(tmp_path, capsys):
 
 def test_memory_limit_stops_the_search_incomplete(tmp_path, capsys):
     out = tmp_path / "result.json"
-    assert main(["check", "--views", "3", "--byzantine", "silent", "--max-memory", "1", "--quiet", "--json", str(out)]) == 0
+    assert main(["check", "--views", "3", "--byzantine", "silent", "--max-memory", "1", "--quiet", "--json", str(out)]) == 3
     printed = capsys.readouterr().out
     assert "INCOMPLETE: the --max-memory limit was reached" in printed and "not a verdict" in printed
     document = json.loads(out.read_text())
-    assert (document["complete"], document["stopped"]) == (False, "memory")
+    assert (document["complete"], document["stopped"], document["result"]) == (False, "memory", "inconclusive")
     assert main(["check", "--max-memory", "0"]) == 2
 
 

@@ -35,4 +35,4 @@ def test_mutant_is_caught_with_a_replayable_shortest_counterexample(name, tmp_pa
                                                 if CORPUS[n].spec_exhausted])
 def test_unmutated_spec_passes_the_same_bounds(name):
     report = CORPUS[name].check(rules="hotstuff")
-    assert report.ok and report.result.complete
+    assert report.verdict == "ok" and report.result.complete

@@ -1,4 +1,8 @@
-"""Why liveness entries take GST at step 0: pre-GST timeouts shorten the window before an absolute horizon."""
+"""Why liveness entries take GST at step 0: pre-GST timeouts shorten the window before an absolute horizon.
+
+With GST after 3 steps the GST adversary remembers the highest honest view at GST (the premise
+window is sought from there), so runs that differ only in it are distinct states: 36,787 -> 44,909
+states at horizon 8 and 46,447 -> 57,329 at horizon 10 (the spec's runs themselves are unchanged)."""
 
 from adversaries.scenario import Scenario
 from model_check.checking import check_hotstuff
@@ -13,17 +17,16 @@ def _check(horizon: int, gst: int):
 
 def test_spec_is_live_at_horizon_8_when_synchronous_from_the_start():
     report = _check(8, 0)
-    assert report.ok and report.result.distinct_states == 816
+    assert report.verdict == "ok" and report.result.distinct_states == 816
 
 
-def test_three_pre_gst_steps_make_horizon_8_too_short_for_the_spec():
+def test_three_pre_gst_steps_leave_horizon_8_no_premise_window_so_no_verdict():
     report = _check(8, 3)
-    assert not report.ok and report.result.distinct_states == 36_787
-    trace = report.violation.trace
-    assert len(trace) == 60 and "quiet end at the view horizon v8" in report.violation.reason
-    assert max(node.view for node in trace.states[3].nodes if node is not None) == 3  # a timeout raced ahead before GST
+    assert report.verdict == "inconclusive" and report.result.distinct_states == 44_909
+    # a timeout raced ahead to view 3 before GST; the next 3 honest-led views start at 5, due in 9
+    assert "after GST (view 3) starts at view 5 and its commit is due in view 9; raise --views to 9" in report.inconclusive
 
 
 def test_two_more_views_after_the_same_asynchrony_suffice():
     report = _check(10, 3)
-    assert report.ok and report.result.distinct_states == 46_447
+    assert report.verdict == "ok" and report.result.distinct_states == 57_329
