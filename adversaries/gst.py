@@ -70,9 +70,11 @@ class GlobalStabilisation:
 
     horizon: a replica whose view exceeds it takes no further steps (no deliveries to it, no
     timer), so every run of a bounded model ends in a quiet state; liveness is judged there.
-    Its state is the number of steps taken before GST; at GST (`gst` > 0) it becomes
-    `(gst, v)`, v being the highest honest view then, from which the premise window is sought
-    (`premise_window`). With `gst` = 0 it stays 0: the view at GST is the first view.
+    Its state is the number of steps taken before GST, saturating at `gst`. With
+    `remember_gst_view` (set by liveness checks) it becomes `(gst, v)` at GST, v being the highest
+    honest view then, from which the premise window is sought (`premise_window`); safety checks
+    leave it off, since runs differing only in v would be distinct states. With `gst` = 0 the view
+    at GST is the first view.
 
     The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
     synchronous views lie between GST and the horizon; early timeouts before GST eat into them
@@ -97,6 +99,7 @@ class GlobalStabilisation:
     gst: int = 0
     horizon: int | None = None
     dead_first: bool = False
+    remember_gst_view: bool = False
     # (state, model, its first dead envelope) for the state last asked about: admits is asked once
     # per enabled event of one state. Holding the state keeps its id unique.
     _dead_memo: list = field(default_factory=lambda: [None, None, None], init=False, repr=False, compare=False)
@@ -166,12 +169,12 @@ class GlobalStabilisation:
         steps = state.adversary
         if not isinstance(steps, int) or steps >= self.gst:
             return steps
-        if steps + 1 < self.gst:
+        if steps + 1 < self.gst or not self.remember_gst_view:
             return steps + 1
         return (self.gst, highest_honest_view(model, after))  # GST now: remember where the window is sought from
 
     def view_at_gst(self, adversary_state: Hashable) -> int | None:
-        """The highest honest view at GST, or None before GST."""
+        """The highest honest view at GST, or None before GST (or when not remembered)."""
         if self.gst <= 0:
             return FIRST_VIEW
         return adversary_state[1] if isinstance(adversary_state, tuple) else None
@@ -223,18 +226,28 @@ def premise_windows(config, faulty, since: int, until: int) -> list[PremiseWindo
 
 
 def premise_window(model: SystemModel, adversary_state: Hashable) -> PremiseWindow | None:
-    """The window a bounded run is held to: the latest premise window starting at or after the view
-    at GST whose commit is due by the GST adversary's view horizon; None if there is none (before
+    """The window a bounded run is held to: the latest premise window starting at or after
+    `first_window_view` whose commit is due by the GST adversary's view horizon; None if there is none (before
     GST, no horizon, or a leader schedule or horizon that leaves no room: no verdict)."""
     adversary = model.adversary
     horizon = getattr(adversary, "horizon", None)
     if horizon is None:
         return None
-    since = adversary.view_at_gst(adversary_state)
+    since = first_window_view(adversary, adversary_state)
     if since is None:
         return None
     found = _windows(model.config, model.faulty_identities, since, horizon)
     return found[-1] if found else None
+
+
+def first_window_view(adversary: GlobalStabilisation, adversary_state: Hashable) -> int | None:
+    """The first view a premise window may start at: the view at GST, or the one after it when
+    GST comes after step 0 (the leader of the view at GST may have proposed before GST, into a
+    lossy network); None before GST."""
+    view = adversary.view_at_gst(adversary_state)
+    if view is None:
+        return None
+    return view + 1 if adversary.gst > 0 else view
 
 
 @lru_cache(maxsize=1024)

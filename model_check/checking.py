@@ -8,9 +8,16 @@ among them; its report carries the replayable schedule of a failure.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
-from adversaries.gst import COMMITS_IN_WINDOW, NO_PREMISE_WINDOW, PREMISE_VIEWS, premise_window, premise_windows
+from adversaries.gst import (
+    COMMITS_IN_WINDOW,
+    NO_PREMISE_WINDOW,
+    PREMISE_VIEWS,
+    first_window_view,
+    premise_window,
+    premise_windows,
+)
 from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
@@ -89,6 +96,7 @@ def check_hotstuff(
     packed: bool = True,
     por: bool = False,
     max_memory_mb: float | None = None,
+    eventual: SpecProperty = COMMITS_IN_WINDOW,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, CommitsInWindow on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
@@ -99,10 +107,14 @@ def check_hotstuff(
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
     times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
     `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
-    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
+    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it.
+    `eventual` is the liveness property: CommitsInWindow, or EveryHonestCommits where a corpus
+    entry is judged against the absolute horizon (its premise window does not fit in memory)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
-    if liveness and COMMITS_IN_WINDOW not in chosen:
-        chosen += (COMMITS_IN_WINDOW, NO_PREMISE_WINDOW)
+    if liveness:
+        scenario = judged_for_liveness(scenario)
+    if liveness and eventual not in chosen:
+        chosen += (eventual, NO_PREMISE_WINDOW) if eventual is COMMITS_IN_WINDOW else (eventual,)
     from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
 
     packed = packed and cluster is None and packable(scenario)
@@ -143,8 +155,7 @@ def check_hotstuff(
         if not result.complete:
             inconclusive = f"the search stopped ({result.stopped or 'a bound was hit'}) before liveness could be judged"
         else:
-            eventual = next(p for p in model.properties() if p.name == COMMITS_IN_WINDOW.name)
-            violation = check_eventually(model, result, eventual)
+            violation = check_eventually(model, result, next(p for p in model.properties() if p.name == eventual.name))
             if violation is None:
                 unjudged = result.witnesses.get(NO_PREMISE_WINDOW.name)
                 if unjudged is not None:  # a reachable run that no premise window covers
@@ -171,6 +182,16 @@ def check_hotstuff(
     return report
 
 
+def judged_for_liveness(scenario: Scenario) -> Scenario:
+    """The scenario whose GST adversary remembers the view at GST (after step 0 it is part of the
+    state), from which the premise window is sought; the report and its schedule carry it."""
+    adversary = scenario.adversary or {}
+    params = adversary.get("params", {})
+    if adversary.get("name") != "gst" or params.get("gst", 0) <= 0 or params.get("remember_gst_view"):
+        return scenario
+    return replace(scenario, adversary={"name": "gst", "params": params | {"remember_gst_view": True}})
+
+
 def _unexpanded_before_commit(graph, name: str) -> str | None:
     """Why a liveness pass is no verdict: states past the bounds (view or in-flight), left
     unexpanded before the property held there, might lead anywhere; None if there are none."""
@@ -184,16 +205,16 @@ def _unexpanded_before_commit(graph, name: str) -> str | None:
 def no_window_reason(system, adversary_state) -> str:
     """Why the GST adversary's horizon leaves no premise window, and what to change."""
     adversary = system.adversary
-    since = adversary.view_at_gst(adversary_state)
+    since = first_window_view(adversary, adversary_state)
     if since is None:
         return f"the run ends before GST (step {adversary.gst}); lower --gst or raise --views"
     horizon = adversary.horizon
     later = premise_windows(system.config, system.faulty_identities, since, horizon + 4 * len(system.config.replicas) + 8)
     if not later:
-        return (f"the leader schedule has no {PREMISE_VIEWS} consecutive honest-led views after GST (view {since}); "
+        return (f"the leader schedule has no {PREMISE_VIEWS} consecutive honest-led views from view {since} on; "
                 "give --leaders with an honest window")
     return (f"the view horizon v{horizon} ends before the premise can hold: the first window of {PREMISE_VIEWS} "
-            f"honest-led views after GST (view {since}) starts at view {later[0].start} and its commit is due in "
+            f"honest-led views from view {since} on starts at view {later[0].start} and its commit is due in "
             f"view {later[0].due}; raise --views to {later[0].due}, or give --leaders with an earlier honest window")
 
 

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from adversaries.gst import COMMITS_IN_WINDOW
 from adversaries.scenario import Scenario
+from hotstuff_spec.properties import EVERY_HONEST_COMMITS
 
 from .checking import check_hotstuff
 from .hotstuff import Bounds, liveness_scenario
@@ -30,11 +32,18 @@ class CorpusEntry:
     note: str = ""
     spec_exhausted: bool = True  # the unmutated spec was exhaustively checked on the same bounds
     por: bool = False  # checked with the partial-order reduction (model_check/por.py; safety only)
+    # Judged by EveryHonestCommits within the absolute horizon instead of CommitsInWindow: the
+    # premise window needs a horizon whose state space does not fit in memory (`note` says so).
+    within_horizon: bool = False
+
+    @property
+    def eventual(self):
+        return EVERY_HONEST_COMMITS if self.within_horizon else COMMITS_IN_WINDOW
 
     def check(self, rules: str | None = None, **options):
         """check_hotstuff on this entry's scenario (or the same scenario under other `rules`) and bounds."""
         scenario = self.scenario if rules is None else replace(self.scenario, rules=rules)
-        return check_hotstuff(scenario, self.bounds, liveness=self.liveness, por=self.por, **options)
+        return check_hotstuff(scenario, self.bounds, liveness=self.liveness, por=self.por, eventual=self.eventual, **options)
 
     @property
     def summary(self) -> str:
@@ -55,7 +64,8 @@ class CorpusEntry:
             parts.append(f"network adversary {adversary['name']} ({', '.join(sorted(adversary.get('params', {})))})")
         if self.liveness:
             params = (self.scenario.adversary or {}).get("params", {})
-            parts.append(f"liveness after GST={params.get('gst', 0)}, horizon v{params.get('horizon')}")
+            parts.append(f"liveness after GST={params.get('gst', 0)}, horizon v{params.get('horizon')}"
+                         + (" (EveryHonestCommits within it)" if self.within_horizon else ""))
         parts.append(f"views<={self.bounds.max_view}")
         if self.bounds.max_in_flight is not None:
             parts.append(f"in flight<={self.bounds.max_in_flight}")
@@ -73,10 +83,12 @@ def _safety(rules: str, max_view: int, caught_by: str | None, length: int | None
 
 
 def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
-              max_in_flight: int | None = None, dead_first: bool = False, **scenario) -> CorpusEntry:
+              max_in_flight: int | None = None, dead_first: bool = False, within_horizon: bool = False,
+              **scenario) -> CorpusEntry:
     base = Scenario.make(rules=rules, **scenario)
     return CorpusEntry(liveness_scenario(base, horizon, dead_first=dead_first),
-                       Bounds(max_view=horizon + 1, max_in_flight=max_in_flight), True, caught_by, length, in_ci, note)
+                       Bounds(max_view=horizon + 1, max_in_flight=max_in_flight), True, caught_by, length, in_ci, note,
+                       within_horizon=within_horizon)
 
 
 CORPUS: dict[str, CorpusEntry] = {
@@ -123,9 +135,11 @@ CORPUS: dict[str, CorpusEntry] = {
     # leaders follow, synchronously from the start (GST at step 0). The horizon is what the spec
     # needs: it commits at every honest replica by then in every run (checked exhaustively below).
     "no-liveness-clause": _liveness(
-        "no-liveness-clause", 5, "CommitsInWindow", 39, in_ci=False, max_in_flight=7, dead_first=True,
-        byzantine={2: ("equivocating-leader", {"split": [3]})}, leaders=(0, 1, 2) + (3, 0, 1) * 4,
-        note="divergent locks: the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 3 (it and the "
+        "no-liveness-clause", 5, "EveryHonestCommits", 39, in_ci=False, max_in_flight=7, dead_first=True,
+        within_horizon=True, byzantine={2: ("equivocating-leader", {"split": [3]})}, leaders=(0, 1, 2) + (3, 0, 1) * 4,
+        note="judged by EveryHonestCommits within horizon v5: the premise window after the Byzantine view 3 (views "
+             "4-6, due in view 6) needs horizon 6, past memory for the spec (horizon 5: 4.2 GB); CommitsInWindow "
+             "calls horizon 5 inconclusive. divergent locks: the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 3 (it and the "
              "leader's own core lock b1) and a fork b3' on genesis to 0 and 1, certified with the leader's vote. "
              "Shortest run: 3 locks b1 just after voting for b4 (on QC(b3')), so b5 gets only two votes and view 5 "
              "is lost; had 3 locked b1 before forming QC(b3'), no proposal of the b3' branch would ever get a "

@@ -129,17 +129,19 @@ def handle(args: argparse.Namespace) -> int:
     if note:
         print(note)
     por = args.reduce in ("por", "all")
-    if note is not None:  # the mutant's corpus entry: use the reduction it was checked with
+    extra = {}
+    if note is not None:  # the mutant's corpus entry: use the reduction and liveness property it was checked with
         from model_check.corpus import CORPUS
 
         por = por or CORPUS[args.mutant].por
+        extra["eventual"] = CORPUS[args.mutant].eventual
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None
     with input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
-                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory))
+                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)
     summary = report.to_json()
     result = report.result
     print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}, bounds {bounds.to_json()}")

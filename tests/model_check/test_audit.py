@@ -6,7 +6,15 @@ from dataclasses import replace
 import hotswarm_corpus
 
 from model_check import corpus
-from model_check.audit import CORPUS_DIRECTORIES, PROFILES, corpus_checks, exhaustive_checks, mutant_checks
+from model_check.audit import (
+    BELOW_COMMIT,
+    CORPUS_DIRECTORIES,
+    PROFILES,
+    Exhaustive,
+    corpus_checks,
+    exhaustive_checks,
+    mutant_checks,
+)
 
 
 def test_an_empty_corpus_folder_is_a_failed_check_per_folder(tmp_path):
@@ -41,3 +49,29 @@ def test_no_mutant_selected_is_a_failed_check(monkeypatch, tmp_path):
 def test_a_profile_without_exhaustive_checks_is_a_failed_check(tmp_path):
     [outcome] = exhaustive_checks(replace(PROFILES["quick"], exhaustive=()), "hotstuff", tmp_path)
     assert outcome.key == "exhaustive/nothing to run" and not outcome.passed
+
+
+def _only(*entries):
+    return replace(PROFILES["quick"], exhaustive=entries)
+
+
+def test_a_check_that_never_reaches_its_witness_fails_as_vacuous(tmp_path):
+    [outcome] = exhaustive_checks(_only(Exhaustive("honest n=4 v<=1", {}, 1)), "hotstuff", tmp_path)
+    assert not outcome.passed and outcome.message == "vacuous: never reached SomeBlockCommitted within the bounds"
+    [outcome] = exhaustive_checks(_only(Exhaustive("honest n=4 v<=1", {}, 1, witnesses=BELOW_COMMIT)), "hotstuff", tmp_path)
+    assert outcome.passed
+
+
+def test_a_check_without_a_verdict_fails_unless_its_profile_expects_it(tmp_path):
+    short = Exhaustive("liveness, silent replica n=4 horizon 4", {"byzantine": {3: "silent"}}, 5, 4, witnesses=BELOW_COMMIT)
+    [outcome] = exhaustive_checks(_only(short), "hotstuff", tmp_path)
+    assert not outcome.passed and outcome.message.startswith("no verdict: the view horizon v4 ends before the premise")
+    expected = replace(short, no_verdict_expected="horizon 4 is one view short of the first premise window")
+    [outcome] = exhaustive_checks(_only(expected), "hotstuff", tmp_path)
+    assert outcome.passed and outcome.message.startswith("no verdict, as the profile expects (horizon 4 is one view short")
+
+
+def test_every_profile_check_declares_witnesses_and_the_liveness_checks_bite():
+    for profile in PROFILES.values():
+        assert all(entry.witnesses for entry in profile.exhaustive)
+        assert any(entry.horizon >= 10 for entry in profile.exhaustive)  # two premise windows: commit-once stalls fail

@@ -23,8 +23,8 @@ def test_spec_is_live_at_horizon_8_when_synchronous_from_the_start():
 def test_three_pre_gst_steps_leave_horizon_8_no_premise_window_so_no_verdict():
     report = _check(8, 3)
     assert report.verdict == "inconclusive" and report.result.distinct_states == 44_909
-    # a timeout raced ahead to view 3 before GST; the next 3 honest-led views start at 5, due in 9
-    assert "after GST (view 3) starts at view 5 and its commit is due in view 9; raise --views to 9" in report.inconclusive
+    # from the view after GST on, the first 3 honest-led views start at 5 (4 is the silent replica's), due in 9
+    assert "starts at view 5 and its commit is due in view 9; raise --views to 9" in report.inconclusive
 
 
 def test_two_more_views_after_the_same_asynchrony_suffice():
