@@ -103,6 +103,8 @@ class GlobalStabilisation:
     # (state, model, its first dead envelope) for the state last asked about: admits is asked once
     # per enabled event of one state. Holding the state keeps its id unique.
     _dead_memo: list = field(default_factory=lambda: [None, None, None], init=False, repr=False, compare=False)
+    # adversary state -> its premise window, for the model last asked about (`premise_window`)
+    _window_memo: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def initial(self, model: SystemModel) -> Hashable:
         return min(0, self.gst)
@@ -233,11 +235,16 @@ def premise_window(model: SystemModel, adversary_state: Hashable) -> PremiseWind
     horizon = getattr(adversary, "horizon", None)
     if horizon is None:
         return None
+    memo = adversary._window_memo  # asked in every state: remembered per adversary state
+    if memo.get("model") is not model:
+        memo.clear()
+        memo["model"] = model
+    if adversary_state in memo:
+        return memo[adversary_state]
     since = first_window_view(adversary, adversary_state)
-    if since is None:
-        return None
-    found = _windows(model.config, model.faulty_identities, since, horizon)
-    return found[-1] if found else None
+    found = () if since is None else _windows(model.config, model.faulty_identities, since, horizon)
+    window = memo[adversary_state] = found[-1] if found else None
+    return window
 
 
 def first_window_view(adversary: GlobalStabilisation, adversary_state: Hashable) -> int | None:
