@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 from hotstuff_spec.errors import InvalidMessage
-from hotstuff_spec.properties import Property
+from hotstuff_spec.properties import HONEST_NODES_AND_ADVERSARY, Property
 from hotstuff_spec.replica import Receive, ReplicaState
 from hotstuff_spec.replica import step as replica_step
 from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
@@ -287,6 +287,8 @@ def no_premise_window(model: SystemModel, state: SystemState) -> str | None:
 
 
 COMMITS_IN_WINDOW = Property("CommitsInWindow", "eventually", commits_in_window,
-                             "liveness: after GST, every honest replica commits a new block within the premise window")
+                             "liveness: after GST, every honest replica commits a new block within the premise window",
+                             reads=HONEST_NODES_AND_ADVERSARY)
 NO_PREMISE_WINDOW = Property("NoPremiseWindow", "sometimes", no_premise_window,
-                             "a run after GST whose horizon leaves no premise window (liveness is not judged there)")
+                             "a run after GST whose horizon leaves no premise window (liveness is not judged there)",
+                             reads=HONEST_NODES_AND_ADVERSARY)

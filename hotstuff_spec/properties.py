@@ -31,7 +31,8 @@ SIGNATURES = "signatures"  # the signature ledger
 # before and after that holds when the node's state is unchanged: a step that changed one node is
 # judged on that node's (before, after) pair alone, a step that changed no honest node holds.
 EACH_HONEST_NODE = "honest-each"
-READS = (HONEST_NODES, HONEST_NODES_AND_SUBMITTED, SIGNATURES, EACH_HONEST_NODE)
+HONEST_NODES_AND_ADVERSARY = "honest+adversary"  # the honest nodes' states and the network adversary's state
+READS = (HONEST_NODES, HONEST_NODES_AND_SUBMITTED, SIGNATURES, EACH_HONEST_NODE, HONEST_NODES_AND_ADVERSARY)
 
 
 class IncrementalCheck:

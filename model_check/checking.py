@@ -175,7 +175,7 @@ def check_hotstuff(
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
             full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
-                                  por=por)
+                                  por=por, eventual=eventual)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)

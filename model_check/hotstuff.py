@@ -16,6 +16,7 @@ from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import (
     ALL_PROPERTIES,
     EACH_HONEST_NODE,
+    HONEST_NODES_AND_ADVERSARY,
     HONEST_NODES_AND_SUBMITTED,
     READS,
     SAFETY,
@@ -155,6 +156,8 @@ def _part_read(system: SystemModel, reads: str | None, intern: Interner | None):
         return lambda state: state.signatures
     if reads == HONEST_NODES_AND_SUBMITTED:
         return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.submitted)
+    if reads == HONEST_NODES_AND_ADVERSARY:
+        return lambda state: (tuple([intern(state.nodes[i]) for i in honest]), state.adversary)
     return lambda state: tuple([intern(state.nodes[i]) for i in honest])  # HONEST_NODES, EACH_HONEST_NODE
 
 

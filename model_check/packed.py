@@ -35,6 +35,7 @@ from operator import itemgetter
 from hotstuff_spec.properties import (
     EACH_HONEST_NODE,
     HONEST_NODES,
+    HONEST_NODES_AND_ADVERSARY,
     HONEST_NODES_AND_SUBMITTED,
     SAFETY,
     SIGNATURES,
@@ -411,6 +412,8 @@ class PackedHotStuffModel:
             return honest
         if reads == HONEST_NODES_AND_SUBMITTED:
             return honest + [self._submitted]
+        if reads == HONEST_NODES_AND_ADVERSARY:
+            return honest + [self._adversary]
         return None
 
     def _engine_property(self, prop: SpecProperty) -> Property:
