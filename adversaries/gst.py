@@ -120,7 +120,8 @@ class GlobalStabilisation:
             return False
         if isinstance(event, FireTimeout) and self._frozen(model, state, event.node):
             return False
-        if not self.stabilised(state.adversary):
+        steps = state.adversary
+        if steps.__class__ is int and steps < self.gst:  # before GST (`stabilised`, inlined: asked per event)
             return True
         if isinstance(event, Drop):
             return False

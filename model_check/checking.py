@@ -113,8 +113,11 @@ def check_hotstuff(
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if liveness:
         scenario = judged_for_liveness(scenario)
+    # With GST at step 0 the premise window is the same in every state (the adversary's state stays 0)
+    # and is looked at once; after a later GST, runs that reach no window are found as witnesses.
+    stabilised_from_start = ((scenario.adversary or {}).get("params") or {}).get("gst", 0) <= 0
     if liveness and eventual not in chosen:
-        chosen += (eventual, NO_PREMISE_WINDOW) if eventual is COMMITS_IN_WINDOW else (eventual,)
+        chosen += (eventual,) if eventual is not COMMITS_IN_WINDOW or stabilised_from_start else (eventual, NO_PREMISE_WINDOW)
     from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
 
     packed = packed and cluster is None and packable(scenario)
@@ -156,13 +159,10 @@ def check_hotstuff(
             inconclusive = f"the search stopped ({result.stopped or 'a bound was hit'}) before liveness could be judged"
         else:
             violation = check_eventually(model, result, next(p for p in model.properties() if p.name == eventual.name))
-            if violation is None:
-                unjudged = result.witnesses.get(NO_PREMISE_WINDOW.name)
-                if unjudged is not None:  # a reachable run that no premise window covers
-                    end = model.decode_trace(unjudged).states[-1] if packed else unjudged.states[-1]
-                    inconclusive = no_window_reason(scenario.model(), end.adversary)
-                else:
-                    inconclusive = _unexpanded_before_commit(result.graph, eventual.name)
+            if violation is None and eventual is COMMITS_IN_WINDOW:
+                inconclusive = _unjudged_run(model, result, packed, stabilised_from_start)
+            if violation is None and inconclusive is None:
+                inconclusive = _unexpanded_before_commit(result.graph, eventual.name)
     if packed:  # what the search returned, back in the spec's objects
         result.violations = [model.decode_violation(v) for v in result.violations]
         result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
@@ -190,6 +190,19 @@ def judged_for_liveness(scenario: Scenario) -> Scenario:
     if adversary.get("name") != "gst" or params.get("gst", 0) <= 0 or params.get("remember_gst_view"):
         return scenario
     return replace(scenario, adversary={"name": "gst", "params": params | {"remember_gst_view": True}})
+
+
+def _unjudged_run(model, result: CheckResult, packed: bool, stabilised_from_start: bool) -> str | None:
+    """Why some reachable run after GST has no premise window (so no verdict), or None."""
+    system = model.system
+    if stabilised_from_start:
+        initial = system.adversary.initial(system)
+        return None if premise_window(system, initial) is not None else no_window_reason(system, initial)
+    unjudged = result.witnesses.get(NO_PREMISE_WINDOW.name)
+    if unjudged is None:
+        return None
+    end = model.decode_trace(unjudged).states[-1] if packed else unjudged.states[-1]
+    return no_window_reason(system, end.adversary)
 
 
 def _unexpanded_before_commit(graph, name: str) -> str | None:
