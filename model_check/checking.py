@@ -8,10 +8,18 @@ among them; its report carries the replayable schedule of a failure.
 from __future__ import annotations
 
 from collections.abc import Callable, Hashable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+from adversaries.gst import (
+    COMMITS_IN_WINDOW,
+    NO_PREMISE_WINDOW,
+    PREMISE_VIEWS,
+    first_window_view,
+    premise_window,
+    premise_windows,
+)
 from adversaries.scenario import Scenario, Schedule
-from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
+from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
 from hotstuff_spec.properties import Property as SpecProperty
 from hotstuff_spec.system import SystemState
 from infrastructure.errors import InputError
@@ -37,17 +45,26 @@ class HotStuffReport:
     violation: Violation | None
     liveness: bool
     schedule: Schedule | None = None
+    inconclusive: str | None = None  # why there is no verdict on liveness (None: there is one)
 
     @property
     def ok(self) -> bool:
         return self.violation is None
 
+    @property
+    def verdict(self) -> str:
+        """"violation", "inconclusive" (no verdict: an incomplete search, or liveness the bounds
+        cannot judge) or "ok"."""
+        if self.violation is not None:
+            return "violation"
+        return "inconclusive" if self.inconclusive is not None or not self.result.complete else "ok"
+
     def to_json(self) -> dict:
         violation = self.violation
         return {
-            "result": "ok" if self.ok else "violation",
+            "result": self.verdict,
             "property": None if violation is None else violation.property.name,
-            "reason": None if violation is None else violation.reason,
+            "reason": self.inconclusive if violation is None else violation.reason,
             "distinct_states": self.result.distinct_states,
             "transitions": self.result.transitions,
             "boundary_states": self.result.boundary_states,
@@ -79,8 +96,10 @@ def check_hotstuff(
     packed: bool = True,
     por: bool = False,
     max_memory_mb: float | None = None,
+    eventual: SpecProperty = COMMITS_IN_WINDOW,
+    assume_monotone: bool | None = None,
 ) -> HotStuffReport:
-    """Check the safety properties (and, with `liveness`, EveryHonestCommits on fair lassos) of
+    """Check the safety properties (and, with `liveness`, CommitsInWindow on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
     over the visited states is collected in `report.result.outcomes` (what an audit compares); it
     is given a SystemState, or on packed states a read-only stand-in with the same attributes.
@@ -89,18 +108,19 @@ def check_hotstuff(
     `packed` explores packed states (model_check/packed.py: same states, same verdicts, several
     times faster); the object model is used for FIFO networks, on a cluster, or with packed=False.
     `por` adds the partial-order reduction of model_check/por.py (safety only, packed states).
-    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it."""
-    return _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed, por,
-                           max_memory_mb, assume_monotone=None)
-
-
-def _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed, por,
-                    max_memory_mb, assume_monotone: bool | None) -> HotStuffReport:
-    """check_hotstuff; with `por`, `assume_monotone` None decides by the Rules' behaviour whether
-    the reduction may assume that locks and qc_highs only grow (and then checks it on every step)."""
+    `max_memory_mb` stops the search, incomplete, when the process's resident memory passes it.
+    `eventual` is the liveness property: CommitsInWindow, or EveryHonestCommits where a corpus
+    entry is judged against the absolute horizon (its premise window does not fit in memory).
+    `assume_monotone` (with `por`): None decides by the Rules' behaviour whether the reduction may
+    assume that locks and qc_highs only grow, and then checks it on every step (model_check/por.py)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
-    if liveness and EVERY_HONEST_COMMITS not in chosen:
-        chosen += (EVERY_HONEST_COMMITS,)
+    if liveness:
+        scenario = judged_for_liveness(scenario)
+    # With GST at step 0 the premise window is the same in every state (the adversary's state stays 0)
+    # and is looked at once; after a later GST, runs that reach no window are found as witnesses.
+    stabilised_from_start = ((scenario.adversary or {}).get("params") or {}).get("gst", 0) <= 0
+    if liveness and eventual not in chosen:
+        chosen += (eventual,) if eventual is not COMMITS_IN_WINDOW or stabilised_from_start else (eventual, NO_PREMISE_WINDOW)
     from .packed import PackedHotStuffModel, packable, packed_twin_symmetry
 
     packed = packed and cluster is None and packable(scenario)
@@ -147,24 +167,84 @@ def _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, sym
     violation = result.violations[0] if result.violations else None
     if premise is not None and violation is not None and violation.property.name == premise.name:
         # A lock or qc_high went back: the assumption the reduction made fails; search without it.
-        return _check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed,
-                               por, max_memory_mb, assume_monotone=False)
-    if violation is None and liveness and result.complete:
-        eventual = next(p for p in model.properties() if p.name == EVERY_HONEST_COMMITS.name)
-        violation = check_eventually(model, result, eventual)
+        return check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed,
+                              por, max_memory_mb, eventual, assume_monotone=False)
+    inconclusive = None
+    if violation is None and liveness:
+        if not result.complete:
+            inconclusive = f"the search stopped ({result.stopped or 'a bound was hit'}) before liveness could be judged"
+        else:
+            violation = check_eventually(model, result, next(p for p in model.properties() if p.name == eventual.name))
+            if violation is None and eventual is COMMITS_IN_WINDOW:
+                inconclusive = _unjudged_run(model, result, packed, stabilised_from_start)
+            if violation is None and inconclusive is None:
+                inconclusive = _unexpanded_before_commit(result.graph, eventual.name)
     if packed:  # what the search returned, back in the spec's objects
         result.violations = [model.decode_violation(v) for v in result.violations]
         result.witnesses = {name: None if t is None else model.decode_trace(t) for name, t in result.witnesses.items()}
         violation = None if violation is None else model.decode_violation(violation)
-    report = HotStuffReport(scenario, bounds, result, violation, liveness)
+    if violation is not None and violation.property.name == COMMITS_IN_WINDOW.name:
+        system = scenario.model()
+        if premise_window(system, violation.trace.states[-1].adversary) is None:  # a run ending before GST
+            inconclusive, violation = no_window_reason(system, violation.trace.states[-1].adversary), None
+    report = HotStuffReport(scenario, bounds, result, violation, liveness, inconclusive=inconclusive)
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
-            full = _check_hotstuff(scenario, bounds, liveness, strategy, True, properties, False, None, None, packed, por,
-                                   max_memory_mb, assume_monotone)
+            full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
+                                  por=por, eventual=eventual, assume_monotone=assume_monotone)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)
     return report
+
+
+def judged_for_liveness(scenario: Scenario) -> Scenario:
+    """The scenario whose GST adversary remembers the view at GST (after step 0 it is part of the
+    state), from which the premise window is sought; the report and its schedule carry it."""
+    adversary = scenario.adversary or {}
+    params = adversary.get("params", {})
+    if adversary.get("name") != "gst" or params.get("gst", 0) <= 0 or params.get("remember_gst_view"):
+        return scenario
+    return replace(scenario, adversary={"name": "gst", "params": params | {"remember_gst_view": True}})
+
+
+def _unjudged_run(model, result: CheckResult, packed: bool, stabilised_from_start: bool) -> str | None:
+    """Why some reachable run after GST has no premise window (so no verdict), or None."""
+    system = model.system
+    if stabilised_from_start:
+        initial = system.adversary.initial(system)
+        return None if premise_window(system, initial) is not None else no_window_reason(system, initial)
+    unjudged = result.witnesses.get(NO_PREMISE_WINDOW.name)
+    if unjudged is None:
+        return None
+    end = model.decode_trace(unjudged).states[-1] if packed else unjudged.states[-1]
+    return no_window_reason(system, end.adversary)
+
+
+def _unexpanded_before_commit(graph, name: str) -> str | None:
+    """Why a liveness pass is no verdict: states past the bounds (view or in-flight), left
+    unexpanded before the property held there, might lead anywhere; None if there are none."""
+    open_ends = sum(1 for _, data in graph.nodes(data=True) if not data["expanded"] and name not in data["holds"])
+    if not open_ends:
+        return None
+    return (f"{open_ends:,} states past the bounds were left unexpanded before {name} held there; "
+            "raise the bounds (--max-in-flight, --views) to judge them")
+
+
+def no_window_reason(system, adversary_state) -> str:
+    """Why the GST adversary's horizon leaves no premise window, and what to change."""
+    adversary = system.adversary
+    since = first_window_view(adversary, adversary_state)
+    if since is None:
+        return f"the run ends before GST (step {adversary.gst}); lower --gst or raise --views"
+    horizon = adversary.horizon
+    later = premise_windows(system.config, system.faulty_identities, since, horizon + 4 * len(system.config.replicas) + 8)
+    if not later:
+        return (f"the leader schedule has no {PREMISE_VIEWS} consecutive honest-led views from view {since} on; "
+                "give --leaders with an honest window")
+    return (f"the view horizon v{horizon} ends before the premise can hold: the first window of {PREMISE_VIEWS} "
+            f"honest-led views from view {since} on starts at view {later[0].start} and its commit is due in "
+            f"view {later[0].due}; raise --views to {later[0].due}, or give --leaders with an earlier honest window")
 
 
 def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
 
-from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, integers, write_json
 
 NETWORKS = ("reliable", "lossy", "duplicating", "reordering", "fifo")
@@ -34,7 +34,7 @@ def register(subparsers) -> None:
     parser.add_argument("--max-states", type=int, default=None, help="state bound (the result is then incomplete)")
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
-    parser.add_argument("--liveness", action="store_true", help="also check EveryHonestCommits on fair lassos after GST")
+    parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0)")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
                         help="state-space reduction: symmetry (twin pairs), por (dead deliveries first; safety only), "
@@ -131,17 +131,19 @@ def handle(args: argparse.Namespace) -> int:
     if note:
         print(note)
     por = args.reduce in ("por", "all")
-    if note is not None:  # the mutant's corpus entry: use the reduction it was checked with
+    extra = {}
+    if note is not None:  # the mutant's corpus entry: use the reduction and liveness property it was checked with
         from model_check.corpus import CORPUS
 
         por = por or CORPUS[args.rules].por
+        extra["eventual"] = CORPUS[args.rules].eventual
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None
     with input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
-                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory))
+                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)
     summary = report.to_json()
     result = report.result
     print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}, bounds {bounds.to_json()}")
@@ -156,10 +158,14 @@ def handle(args: argparse.Namespace) -> int:
         print(f"{kind} reduction: {count:,} {what}")
     status = EXIT_OK
     if report.violation is None:
-        if result.complete:
-            print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
-        else:
+        if not result.complete:
             print("no violation in the states explored; the search is INCOMPLETE, so this is not a verdict on the bounds")
+            status = EXIT_NO_VERDICT
+        elif report.inconclusive is not None:
+            print("safety holds; liveness inconclusive: " + report.inconclusive)
+            status = EXIT_NO_VERDICT
+        else:
+            print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
     else:
         violation = report.violation
         out = Path(args.out or f"counterexample-{scenario.rules}.json")

@@ -26,8 +26,8 @@ THE_REST = [f.__name__ for functions in equivalent_rules.REWRITES.values() for f
 
 def _rules_groups(spec: str, out) -> list:
     rules = load_rules(spec)
-    return [*proof_checks(PROFILE, rules), *exhaustive_checks(PROFILE, spec, out), *fuzz_checks(PROFILE, spec, 0),
-            *twins_checks(PROFILE, spec, 0)]
+    return [*proof_checks(PROFILE, rules), *exhaustive_checks(PROFILE, spec, out), *fuzz_checks(PROFILE, spec, 0, out),
+            *twins_checks(PROFILE, spec, 0, out)]
 
 
 @pytest.fixture(scope="module")
