@@ -286,10 +286,13 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     """Malformed messages, one defect each (a view that is not an int, a QC with duplicate, unsorted,
     unknown or too few voters, a justify that is not for the parent, a proposer that is not a
     replica), delivered to a replica in view 1: every one must be rejected as InvalidMessage, never
-    accepted and never crash the replica. The bounded checks deliver only what replicas and
-    adversaries send, which is well-formed, so only this reaches the validation of junk."""
+    accepted and never crash the replica; and QCs a faulty sender forges for honest replicas must
+    be caught by the system model (check_unforged), one of them behind a genesis QC. The bounded
+    checks deliver only what replicas and adversaries send, which is well-formed and unforged, so
+    only this reaches the validation of junk."""
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
     from hotstuff_spec.replica import initial_state
+    from hotstuff_spec.system import Forgery, check_unforged
 
     def body():
         config = Config(4, 1)
@@ -326,8 +329,20 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
                 return False, f"{defect}: the replica crashed ({type(error).__name__}: {error}) instead of rejecting it", \
                     {"rejected_before": defect}, {"rejected": False, "defect": defect}, None
             return False, f"{defect}: accepted, not rejected as InvalidMessage", {}, {"rejected": False, "defect": defect}, None
-        return True, f"all {len(hostile)} malformed messages rejected as InvalidMessage", {"messages": len(hostile)}, \
-            {"rejected": True}, None
+        # Signatures the faulty replica 3 forges for honest 0, 1, 2 (none ever signed): the system model must refuse to send them.
+        forged = child(justify=certified((0, 1, 2)), proposer=3, view=4)
+        forgeries = {
+            "a proposal on a forged QC": Proposal(forged),
+            "a forged QC behind the genesis QC": NewView(5, GENESIS_QC, 3, Vote(forged, 3)),
+        }
+        for defect, message in forgeries.items():
+            try:
+                check_unforged(message, 3, frozenset(), frozenset({3}))
+            except Forgery:
+                continue
+            return False, f"{defect}: not caught as a forgery", {}, {"rejected": False, "defect": defect}, None
+        return True, f"all {len(hostile)} malformed messages rejected as InvalidMessage, {len(forgeries)} forgeries caught", \
+            {"messages": len(hostile), "forgeries": len(forgeries)}, {"rejected": True}, None
 
     yield _timed("hostile-input", "malformed messages are rejected", body)
 

@@ -47,7 +47,7 @@ def test_identity_comparisons_fail_the_check():
 
 def test_the_specified_replica_rejects_every_malformed_message():
     [outcome] = hostile_input_checks(HOTSTUFF)
-    assert outcome.passed and outcome.figures["messages"] == 12, outcome.message
+    assert outcome.passed and outcome.figures == {"messages": 12, "forgeries": 2}, outcome.message
 
 
 def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check(monkeypatch):
@@ -92,3 +92,16 @@ def test_a_network_delivering_the_newest_message_first_fails_the_fifo_check(monk
     monkeypatch.setattr(system.SystemModel, "_deliverable", newest_first)
     [outcome] = fifo_checks(HOTSTUFF, seed=0)
     assert not outcome.passed and "is deliverable before message" in outcome.message
+
+
+def test_a_forgery_check_that_stops_at_the_genesis_qc_fails_the_hostile_input_check(monkeypatch):
+    real_check_unforged = system.check_unforged
+
+    def stops_at_genesis(message, sender, signatures, faulty):
+        if isinstance(message, system.NewView) and system.is_genesis_qc(message.qc):
+            return None  # the genesis QC is checked last and ends the walk: what is behind it goes unchecked
+        return real_check_unforged(message, sender, signatures, faulty)
+
+    monkeypatch.setattr(system, "check_unforged", stops_at_genesis)
+    [outcome] = hostile_input_checks(HOTSTUFF)
+    assert not outcome.passed and outcome.message == "a forged QC behind the genesis QC: not caught as a forgery"
