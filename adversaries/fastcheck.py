@@ -4,8 +4,8 @@
 step (Agreement over all pairs, the signature ledger per view), which dominates the cost of long
 runs. `Judge` is built from the properties themselves: each `always` property with an incremental
 check (`Property.incremental`, see `hotstuff_spec.properties.IncrementalCheck`) is told only what a
-step changed (the honest node that acted, the signatures added); a property without one is checked
-in full on every step. Whenever anything is suspect it defers to `violations()` for the official
+step changed (the honest nodes its `Outcome.changed_nodes` names, the signatures added); a property
+without one is checked in full on every step. Whenever anything is suspect it defers to `violations()` for the official
 verdict (property and sentence), so its reports are exactly those of checking `violations()` after
 every step.
 """
@@ -23,7 +23,7 @@ class Judge:
         self.properties = tuple(properties)
         always = [p for p in self.properties if p.expectation == "always"]
         self.full = tuple(p for p in always if p.incremental is None)  # checked in full on every step
-        self.honest, self.honest_in_order = frozenset(model.honest_nodes), tuple(model.honest_nodes)
+        self.honest = frozenset(model.honest_nodes)
         self._use([p.incremental(model) for p in always if p.incremental is not None])
 
     def _use(self, checks: list[IncrementalCheck]) -> None:
@@ -44,30 +44,21 @@ class Judge:
     def step(self, before: SystemState, after: SystemState, outcome: Outcome) -> tuple[str, str] | None:
         """The first violated property (name, reason) after this step, or None."""
         suspect = False
-        if before.nodes is not after.nodes and self.node_hooks:
-            node = outcome.node
-            if node is None:  # a client submission: every node's mempool
-                suspect = self._nodes_changed(self.honest_in_order, before, after)
-            elif node in self.honest:
-                suspect = self._nodes_changed((node,), before, after)
-        if after.signatures is not before.signatures and self.signature_hooks and len(after.signatures) != len(before.signatures):
+        if self.node_hooks:
+            for node in outcome.changed_nodes:  # several only for a client submission (every mempool)
+                if node in self.honest:
+                    old, new = before.nodes[node], after.nodes[node]
+                    for hook in self.node_hooks:
+                        if hook(node, old, new, after):
+                            suspect = True  # the other hooks still see the step: they keep their own records
+        if self.signature_hooks and len(after.signatures) != len(before.signatures):  # the ledger only grows
             added = after.signatures - before.signatures
             for hook in self.signature_hooks:
                 if hook(added, after):
-                    suspect = True  # the other hooks still see the step: they keep their own records
+                    suspect = True
         if suspect or self.full and any(self._fails(prop, before, after) for prop in self.full):
             return self._official(before, after)
         return None
-
-    def _nodes_changed(self, nodes, before: SystemState, after: SystemState) -> bool:
-        suspect = False
-        for node in nodes:
-            old, new = before.nodes[node], after.nodes[node]
-            if old is not new:
-                for hook in self.node_hooks:
-                    if hook(node, old, new, after):
-                        suspect = True
-        return suspect
 
     def final(self, state: SystemState) -> tuple[str, str] | None:
         return None

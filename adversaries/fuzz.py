@@ -298,8 +298,8 @@ def execute_plan(plan: Plan, rng: random.Random | None = None, script: Sequence 
             if event is None:
                 break
         after, outcome = model.apply(state, event)
-        if _same(after, state):
-            if synchronous or (not scripted and all(_same(model.apply(state, e)[0], state) for e in events)):
+        if not outcome.changed:
+            if synchronous or (not scripted and all(not model.apply(state, e)[1].changed for e in events)):
                 stuck = True
                 break
             continue  # a no-op is not part of the schedule
@@ -316,11 +316,6 @@ def execute_plan(plan: Plan, rng: random.Random | None = None, script: Sequence 
     how = "the run is stuck" if stuck or horizon is None else f"within {plan.sync_views} synchronous views after GST"
     return RunResult(LIVENESS, f"honest nodes {lagging} committed no block of a view after {after_view}: {how}",
                      events_applied, len(events_applied))
-
-
-def _same(a: SystemState, b: SystemState) -> bool:
-    """No-op test, cheap in the common case: a delivery always changes the in-flight set."""
-    return a is b or (a.in_flight is b.in_flight and a == b)
 
 
 def tupled(key):

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from hotstuff_spec import ALL_PROPERTIES, Config, ExplicitSchedule, NetworkSemantics, SystemModel
+from hotstuff_spec.memo import MEMOISED
 from hotstuff_spec.properties import Property
 from hotstuff_spec.runner import Trace, run
 from hotstuff_spec.system import SystemEvent, SystemState, event_key
@@ -78,7 +79,8 @@ class Scenario:
     def config(self) -> Config:
         schedule = ExplicitSchedule(tuple(self.leaders)) if self.leaders else None
         extra = {"leader_schedule": schedule} if schedule else {}
-        return Config(n=self.n, f=self.f, view_window=self.view_window, batch_size=self.batch_size, **extra)
+        # Every driver that builds its model from a scenario opts into the validation memos.
+        return Config(n=self.n, f=self.f, view_window=self.view_window, batch_size=self.batch_size, validation=MEMOISED, **extra)
 
     def model(self) -> SystemModel:
         """Build the system model; ScenarioError names the offending part."""

@@ -24,11 +24,6 @@ from .network import message_view
 from .twins_space import TwinsSpace
 
 
-def nothing_changed(before, after) -> bool:
-    """Whether a transition left `before` as it was: the spec hands back the very object it was given."""
-    return after is before
-
-
 def delivery_key(envelope, view: int) -> tuple:
     """The Twins driver's order of deliveries: lowest view first, then the deterministic event
     order (unique among messages in flight: a node sends one message of a kind per view and block)."""
@@ -125,7 +120,7 @@ def step(progress: Progress, driver: Driver) -> bool:
     if event is None:
         return False
     after, outcome = driver.apply(state, event)
-    if nothing_changed(state, after):
+    if not outcome.changed:
         return False  # stuck: the driver would choose this no-op forever
     driver.applied(state, event, after)
     progress.steps += 1

@@ -41,7 +41,7 @@ from infrastructure.interning import Interner
 
 from .fastcheck import Judge
 from .network import message_view
-from .twins_run import Progress, TwinsResult, delivery_key, drive, next_timeout, nothing_changed, step_budget
+from .twins_run import Progress, TwinsResult, delivery_key, drive, next_timeout, step_budget
 from .twins_space import TwinsSpace
 
 
@@ -125,17 +125,17 @@ class _RememberedTransitions:
             read = tuple((view, schedule.inner.leader(engine.config.replicas, view)) for view in dict.fromkeys(asked))
             if outcome.rejected is not None:
                 outcome.rejected.with_traceback(None)  # kept for good: let it not hold the frames alive
-            if nothing_changed(alone, after):
+            if not outcome.changed:
                 hit = (read, None, None, None, outcome)  # a no-op timeout
             else:
-                changed = not nothing_changed(state.nodes[node], after.nodes[node])
+                changed = node in outcome.changed_nodes
                 hit = (read, after.nodes[node] if changed else None, after.in_flight, after.signatures, outcome)
             self._steps[key] = hit
         else:
             self.hits += 1
         read, node_state, sent, signed, outcome = hit
         if sent is None:
-            return state, outcome  # the state itself: what `nothing_changed` recognises
+            return state, outcome  # the remembered outcome says nothing changed
         nodes = state.nodes
         if node_state is not None:
             nodes = nodes[:node] + (node_state,) + nodes[node + 1 :]

@@ -12,6 +12,7 @@ import json
 import time
 
 from hotstuff_spec import Config, NetworkSemantics, SystemModel
+from hotstuff_spec.memo import MEMOISED
 from hotstuff_spec.runner import run
 
 
@@ -30,7 +31,7 @@ def main() -> None:
     parser.add_argument("--views", type=int, default=200)
     parser.add_argument("--n", type=int, default=4)
     args = parser.parse_args()
-    model = SystemModel(Config(args.n, (args.n - 1) // 3), network=NetworkSemantics(timeouts="never"), workload=tuple(range(args.views)))
+    model = SystemModel(Config(args.n, (args.n - 1) // 3, validation=MEMOISED), network=NetworkSemantics(timeouts="never"), workload=tuple(range(args.views)))
 
     def reached(state) -> bool:
         return all(node.view >= args.views for node in state.nodes)

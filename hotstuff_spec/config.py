@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 from .errors import ConfigError
 from .types import ReplicaId, View
+from .validation import PLAIN, Validation
 
 
 def _is_int(value: object) -> bool:
@@ -45,6 +46,8 @@ class Config:
     view_window: how far ahead of its own view (after syncing to the QCs it carries) a message's
     view may be before a replica rejects it as out of range.
     batch_size: at most this many pending commands go into one proposed block.
+    validation: how replicas run their checks of delivered values: `validation.PLAIN`, or the
+    opt-in memo layer `memo.MEMOISED` (same answers; not part of the value: no compare, no repr).
     """
 
     n: int
@@ -53,6 +56,7 @@ class Config:
     leader_schedule: RoundRobin | ExplicitSchedule = field(default_factory=RoundRobin)
     view_window: int = 100
     batch_size: int = 1
+    validation: Validation = field(default=PLAIN, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if not _is_int(self.n) or self.n < 1:

@@ -39,7 +39,7 @@ class IncrementalCheck:
 
     Contract. Made by `Property.incremental(model)` for a run from the initial state, it is told,
     for every step of the run in order, what the step changed: `node_changed(node, old, new,
-    after)` for each honest node whose state object changed (old is not new; `after` is the whole
+    after)` for each honest node whose state changed (`Outcome.changed_nodes`; `after` is the whole
     successor), then `signatures_added(added, after)` when the step added signatures. A call
     returns True ("suspect") when the property may be false in `after` (or on the step); the judge
     then runs the full check for the verdict. False promises that the property, true before the
@@ -198,6 +198,7 @@ class _QuorumSteps(IncrementalCheck):
 
     def node_changed(self, node, old, new, after) -> bool:
         qc = new.qc_high
+        # Identity only skips the count for the QC the node already held; an equal copy is counted.
         return qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum
 
 
@@ -207,7 +208,7 @@ class _LogSteps(IncrementalCheck):
 
     def node_changed(self, node, old, new, after) -> bool:
         old, new = old.committed, new.committed
-        if new is old:
+        if new is old:  # a shortcut only: an equal copy is a prefix extended by nothing
             return False
         if not _is_prefix(old, new):
             return self.rewritten(after)

@@ -18,7 +18,7 @@ from .encoding import UnencodableError, encode_canonical
 from .errors import MalformedMessage, WrongSender
 from .safety_rules import Rules
 from .types import GENESIS, GENESIS_QC, QC, Block, Command, NewView, Proposal, ReplicaId, View, Vote
-from .validation import check_block_shape, check_qc, check_view_in_range, is_int
+from .validation import check_view_in_range, is_int
 
 # ----------------------------------------------------------------------------- events (inputs)
 
@@ -149,8 +149,8 @@ def step(config: Config, rules: Rules, state: ReplicaState, event: object) -> tu
 def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, proposal: Proposal):
     """Alg. 4 lines 15-19, onReceiveProposal(b_new): vote if fresh and safe, then update(b_new)."""
     block = proposal.block
-    check_block_shape(config, block)
-    check_qc(config, rules, block.justify)
+    config.validation.block_shape(config, block)
+    config.validation.qc(config, rules, block.justify)
     if block.proposer != sender:
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
     if config.leader(block.view) != sender:
@@ -190,8 +190,8 @@ def on_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId
 def _check_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, vote: object) -> None:
     if not isinstance(vote, Vote):
         raise MalformedMessage(f"expected a Vote, got {type(vote).__name__}")
-    check_block_shape(config, vote.block)
-    check_qc(config, rules, vote.block.justify)
+    config.validation.block_shape(config, vote.block)
+    config.validation.qc(config, rules, vote.block.justify)
     if not config.is_replica(vote.voter):
         raise MalformedMessage(f"vote from unknown voter {vote.voter!r}")
     if vote.voter != sender:
@@ -223,7 +223,7 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     of the view proposes on the highest QC it holds once n-f replicas have entered the view."""
     if not is_int(new_view.view):
         raise MalformedMessage(f"NEW-VIEW view must be an integer, got {new_view.view!r}")
-    check_qc(config, rules, new_view.qc)
+    config.validation.qc(config, rules, new_view.qc)
     if new_view.sender != sender:
         raise WrongSender(f"replica {sender} sent a NEW-VIEW signed by {new_view.sender!r}", sender=sender, claimed=new_view.sender)
     if new_view.qc.view >= new_view.view:
@@ -309,8 +309,7 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
 
 def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     """Alg. 4 lines 1-10, update: updateQCHigh (one-chain), lock b' (two-chain), commit b
-    (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended).
-    The very same state when the QC changes none of these."""
+    (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended)."""
     locked = rules.lock_update(state.locked, qc)
     qc_high = rules.update_qc_high(state.qc_high, qc)
     committed, mempool, effects = state.committed, state.mempool, ()
@@ -318,6 +317,8 @@ def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     if target is not None:
         committed, mempool, effects = _commit(state, target)
     view, entered = _enter_view(state.view, qc.view + 1)
+    # A speed detail: the rules hand back the value they were given when it stays, so identity
+    # spots a QC that changes nothing and the state is not rebuilt; an equal new object would do.
     if locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered:
         return state, effects
     state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool)

@@ -5,6 +5,14 @@ The model checker, the fuzzers and the swarm all drive this one model through
 them is a value given to the model: the `Rules` of honest nodes, each node's `Behaviour` (honest,
 silent, or a Byzantine strategy from `adversaries`), node identities (two nodes sharing one
 identity are Twins), the `NetworkSemantics` and an optional `NetworkAdversary`.
+
+Whether a transition changed anything is said explicitly, in the `Outcome` that `apply` returns
+(`changed`, `changed_nodes`), and means value equality: `outcome.changed` is `after != before`.
+This explicit channel sits at the system level, not in `replica.step`, so that the spec keeps its
+`step(config, rules, state, event) -> (state, effects)` shape, and so that the answer is the same
+for every `Behaviour`, including Byzantine strategies that build a new but equal state. The model
+may hand back the very object it was given when nothing changed, but that is a speed detail no
+driver relies on.
 """
 
 from __future__ import annotations
@@ -202,10 +210,13 @@ class SystemState:
 
 @dataclass(frozen=True, slots=True)
 class Outcome:
-    """What one `apply` did: the acting node (if any), its effects, and a rejection if the
-    delivered message was invalid (the node's state is then unchanged)."""
+    """What one `apply` did: the acting node (if any), whether the successor differs from the
+    state (by value), the nodes whose state differs (in node order), the node's effects, and a
+    rejection if the delivered message was invalid (the node's state is then unchanged)."""
 
     node: NodeId | None
+    changed: bool
+    changed_nodes: tuple[NodeId, ...]
     effects: tuple[Effect, ...] = ()
     rejected: InvalidMessage | None = None
 
@@ -296,7 +307,7 @@ class SystemModel:
             pending.append((node, effects))
         state = replace(state, nodes=tuple(nodes))
         for node, effects in pending:
-            state = self._emit(state, node, effects)
+            state = self._stepped(state, node, state.nodes[node], effects, state.in_flight, False)[0]
         if self.adversary is not None:
             state = replace(state, adversary=self.adversary.initial(self))
         return state
@@ -340,13 +351,15 @@ class SystemModel:
         return list(heads.values())
 
     def apply(self, state: SystemState, event: SystemEvent) -> tuple[SystemState, Outcome]:
-        """The successor of `state` under `event`, and what happened."""
+        """The successor of `state` under `event`, and what happened (`Outcome.changed` says
+        whether the successor differs from `state`)."""
         if isinstance(event, Deliver):
             new_state, outcome = self._deliver(state, event.envelope)
         elif isinstance(event, Drop):
             if event.envelope not in state.in_flight:
                 raise InvalidEvent(f"cannot drop {event.envelope}: not in flight")
-            new_state, outcome = replace(state, in_flight=state.in_flight - {event.envelope}), Outcome(None)
+            new_state = replace(state, in_flight=state.in_flight - {event.envelope})
+            outcome = Outcome(None, changed=True, changed_nodes=())
         elif isinstance(event, FireTimeout):
             new_state, outcome = self._timeout(state, event.node)
         elif isinstance(event, ClientSubmit):
@@ -356,64 +369,75 @@ class SystemModel:
         else:
             raise InvalidEvent(f"unknown system event {type(event).__name__}")
         if self.adversary is not None:
-            new_state = replace(new_state, adversary=self.adversary.advance(self, state, event, new_state))
+            adversary = self.adversary.advance(self, state, event, new_state)
+            new_state = replace(new_state, adversary=adversary)
+            if not outcome.changed and adversary != state.adversary:
+                outcome = replace(outcome, changed=True)
         return new_state, outcome
 
     def _deliver(self, state: SystemState, envelope: Envelope):
         if envelope not in state.in_flight:
             raise InvalidEvent(f"cannot deliver {envelope}: not in flight")
-        in_flight = state.in_flight if self.network.duplicating else state.in_flight - {envelope}
+        removed = not self.network.duplicating
+        in_flight = state.in_flight - {envelope} if removed else state.in_flight
         node = envelope.dst
         receive = Receive(sender=self.identities[envelope.src], message=envelope.message, via=envelope.src)
         try:
             node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], receive)
         except InvalidMessage as error:
-            return SystemState(state.nodes, in_flight, state.signatures, state.submitted, state.sent, state.adversary), \
-                Outcome(node, (), error)
-        # A delivery always yields a new state object, even when nothing changed (drivers tell a
-        # stuck timer, which yields the very same state, by identity).
-        return self._stepped(state, node, node_state, effects, in_flight, fresh=True), Outcome(node, effects)
+            after = SystemState(state.nodes, in_flight, state.signatures, state.submitted, state.sent, state.adversary)
+            return after, Outcome(node, changed=removed, changed_nodes=(), rejected=error)
+        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, in_flight, removed)
+        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
 
     def _timeout(self, state: SystemState, node: NodeId):
         view = self.behaviours[node].timer_view(state.nodes[node])
         if view is None:
             raise InvalidEvent(f"node {node} has no running timer")
         node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], Timeout(view))
-        return self._stepped(state, node, node_state, effects, state.in_flight), Outcome(node, effects)
+        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, False)
+        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
 
     def _submit(self, state: SystemState, command: Command):
-        state = replace(state, submitted=state.submitted | {command})
         nodes = list(state.nodes)
+        changed_nodes = []
         for node, behaviour in enumerate(self.behaviours):
-            nodes[node], effects = behaviour.receive(self.config, self.rules, nodes[node], Submit(command))
+            node_state, effects = behaviour.receive(self.config, self.rules, nodes[node], Submit(command))
             if effects:
                 raise InvalidEvent(f"node {node} reacted to a submission with effects {effects}")
-        return replace(state, nodes=tuple(nodes)), Outcome(None)
+            if _differs(node_state, nodes[node]):
+                nodes[node] = node_state
+                changed_nodes.append(node)
+        fresh = command not in state.submitted
+        after = replace(state, nodes=tuple(nodes), submitted=state.submitted | {command})
+        return after, Outcome(None, changed=fresh or bool(changed_nodes), changed_nodes=tuple(changed_nodes))
 
     def _act(self, state: SystemState, node: NodeId, choice: Hashable):
         behaviour = self.behaviours[node]
         node_state, effects = behaviour.act(self.config, self.rules, state.nodes[node], choice)
-        return self._stepped(state, node, node_state, effects, state.in_flight), Outcome(node, effects)
+        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, False)
+        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
 
     # -- effects to messages
 
     def _stepped(self, state: SystemState, node: NodeId, node_state: Hashable, effects: tuple[Effect, ...],
-                 in_flight: frozenset[Envelope], fresh: bool = False) -> SystemState:
-        """`state` with node's new state, `in_flight` and the messages of its effects, built in one
-        go; the very same `state` when nothing changed (unless `fresh`)."""
+                 in_flight: frozenset[Envelope], removed: bool) -> tuple[SystemState, bool, tuple[NodeId, ...]]:
+        """`state` with node's new state, `in_flight` (`state.in_flight` less one delivered envelope
+        when `removed`) and the messages of its effects, built in one go; whether that differs from
+        `state`, and the nodes whose state differs ((node,) or ())."""
         nodes = state.nodes
-        if nodes[node] is not node_state:
+        node_changed = _differs(node_state, nodes[node])
+        if node_changed:
             nodes = nodes[:node] + (node_state,) + nodes[node + 1 :]
         envelopes, signatures, sent = self._messages(node, effects, state.signatures, state.sent)
+        flight_changed = removed
         if envelopes:
             in_flight = in_flight | envelopes
-        if not fresh and nodes is state.nodes and in_flight is state.in_flight and signatures is state.signatures:
-            return state
-        return SystemState(nodes, in_flight, signatures, state.submitted, sent, state.adversary)
-
-    def _emit(self, state: SystemState, node: NodeId, effects: tuple[Effect, ...]) -> SystemState:
-        """`state` with the messages of node's effects in flight (and their signatures recorded)."""
-        return self._stepped(state, node, state.nodes[node], effects, state.in_flight)
+            flight_changed = in_flight != state.in_flight  # a length test, unless one came back
+        if not (node_changed or flight_changed or sent != state.sent or len(signatures) != len(state.signatures)):
+            return state, False, ()  # signatures only grow: an equal count is an equal ledger
+        return SystemState(nodes, in_flight, signatures, state.submitted, sent, state.adversary), True, \
+            ((node,) if node_changed else ())
 
     def _messages(self, node: NodeId, effects: tuple[Effect, ...], signatures: frozenset[Signature], sent: int):
         """Turn Send/Broadcast effects into envelopes, recording (and, for non-honest nodes,
@@ -438,6 +462,12 @@ class SystemModel:
                 if self.network.ordered:
                     sent += 1
         return frozenset(envelopes), signatures, sent
+
+
+def _differs(new: Hashable, old: Hashable) -> bool:
+    """Whether a node's state changed, by value. The identity test only saves the comparison in
+    the common case of a handler that hands back the state it was given."""
+    return new is not old and new != old
 
 
 def _votes_in(message: object) -> list[Vote]:

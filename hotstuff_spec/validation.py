@@ -4,16 +4,19 @@ The message's own block and QC are checked in full (types, voters, quorum, leade
 is checked for structure only (every ancestor a block whose justify certifies its parent, views
 strictly decreasing down to genesis), because the rules walk it: quorums deeper down were checked
 by the honest voters of each QC, and signatures cannot be forged in the system model (see
-system.check_unforged). Structural validity of a block is a fact about its content, so blocks
-found well-formed are remembered by id: each ancestry is walked once, not once per message.
-A block or QC object found valid is remembered (by identity, with the replicas and quorum it was
-checked against): one broadcast proposal reaches every replica, and the votes and NEW-VIEWs after
-it carry the same block and QC objects, so each is checked in full once.
+system.check_unforged).
+
+These are the plain checks: every call checks its value in full and remembers nothing. A replica
+runs them through its `Config.validation`, `PLAIN` (a `Validation`) unless a driver opts into
+`memo.MEMOISED`, the one layer that remembers what it found valid; its answers and errors are
+exactly these (tests/hotstuff_spec/test_memo.py). `config` arguments are `Config` values (not
+annotated: config.py imports this module for its default, PLAIN).
 """
 
 from __future__ import annotations
 
-from .config import Config
+from collections.abc import Container
+
 from .errors import InvalidQC, MalformedMessage, ViewOutOfRange
 from .safety_rules import Rules
 from .types import GENESIS, QC, Block, View, is_genesis_qc
@@ -23,33 +26,36 @@ def is_int(value: object) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-_WELL_FORMED: dict[str, None] = {}  # ids of blocks whose ancestry is well-formed (a memo only)
-_MEMO_LIMIT = 1 << 16
-# id(value) -> (value, replicas, quorum) for blocks (quorum None) and QCs found valid (a memo
-# only); holding the value keeps its id from being reused while the entry exists.
-_VALID: dict[int, tuple[object, tuple, int | None]] = {}
+class Validation:
+    """How a replica runs the checks of a delivered value: straight, in full, every time. The
+    nested checks (a QC's block, a block's ancestry) go through the same value, so that a
+    subclass that remembers results (memo.MemoisedValidation) is consulted at every level."""
+
+    __slots__ = ()
+
+    def ancestry(self, block: Block) -> None:
+        check_ancestry(block)
+
+    def block_shape(self, config, block: object) -> None:
+        check_block_shape(config, block, self)
+
+    def qc(self, config, rules: Rules, qc: object) -> None:
+        check_qc(config, rules, qc, self)
 
 
-def _known_valid(value: object, replicas: tuple, quorum: int | None) -> bool:
-    entry = _VALID.get(id(value))
-    return entry is not None and entry[0] is value and entry[2] == quorum and (entry[1] is replicas or entry[1] == replicas)
+PLAIN = Validation()
 
 
-def _remember_valid(value: object, replicas: tuple, quorum: int | None) -> None:
-    if len(_VALID) > _MEMO_LIMIT:
-        _VALID.clear()
-    _VALID[id(value)] = (value, replicas, quorum)
-
-
-def check_ancestry(block: Block) -> None:
-    """Every block from `block` down to genesis: int view, a QC justify for exactly its parent,
-    with the parent's view, and a lower view than the child."""
+def check_ancestry(block: Block, known: Container[str] = ()) -> list[str]:
+    """Every block from `block` down to genesis, or down to a block whose id is in `known`: int
+    view, a QC justify for exactly its parent, with the parent's view, and a lower view than the
+    child. Returns the ids of the blocks it checked."""
     visited = []
     current: object = block
     while current != GENESIS:
         if not isinstance(current, Block):
             raise MalformedMessage(f"ancestry contains {type(current).__name__} where a Block belongs")
-        if current.id in _WELL_FORMED:
+        if current.id in known:
             break
         justify, parent = current.justify, current.parent
         if not is_int(current.view) or not isinstance(justify, QC) or not isinstance(parent, Block):
@@ -58,16 +64,12 @@ def check_ancestry(block: Block) -> None:
             raise MalformedMessage(f"ancestor v{current.view} {current.id[:8]} is not justified by a QC for its parent")
         visited.append(current.id)
         current = parent
-    if len(_WELL_FORMED) > _MEMO_LIMIT:
-        _WELL_FORMED.clear()
-    _WELL_FORMED.update(dict.fromkeys(visited))
+    return visited
 
 
-def check_block_shape(config: Config, block: object) -> None:
+def check_block_shape(config, block: object, validation: Validation = PLAIN) -> None:
     """A non-genesis block: int view >= 1, a tuple of commands, a known proposer, and a justify QC
-    for a lower view whose block is exactly the parent."""
-    if _known_valid(block, config.replicas, None):
-        return
+    for a lower view whose block is exactly the parent (its ancestry checked by `validation`)."""
     if not isinstance(block, Block):
         raise MalformedMessage(f"expected a Block, got {type(block).__name__}")
     if not is_int(block.view) or block.view < 1:
@@ -88,16 +90,12 @@ def check_block_shape(config: Config, block: object) -> None:
         )
     if not is_int(justify.view) or justify.view >= block.view:
         raise MalformedMessage(f"block v{block.view} is justified by a QC of view {justify.view!r}, not an earlier one")
-    check_ancestry(block.parent)
-    _remember_valid(block, config.replicas, None)
+    validation.ancestry(block.parent)
 
 
-def check_qc(config: Config, rules: Rules, qc: object) -> None:
+def check_qc(config, rules: Rules, qc: object, validation: Validation = PLAIN) -> None:
     """A QC: the genesis QC, or n-f (rules.quorum_size) distinct, known, sorted voters for a
-    well-formed block of the same view."""
-    quorum = rules.quorum_size(config.n, config.f)
-    if _known_valid(qc, config.replicas, quorum):
-        return
+    well-formed block of the same view (its block checked by `validation`)."""
     if not isinstance(qc, QC):
         raise MalformedMessage(f"expected a QC, got {type(qc).__name__}")
     if not is_int(qc.view) or qc.view < 0:
@@ -121,16 +119,16 @@ def check_qc(config: Config, rules: Rules, qc: object) -> None:
         raise InvalidQC(f"QC of view {qc.view} has duplicate voters {duplicates}", view=qc.view, voters=voters)
     if list(voters) != sorted(voters):
         raise InvalidQC(f"QC of view {qc.view} voters are not in canonical (sorted) order", view=qc.view, voters=voters)
+    quorum = rules.quorum_size(config.n, config.f)
     if len(voters) < quorum:
         raise InvalidQC(
             f"QC of view {qc.view} has {len(voters)} voters, fewer than the quorum of {quorum}",
             view=qc.view, voters=voters, quorum=quorum,
         )
-    check_block_shape(config, qc.block)
-    _remember_valid(qc, config.replicas, quorum)
+    validation.block_shape(config, qc.block)
 
 
-def check_view_in_range(config: Config, view: object, current: View) -> None:
+def check_view_in_range(config, view: object, current: View) -> None:
     """Reject views below 1 or beyond `current + config.view_window` (bounds the work and the
     view jumps a Byzantine sender can force; QCs carried by the message count toward `current`)."""
     if not is_int(view) or view < 1 or view > current + config.view_window:

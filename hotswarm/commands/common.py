@@ -6,6 +6,7 @@ import argparse
 import contextlib
 
 from hotstuff_spec import Config, ConfigError
+from hotstuff_spec.memo import MEMOISED
 from infrastructure.errors import InputError
 from infrastructure.executors import executor_from_args
 from infrastructure.json_files import write_json as write_json_file
@@ -21,7 +22,7 @@ def add_config_arguments(parser: argparse.ArgumentParser, n: int = 4, f: int | N
 def config_from(args: argparse.Namespace, **extra) -> Config:
     f = (args.n - 1) // 3 if args.f is None else args.f
     try:
-        return Config(n=args.n, f=f, **extra)
+        return Config(n=args.n, f=f, validation=MEMOISED, **extra)  # the CLI's runs opt into the validation memos
     except ConfigError as error:
         raise UsageError(str(error)) from None
 

@@ -1,6 +1,6 @@
 """How handlers build their new state: `_evolve` is `dataclasses.replace` for ReplicaState, and
-a step that changes nothing hands back the very state it was given (or, for deliveries, an equal
-one), as the system model's identity conventions expect."""
+a step that changes nothing hands back the very state it was given (a speed detail: no driver
+relies on it, `Outcome.changed` says by value whether anything changed)."""
 
 from dataclasses import fields, replace
 
@@ -35,6 +35,18 @@ def test_evolve_is_replace(start, changes):
     assert type(evolved) is ReplicaState
     assert evolved == replace(state, **changes)
     assert [getattr(evolved, f.name) for f in fields(evolved)] == [getattr(replace(state, **changes), f.name) for f in fields(evolved)]
+
+
+def test_evolve_covers_every_field_alone_and_all_together():
+    assert set(values) == {f.name for f in fields(ReplicaState)} - {"identity"}  # a new field needs a value here
+    state = ReplicaState(1)
+    chosen = {"view": 5, "last_voted_view": 4, "last_vote": B1, "locked": B1, "qc_high": QC1, "committed": (B1,),
+              "votes": frozenset({(B1, 1, 1)}), "new_views": frozenset({(2, 3)}), "proposed_view": 6, "mempool": ("a",)}
+    assert set(chosen) == set(values)
+    for name, value in chosen.items():
+        assert _evolve(state, **{name: value}) == replace(state, **{name: value}), name
+    assert _evolve(state, **chosen) == replace(state, **chosen)
+    assert _evolve(state) == state
 
 
 def test_a_new_view_with_nothing_new_hands_a_non_leader_its_very_state_back():
