@@ -46,19 +46,19 @@ class MemoisedValidation(Validation):
         well_formed.update(dict.fromkeys(visited))
 
     def block_shape(self, config, block: object) -> None:
-        if not self._known_valid(block, config.replicas, None):
+        replicas = config.replicas
+        entry = self._valid.get(id(block))
+        if entry is None or entry[0] is not block or entry[2] is not None or not (entry[1] is replicas or entry[1] == replicas):
             check_block_shape(config, block, self)
-            self._remember_valid(block, config.replicas, None)
+            self._remember_valid(block, replicas, None)
 
     def qc(self, config, rules: Rules, qc: object) -> None:
         quorum = rules.quorum_size(config.n, config.f)
-        if not self._known_valid(qc, config.replicas, quorum):
+        replicas = config.replicas
+        entry = self._valid.get(id(qc))
+        if entry is None or entry[0] is not qc or entry[2] != quorum or not (entry[1] is replicas or entry[1] == replicas):
             check_qc(config, rules, qc, self)
-            self._remember_valid(qc, config.replicas, quorum)
-
-    def _known_valid(self, value: object, replicas: tuple, quorum: int | None) -> bool:
-        entry = self._valid.get(id(value))
-        return entry is not None and entry[0] is value and entry[2] == quorum and (entry[1] is replicas or entry[1] == replicas)
+            self._remember_valid(qc, replicas, quorum)
 
     def _remember_valid(self, value: object, replicas: tuple, quorum: int | None) -> None:
         if len(self._valid) > self.limit:

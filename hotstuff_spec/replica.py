@@ -110,6 +110,22 @@ class ReplicaState:
         return self.committed[-1] if self.committed else GENESIS
 
 
+def states_differ(a: ReplicaState, b: ReplicaState) -> bool:
+    """`a != b`, faster: field by field, each by identity first (a handler's new state shares every
+    field it kept), the fields a step most often changes first, stopping at the first difference."""
+    return (
+        a.view != b.view or a.last_voted_view != b.last_voted_view or a.proposed_view != b.proposed_view
+        or (a.votes is not b.votes and a.votes != b.votes)
+        or (a.new_views is not b.new_views and a.new_views != b.new_views)
+        or (a.qc_high is not b.qc_high and a.qc_high != b.qc_high)
+        or (a.locked is not b.locked and a.locked != b.locked)
+        or (a.committed is not b.committed and a.committed != b.committed)
+        or (a.last_vote is not b.last_vote and a.last_vote != b.last_vote)
+        or (a.mempool is not b.mempool and a.mempool != b.mempool)
+        or a.identity != b.identity
+    )
+
+
 def initial_state(config: Config, rules: Rules, identity: ReplicaId) -> tuple[ReplicaState, tuple[Effect, ...]]:
     """Every replica starts in view 1; its leader proposes at once on the genesis QC (the n-f
     NEW-VIEW messages for view 1 would all carry the genesis QC, so they are implied)."""
@@ -149,8 +165,9 @@ def step(config: Config, rules: Rules, state: ReplicaState, event: object) -> tu
 def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, proposal: Proposal):
     """Alg. 4 lines 15-19, onReceiveProposal(b_new): vote if fresh and safe, then update(b_new)."""
     block = proposal.block
-    config.validation.block_shape(config, block)
-    config.validation.qc(config, rules, block.justify)
+    validation = config.validation
+    validation.block_shape(config, block)
+    validation.qc(config, rules, block.justify)
     if block.proposer != sender:
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
     if config.leader(block.view) != sender:
@@ -190,8 +207,9 @@ def on_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId
 def _check_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, vote: object) -> None:
     if not isinstance(vote, Vote):
         raise MalformedMessage(f"expected a Vote, got {type(vote).__name__}")
-    config.validation.block_shape(config, vote.block)
-    config.validation.qc(config, rules, vote.block.justify)
+    validation = config.validation
+    validation.block_shape(config, vote.block)
+    validation.qc(config, rules, vote.block.justify)
     if not config.is_replica(vote.voter):
         raise MalformedMessage(f"vote from unknown voter {vote.voter!r}")
     if vote.voter != sender:

@@ -23,7 +23,7 @@ from typing import Protocol
 
 from .config import Config
 from .errors import InvalidMessage
-from .replica import Broadcast, Effect, Receive, ReplicaState, Send, Submit, Timeout, initial_state, step
+from .replica import Broadcast, Effect, Receive, ReplicaState, Send, Submit, Timeout, initial_state, states_differ, step
 from .safety_rules import HOTSTUFF, Rules
 from .types import QC, Block, Command, NewView, Proposal, ReplicaId, View, Vote, is_genesis_qc
 
@@ -307,7 +307,7 @@ class SystemModel:
             pending.append((node, effects))
         state = replace(state, nodes=tuple(nodes))
         for node, effects in pending:
-            state = self._stepped(state, node, state.nodes[node], effects, state.in_flight, False)[0]
+            state = self._stepped(state, node, state.nodes[node], effects, state.in_flight, None)[0]
         if self.adversary is not None:
             state = replace(state, adversary=self.adversary.initial(self))
         return state
@@ -378,25 +378,25 @@ class SystemModel:
     def _deliver(self, state: SystemState, envelope: Envelope):
         if envelope not in state.in_flight:
             raise InvalidEvent(f"cannot deliver {envelope}: not in flight")
-        removed = not self.network.duplicating
-        in_flight = state.in_flight - {envelope} if removed else state.in_flight
+        removed = None if self.network.duplicating else envelope
+        in_flight = state.in_flight if removed is None else state.in_flight - {envelope}
         node = envelope.dst
         receive = Receive(sender=self.identities[envelope.src], message=envelope.message, via=envelope.src)
         try:
             node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], receive)
         except InvalidMessage as error:
             after = SystemState(state.nodes, in_flight, state.signatures, state.submitted, state.sent, state.adversary)
-            return after, Outcome(node, changed=removed, changed_nodes=(), rejected=error)
+            return after, Outcome(node, removed is not None, (), (), error)
         after, changed, changed_nodes = self._stepped(state, node, node_state, effects, in_flight, removed)
-        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
+        return after, Outcome(node, changed, changed_nodes, effects)
 
     def _timeout(self, state: SystemState, node: NodeId):
         view = self.behaviours[node].timer_view(state.nodes[node])
         if view is None:
             raise InvalidEvent(f"node {node} has no running timer")
         node_state, effects = self.behaviours[node].receive(self.config, self.rules, state.nodes[node], Timeout(view))
-        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, False)
-        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
+        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, None)
+        return after, Outcome(node, changed, changed_nodes, effects)
 
     def _submit(self, state: SystemState, command: Command):
         nodes = list(state.nodes)
@@ -415,25 +415,33 @@ class SystemModel:
     def _act(self, state: SystemState, node: NodeId, choice: Hashable):
         behaviour = self.behaviours[node]
         node_state, effects = behaviour.act(self.config, self.rules, state.nodes[node], choice)
-        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, False)
-        return after, Outcome(node, changed=changed, changed_nodes=changed_nodes, effects=effects)
+        after, changed, changed_nodes = self._stepped(state, node, node_state, effects, state.in_flight, None)
+        return after, Outcome(node, changed, changed_nodes, effects)
 
     # -- effects to messages
 
     def _stepped(self, state: SystemState, node: NodeId, node_state: Hashable, effects: tuple[Effect, ...],
-                 in_flight: frozenset[Envelope], removed: bool) -> tuple[SystemState, bool, tuple[NodeId, ...]]:
-        """`state` with node's new state, `in_flight` (`state.in_flight` less one delivered envelope
-        when `removed`) and the messages of its effects, built in one go; whether that differs from
+                 in_flight: frozenset[Envelope], removed: Envelope | None) -> tuple[SystemState, bool, tuple[NodeId, ...]]:
+        """`state` with node's new state, `in_flight` (`state.in_flight` less the delivered envelope
+        `removed`, if any) and the messages of its effects, built in one go; whether that differs from
         `state`, and the nodes whose state differs ((node,) or ())."""
         nodes = state.nodes
-        node_changed = _differs(node_state, nodes[node])
+        old = nodes[node]  # by value; identity only saves the comparison when handed back the state itself
+        if node_state is old:
+            node_changed = False
+        elif node_state.__class__ is ReplicaState and old.__class__ is ReplicaState:
+            node_changed = states_differ(node_state, old)
+        else:
+            node_changed = node_state != old
         if node_changed:
             nodes = nodes[:node] + (node_state,) + nodes[node + 1 :]
         envelopes, signatures, sent = self._messages(node, effects, state.signatures, state.sent)
-        flight_changed = removed
+        flight_changed = removed is not None
         if envelopes:
             in_flight = in_flight | envelopes
-            flight_changed = in_flight != state.in_flight  # a length test, unless one came back
+            # What the node sends comes from the node: a delivered envelope from elsewhere is gone.
+            if removed is None or removed.src == node:
+                flight_changed = in_flight != state.in_flight
         if not (node_changed or flight_changed or sent != state.sent or len(signatures) != len(state.signatures)):
             return state, False, ()  # signatures only grow: an equal count is an equal ledger
         return SystemState(nodes, in_flight, signatures, state.submitted, sent, state.adversary), True, \
@@ -465,9 +473,13 @@ class SystemModel:
 
 
 def _differs(new: Hashable, old: Hashable) -> bool:
-    """Whether a node's state changed, by value. The identity test only saves the comparison in
-    the common case of a handler that hands back the state it was given."""
-    return new is not old and new != old
+    """Whether a node's state changed, by value. The identity test only saves the comparison when
+    a handler hands back the state it was given; replica states compare field by field."""
+    if new is old:
+        return False
+    if new.__class__ is ReplicaState and old.__class__ is ReplicaState:
+        return states_differ(new, old)
+    return new != old
 
 
 def _votes_in(message: object) -> list[Vote]:

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hotstuff_spec import GENESIS, GENESIS_QC, HOTSTUFF, QC, Block, Config, NewView, Receive, ReplicaState, Timeout, step
-from hotstuff_spec.replica import _evolve
+from hotstuff_spec.replica import _evolve, states_differ
 
 CONFIG = Config(4, 1)
 B1 = Block(GENESIS, 1, ("a",), GENESIS_QC, 0)
@@ -35,6 +35,13 @@ def test_evolve_is_replace(start, changes):
     assert type(evolved) is ReplicaState
     assert evolved == replace(state, **changes)
     assert [getattr(evolved, f.name) for f in fields(evolved)] == [getattr(replace(state, **changes), f.name) for f in fields(evolved)]
+
+
+@given(st.fixed_dictionaries({}, optional=values), st.fixed_dictionaries({}, optional=values), st.integers(1, 2))
+def test_states_differ_is_value_inequality(start, changes, identity):
+    state = ReplicaState(1, **start)
+    for other in (replace(state, **changes), ReplicaState(identity, **changes), state):
+        assert states_differ(other, state) == (other != state) == states_differ(state, other)
 
 
 def test_evolve_covers_every_field_alone_and_all_together():
