@@ -439,9 +439,10 @@ class SystemModel:
         flight_changed = removed is not None
         if envelopes:
             in_flight = in_flight | envelopes
-            # What the node sends comes from the node: a delivered envelope from elsewhere is gone.
-            if removed is None or removed.src == node:
-                flight_changed = in_flight != state.in_flight
+            if removed is None:
+                flight_changed = len(in_flight) != len(state.in_flight)  # it only grew
+            elif removed.src == node:  # what a node sends comes from it: only a delivery to itself can come back
+                flight_changed = removed not in envelopes or not envelopes <= state.in_flight
         if not (node_changed or flight_changed or sent != state.sent or len(signatures) != len(state.signatures)):
             return state, False, ()  # signatures only grow: an equal count is an equal ledger
         return SystemState(nodes, in_flight, signatures, state.submitted, sent, state.adversary), True, \
