@@ -26,8 +26,8 @@ def well_formed_child(parent: Block, view: int) -> Block:
 def blocks_and_qcs(leaf):
     """Hostile blocks over `leaf` (blocks or QCs below): mostly plausible, sometimes junk."""
     qcs = st.one_of(st.just(GENESIS_QC), st.builds(QC, VIEWS, leaf, VOTERS),
-                    leaf.filter(lambda b: isinstance(b, Block) and isinstance(b.view, int) and b.view > 0)
-                    .map(lambda b: QC(b.view, b, (0, 1, 2))), JUNK)
+                    leaf.map(lambda b: QC(b.view, b, (0, 1, 2)) if isinstance(b, Block) and isinstance(b.view, int) else GENESIS_QC),
+                    JUNK)
     blocks = st.one_of(
         st.builds(Block, leaf, VIEWS, st.sampled_from([(), ("a",), None]), qcs, IDS),
         st.builds(lambda b, v: well_formed_child(b, b.view + v) if isinstance(b, Block) and isinstance(b.view, int) else b,
@@ -53,7 +53,7 @@ def verdicts(validation, value):
             verdict(validation.block_shape, Config(4, 1, replicas=(0, 1, 2, 7)), value))
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(values=st.lists(VALUES, min_size=1, max_size=6))
 def test_memoised_checks_answer_as_the_plain_checks(values):
     memo = MemoisedValidation()
