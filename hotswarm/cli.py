@@ -1,4 +1,4 @@
-"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2."""
+"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2/3/130."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hotswarm",
         description="Formally-checked Chained HotStuff: specification, model checking, adversaries, UAV swarm.",
-        epilog="Exit codes: 0 = every checked property holds, 1 = a property was violated, 2 = bad input or usage.",
+        epilog="Exit codes: 0 = every checked property holds, 1 = a property was violated, 2 = bad input or usage, "
+               "3 = no verdict (an incomplete search or inconclusive liveness), 130 = interrupted.",
     )
     parser.add_argument("--version", action="version", version=f"hotswarm {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
