@@ -1,4 +1,4 @@
-"""The saved counterexamples (model_check, fuzz and twins schedules), installed as the package `hotswarm_corpus`."""
+"""The saved counterexamples (model_check, fuzz and twins schedules), installed as the package `counterexample_corpus`."""
 
 from importlib.resources import files
 from pathlib import Path

@@ -18,7 +18,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import hotswarm_corpus
+import counterexample_corpus
 
 import hotstuff_spec
 from adversaries.mutants import MUTANTS, resolve_rules
@@ -583,14 +583,14 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Ite
 
 @_never_empty("corpus", "no corpus folder to replay")
 def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
-    """Replay every schedule of the corpus (by default the installed package's, hotswarm_corpus.root());
+    """Replay every schedule of the corpus (by default the installed package's, counterexample_corpus.root());
     a folder without schedules is a failed check, so a corpus missing from an install cannot pass."""
     from adversaries.fuzz import shows_violation
 
     from . import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
     from .replaying import replay_schedule
 
-    root = hotswarm_corpus.root() if corpus is None else Path(corpus)
+    root = counterexample_corpus.root() if corpus is None else Path(corpus)
     for directory in CORPUS_DIRECTORIES:
         paths = sorted((root / directory).glob("*.json"))
         if not paths:
@@ -668,7 +668,7 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
               corpus: Path | None = None, fail_fast: bool = False) -> tuple[list[CheckOutcome], dict]:
     """Run every check, cheapest first (check_units); return the outcomes and the summary figures of
     the run. `corpus` is the folder whose schedules are replayed (default: the installed corpus,
-    hotswarm_corpus.root()). `fail_fast` stops at the first failed check (what a mutation run wants)."""
+    counterexample_corpus.root()). `fail_fast` stops at the first failed check (what a mutation run wants)."""
     if profile_name not in PROFILES:
         raise AuditInputError(f"unknown profile {profile_name!r}; known: {', '.join(PROFILES)}")
     profile = PROFILES[profile_name]

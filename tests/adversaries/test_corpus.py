@@ -8,14 +8,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-import hotswarm_corpus
+import counterexample_corpus
 import pytest
 
 from adversaries.fuzz import shows_violation
 from adversaries.mutants import MUTANTS
 from adversaries.scenario import Schedule
 
-ROOT = hotswarm_corpus.root()
+ROOT = counterexample_corpus.root()
 FILES = sorted((ROOT / "fuzz").glob("*.json")) + sorted((ROOT / "twins").glob("*.json"))
 
 

@@ -11,7 +11,7 @@ import sysconfig
 import tomllib
 from pathlib import Path
 
-import hotswarm_corpus
+import counterexample_corpus
 
 from model_check.audit import CORPUS_DIRECTORIES
 
@@ -46,7 +46,7 @@ def test_every_package_folder_is_listed_for_setuptools():
 
 
 def test_the_editable_install_finds_the_corpus_in_the_repository():
-    assert hotswarm_corpus.root() == REPOSITORY / "corpus"
+    assert counterexample_corpus.root() == REPOSITORY / "corpus"
 
 
 def test_a_wheel_install_runs_the_same_audit_as_the_editable_install_from_another_folder(tmp_path):
@@ -70,7 +70,7 @@ def test_a_wheel_install_runs_the_same_audit_as_the_editable_install_from_anothe
     installed_site = Path(subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
                                          check=True, capture_output=True, text=True).stdout.strip())
     (installed_site / "dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
-    where = subprocess.run([python, "-c", "import hotswarm_corpus, model_check; print(hotswarm_corpus.root()); print(model_check.__file__)"],
+    where = subprocess.run([python, "-c", "import counterexample_corpus, model_check; print(counterexample_corpus.root()); print(model_check.__file__)"],
                            cwd=tmp_path, check=True, capture_output=True, text=True).stdout.split()
     assert all(Path(path).is_relative_to(installed_site) for path in where), where
 

@@ -3,7 +3,7 @@
 import shutil
 from dataclasses import replace
 
-import hotswarm_corpus
+import counterexample_corpus
 
 from model_check import corpus
 from model_check.audit import (
@@ -25,7 +25,7 @@ def test_an_empty_corpus_folder_is_a_failed_check_per_folder(tmp_path):
 
 
 def test_a_corpus_with_one_folder_filled_replays_it_and_fails_the_empty_others(tmp_path):
-    source = sorted((hotswarm_corpus.root() / "fuzz").glob("quorum-2f-*.json"))[0]
+    source = sorted((counterexample_corpus.root() / "fuzz").glob("quorum-2f-*.json"))[0]
     (tmp_path / "fuzz").mkdir()
     shutil.copy(source, tmp_path / "fuzz")
     outcomes = {o.key: o for o in corpus_checks(tmp_path)}

@@ -5,7 +5,7 @@ import shutil
 import subprocess
 import sys
 
-import hotswarm_corpus
+import counterexample_corpus
 import pytest
 
 from hotswarm.cli import main
@@ -69,7 +69,7 @@ def test_the_markdown_puts_failures_first_with_a_relative_replay_command_and_col
 def test_a_saved_counterexample_that_reproduces_reads_as_expected_not_violated(tmp_path):
     for folder in ("model_check", "fuzz"):
         (tmp_path / folder).mkdir()
-        for source in sorted((hotswarm_corpus.root() / folder).glob("*Agreement*.json"))[:1]:
+        for source in sorted((counterexample_corpus.root() / folder).glob("*Agreement*.json"))[:1]:
             shutil.copy(source, tmp_path / folder)
     reproduced = [o for o in corpus_checks(tmp_path) if o.passed]
     assert len(reproduced) == 2

@@ -1,6 +1,6 @@
 """Explaining a counterexample from its replay: who committed which conflicting blocks, who stalled, or why a property failed."""
 
-import hotswarm_corpus
+import counterexample_corpus
 
 from adversaries.scenario import Schedule
 from hotswarm.cli import main
@@ -9,7 +9,7 @@ from model_check.explain import explain
 
 
 def corpus_schedule(name: str) -> Schedule:
-    return Schedule.load(hotswarm_corpus.root() / name)
+    return Schedule.load(counterexample_corpus.root() / name)
 
 
 def test_agreement_names_the_replicas_blocks_position_and_steps_of_the_conflict():
@@ -39,7 +39,7 @@ def test_another_safety_property_gives_its_reason_and_step():
 
 
 def test_replay_prints_the_explanation(capsys):
-    path = hotswarm_corpus.root() / "twins/commit-no-consecutive-check-Agreement-twins-n4t1p2-1.1.7.1.7.1.11.json"
+    path = counterexample_corpus.root() / "twins/commit-no-consecutive-check-Agreement-twins-n4t1p2-1.1.7.1.7.1.11.json"
     assert main(["replay", "--quiet", str(path)]) == 1
     assert ("honest replica 1 committed the block of view 3 (proposed by replica 0) at step 94 and "
             "honest replica 2 committed the block of view 2 (proposed by replica 0) at step 82.") in capsys.readouterr().out
