@@ -57,7 +57,7 @@ def _check(args) -> tuple[list[str], list[str]]:
 
 def handle(args: argparse.Namespace) -> int:
     campaigns, strategies = _check(args)
-    from adversaries.fuzz import LIVENESS, campaign, reproduce, schedule_of, shrink
+    from adversaries.fuzz import LIVENESS, campaign, save_campaign_counterexample
 
     executor = executor_of(args)
 
@@ -85,20 +85,17 @@ def handle(args: argparse.Namespace) -> int:
     if report.violation is not None:
         status = EXIT_VIOLATION
         v = report.violation
-        plan, result = reproduce(v, args.rules, seed, strategies)
-        shrunk = shrink(plan, result.events, result.verdict, budget_seconds=args.shrink_budget)
-        origin = {"tool": "hotswarm fuzz", "seed": seed, "campaign": v["campaign"], "run": v["index"], "label": v["label"],
-                  "raw_length": shrunk.raw_length}
-        schedule = schedule_of(shrunk.plan, shrunk.events, result.verdict, origin)
-        name = f"{args.rules}-{result.verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
-        path = schedule.save(os.path.join(args.out, name))
-        print(f"VIOLATION {result.verdict} found after {report.runs} runs, {report.seconds:.2f} s "
+        verdict = v["property"]  # what the campaign's run showed; the re-run reproduces it
+        name = f"{args.rules}-{verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
+        path, shrunk = save_campaign_counterexample(v, args.rules, seed, os.path.join(args.out, name), "hotswarm fuzz",
+                                                    strategies, shrink_budget=args.shrink_budget)
+        print(f"VIOLATION {verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")
-        continuation = " plus the synchronous continuation the replay regenerates" if result.verdict == LIVENESS else ""
+        continuation = " plus the synchronous continuation the replay regenerates" if verdict == LIVENESS else ""
         print(f"schedule of {shrunk.raw_length} events shrunk to {len(shrunk.events)}{continuation} "
               f"({shrunk.evaluations} replays, {shrunk.seconds:.1f} s): {path}")
         print(f"replay with: hotswarm replay {path}")
-        summary["violation"] = {"property": result.verdict, "reason": v["reason"], "campaign": v["campaign"], "run": v["index"],
+        summary["violation"] = {"property": verdict, "reason": v["reason"], "campaign": v["campaign"], "run": v["index"],
                                 "label": v["label"], "raw_length": shrunk.raw_length, "shrunk_length": len(shrunk.events),
                                 "shrink_seconds": round(shrunk.seconds, 3), "file": str(path),
                                 "seconds_to_find": round(report.seconds, 3)}
