@@ -84,13 +84,11 @@ class GlobalStabilisation:
     leave it off, since runs differing only in v would be distinct states. With `gst` = 0 the view
     at GST is the first view.
 
-    The horizon is absolute, so a quiet end there is a liveness counterexample only if enough
-    synchronous views lie between GST and the horizon; early timeouts before GST eat into them
-    (n=4, a silent replica, GST after 3 steps: the spec "fails" at horizon v8 because one replica
-    timed out to v3 before GST, and passes at v10; see tests/model_check/test_liveness_horizon.py).
-    Hence the liveness corpus takes GST at step 0 and puts the asynchrony into a Byzantine leader
-    of an early view (explicit leaders), so the views from its last one to the horizon are the
-    honest-leader window the spec is held to.
+    In a liveness check (`remember_gst_view`) the horizon is counted from the view at GST
+    (`last_view`): a run gets the same number of synchronous views however many timeouts came
+    before GST. Safety checks keep it absolute. The liveness corpus takes GST at step 0 and puts
+    the asynchrony into a Byzantine leader of an early view (explicit leaders), so the views from
+    its last one to the horizon are the honest-leader window the spec is held to.
 
     dead_first: after GST, a delivery that is dead (a no-op at its receiver now and in every state
     the receiver can still reach: anything sent to a silent node, or at an honest replica what
@@ -117,11 +115,25 @@ class GlobalStabilisation:
     def initial(self, model: SystemModel) -> Hashable:
         return min(0, self.gst)
 
-    def _frozen(self, model: SystemModel, state: SystemState, node: int) -> bool:
+    def last_view(self, adversary_state: Hashable) -> int | None:
+        """The last view a replica may be in and still take steps (None: no freezing). In a
+        liveness check with GST after step 0 the horizon is counted from GST: `horizon` views
+        starting at the view at GST, so timeouts before GST never eat into the synchronous views
+        the premise needs (and before GST nothing freezes: the `gst` steps bound the run). Else it
+        is absolute: views 1..horizon (the same as counted from GST at step 0, in view 1)."""
         if self.horizon is None:
+            return None
+        if not self.remember_gst_view or self.gst <= 0:
+            return self.horizon
+        view = self.view_at_gst(adversary_state)
+        return None if view is None else view + self.horizon - FIRST_VIEW
+
+    def _frozen(self, model: SystemModel, state: SystemState, node: int) -> bool:
+        last = self.last_view(state.adversary)
+        if last is None:
             return False
         view = model.behaviours[node].timer_view(state.nodes[node])
-        return view is not None and view > self.horizon
+        return view is not None and view > last
 
     def admits(self, model: SystemModel, state: SystemState, event: object) -> bool:
         if isinstance(event, (Deliver, Drop)) and self._frozen(model, state, event.envelope.dst):
@@ -238,11 +250,10 @@ def premise_windows(config, faulty, since: int, until: int) -> list[PremiseWindo
 
 def premise_window(model: SystemModel, adversary_state: Hashable) -> PremiseWindow | None:
     """The window a bounded run is held to: the latest premise window starting at or after
-    `first_window_view` whose commit is due by the GST adversary's view horizon; None if there is none (before
+    `first_window_view` whose commit is due by the GST adversary's last view (`last_view`); None if there is none (before
     GST, no horizon, or a leader schedule or horizon that leaves no room: no verdict)."""
     adversary = model.adversary
-    horizon = getattr(adversary, "horizon", None)
-    if horizon is None:
+    if getattr(adversary, "horizon", None) is None:
         return None
     memo = adversary._window_memo  # asked in every state: remembered per adversary state
     if memo.get("model") is not model:
@@ -251,7 +262,8 @@ def premise_window(model: SystemModel, adversary_state: Hashable) -> PremiseWind
     if adversary_state in memo:
         return memo[adversary_state]
     since = first_window_view(adversary, adversary_state)
-    found = () if since is None else _windows(model.config, model.faulty_identities, since, horizon)
+    found = () if since is None else _windows(model.config, model.faulty_identities, since,
+                                              adversary.last_view(adversary_state))
     window = memo[adversary_state] = found[-1] if found else None
     return window
 

@@ -237,14 +237,17 @@ def no_window_reason(system, adversary_state) -> str:
     since = first_window_view(adversary, adversary_state)
     if since is None:
         return f"the run ends before GST (step {adversary.gst}); lower --gst or raise --views"
-    horizon = adversary.horizon
-    later = premise_windows(system.config, system.faulty_identities, since, horizon + 4 * len(system.config.replicas) + 8)
+    last = adversary.last_view(adversary_state)
+    later = premise_windows(system.config, system.faulty_identities, since, last + 4 * len(system.config.replicas) + 8)
     if not later:
         return (f"the leader schedule has no {PREMISE_VIEWS} consecutive honest-led views from view {since} on; "
                 "give --leaders with an honest window")
-    return (f"the view horizon v{horizon} ends before the premise can hold: the first window of {PREMISE_VIEWS} "
+    # the horizon counts views from the view at GST (GlobalStabilisation.last_view): what it must be raised to
+    needed = adversary.horizon + later[0].due - last
+    counted = f"v{last}, {adversary.horizon} views from the view at GST," if last != adversary.horizon else f"v{last}"
+    return (f"the view horizon {counted} ends before the premise can hold: the first window of {PREMISE_VIEWS} "
             f"honest-led views from view {since} on starts at view {later[0].start} and its commit is due in "
-            f"view {later[0].due}; raise --views to {later[0].due}, or give --leaders with an earlier honest window")
+            f"view {later[0].due}; raise --views to {needed}, or give --leaders with an earlier honest window")
 
 
 def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:

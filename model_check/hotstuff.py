@@ -219,11 +219,11 @@ class HotStuffModel:
 
 def quiet_end_kind(system: SystemModel, state: SystemState) -> str:
     """Why nothing is enabled in `state`: the GST adversary's view horizon, or a true deadlock."""
-    horizon = getattr(system.adversary, "horizon", None)
-    if horizon is not None:
+    last = system.adversary.last_view(state.adversary) if getattr(system.adversary, "horizon", None) is not None else None
+    if last is not None:
         views = [b.timer_view(node) for b, node in zip(system.behaviours, state.nodes)]
-        if any(v is not None and v > horizon for v in views):
-            return f"quiet end at the view horizon v{horizon} (no honest progress before it)"
+        if any(v is not None and v > last for v in views):
+            return f"quiet end at the view horizon v{last} (no honest progress before it)"
     return "deadlock"
 
 

@@ -35,7 +35,7 @@ def register(subparsers) -> None:
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
-    parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0)")
+    parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
                         help="state-space reduction: symmetry (twin pairs), por (dead deliveries first; safety only), "
                              "all (both); default none")
@@ -126,8 +126,10 @@ def handle(args: argparse.Namespace) -> int:
     bounds = replace(bounds, max_depth=args.depth if args.depth is not None else bounds.max_depth,
                      max_states=args.max_states if args.max_states is not None else bounds.max_states)
     if liveness and (scenario.adversary is None or scenario.adversary.get("name") != "gst"):
-        scenario = liveness_scenario(scenario, horizon=bounds.max_view, gst=args.gst or 0)
-        bounds = replace(bounds, max_view=bounds.max_view + 1)
+        gst = args.gst or 0
+        scenario = liveness_scenario(scenario, horizon=bounds.max_view, gst=gst)
+        # the horizon counts --views from the view at GST, which the gst steps before it can raise by gst
+        bounds = replace(bounds, max_view=bounds.max_view + gst + 1)
     if note:
         print(note)
     por = args.reduce in ("por", "all")
