@@ -2,14 +2,14 @@
 
 Each round (swarm/README.md, after the paper's three steps): (1) every agent locates itself, senses its cell (the target is seen
 only from the target cell itself, like the paper's downward QR code) and its four neighbours
-(obstacles), writes its c-mark and broadcasts the observation; (2) with consensus (situations A
-and B) the observations are submitted to the hotstuff_spec model and one view of consensus runs
+(obstacles), writes its c-mark and broadcasts the observation; (2) with consensus (situations A,
+A-f and B) the observations are submitted to the hotstuff_spec model and one view of consensus runs
 (see swarm.consensus); every regular agent applies what its own replica committed to its map
 replica; without consensus (C) each agent merges the broadcasts it hears directly; (3) every
 agent picks its move: with consensus, toward an open target claim it has not checked itself
 (a claim needs f+1 distinct reporters to be confirmed), else by c-marking.
 
-Done: A/B when a regular agent's replica confirms a target (f+1 distinct committed sightings, so
+Done: A/A-f/B when a regular agent's replica confirms a target (f+1 distinct committed sightings, so
 no k <= f Byzantine agents can fake it); C when every regular agent has stood on the target. A
 trial still running after the worst case of traversing the area (World.worst_case_rounds: 2·F
 rounds for F reachable cells) fails, recorded at that bound.
@@ -31,7 +31,11 @@ from .observations import Observation, decode
 from .radio import RadioModel
 from .world import Cell, World, build_world, parse_map
 
-SITUATIONS = ("A", "B", "C")
+# A: no Byzantine agent; A-f: A without the k agents that are Byzantine in B (n - k honest agents, so B
+# against A-f isolates what consensus under a Byzantine member costs, the lost explorers aside);
+# B: k Byzantine agents, with consensus; C: k Byzantine agents, without consensus.
+SITUATIONS = ("A", "A-f", "B", "C")
+CONTROLS = ("A", "A-f")  # the situations with no Byzantine agent
 ENVIRONMENTS = ("open", "obstacles")
 DEFAULT_OBSTACLE_DENSITY = 0.2
 EXPLORATIONS = ("random", "frontier")
@@ -75,14 +79,24 @@ class TrialSpec:
     schedule_dir: str | None = None  # where a violation's schedule is saved
 
     @property
-    def k(self) -> int:
-        if self.situation == "A":
-            return 0
+    def byzantine_in_b(self) -> int:
+        """The Byzantine agents of situations B and C (--byzantine, default (n-1)//3)."""
         return (self.n - 1) // 3 if self.byzantine is None else self.byzantine
 
     @property
+    def k(self) -> int:
+        """The Byzantine agents of this trial: none in A and A-f."""
+        return 0 if self.situation in CONTROLS else self.byzantine_in_b
+
+    @property
+    def agents(self) -> int:
+        """The agents that fly: n, except in A-f, where B's Byzantine agents are removed (n - k honest agents)."""
+        return self.n - self.byzantine_in_b if self.situation == "A-f" else self.n
+
+    @property
     def f(self) -> int:
-        return (self.n - 1) // 3
+        """The faults the consensus of this trial's agents tolerates."""
+        return (self.agents - 1) // 3
 
     def validate(self) -> TrialSpec:
         if self.situation not in SITUATIONS:
@@ -188,11 +202,15 @@ class Trial:
     def __init__(self, spec: TrialSpec, world: World, live_properties=None):
         self.spec = spec
         self.world = world
-        n, k, f = spec.n, spec.k, spec.f
+        n, k, f = spec.agents, spec.k, spec.f
         roles = random.Random(f"roles:{spec.agent_seed}")
+        streams = list(range(n))  # whose random stream each agent draws its moves from
+        if spec.situation == "A-f":  # B's regular agents, each with its own stream in B: paired with B's trial
+            removed = set(roles.sample(range(spec.n), spec.byzantine_in_b)) if spec.byzantine_in_b else set()
+            streams = [i for i in range(spec.n) if i not in removed]
         self.byzantine = sorted(roles.sample(range(n), k)) if k else []
         self.regular = [i for i in range(n) if i not in self.byzantine]
-        self.consensus = spec.situation in ("A", "B")
+        self.consensus = spec.situation in ("A", "A-f", "B")
         self.radio = RadioModel(spec.radio_range)
         geometry = tuple(world.grid_neighbours(i) for i in range(world.width * world.height))
         self.home = world.index(world.start)
@@ -205,7 +223,8 @@ class Trial:
             self.replicas[agent] = MapReplica(geometry, world.width, self.home, n, f, validating=self.consensus)
         reader = self.replicas[self.regular[0]] if self.regular else None
         self.minds = [
-            AgentMind(self.replicas.get(agent, reader), random.Random(f"agent:{spec.agent_seed}:{agent}")) for agent in range(n)
+            AgentMind(self.replicas.get(agent, reader), random.Random(f"agent:{spec.agent_seed}:{streams[agent]}"))
+            for agent in range(n)
         ]
         self.liars = {
             b: ByzantineAgent(b, world, tuple(spec.lies), spec.lie_rate, random.Random(f"lies:{spec.agent_seed}:{b}"))
@@ -278,7 +297,7 @@ class Trial:
         marks_source = self.replicas[self.regular[0]] if self.regular else None
         return TrialResult(
             situation=spec.situation, environment=spec.environment, index=spec.index, world_seed=spec.world_seed,
-            agent_seed=spec.agent_seed, n=spec.n, k=spec.k, width=world.width, height=world.height,
+            agent_seed=spec.agent_seed, n=spec.agents, k=spec.k, width=world.width, height=world.height,
             byzantine_agents=list(self.byzantine), rounds=rounds, success=success,
             failed_at_bound=done_round is None and violation is None, bound=bound, lower_bound=world.lower_bound(),
             false_completions=false_completions, messages_per_agent=messages, bytes_per_agent=sent_bytes,
@@ -296,7 +315,7 @@ class Trial:
     def sense_and_broadcast(self, round_: int) -> list[str]:
         world = self.world
         commands = []
-        for agent in range(self.spec.n):
+        for agent in range(self.spec.agents):
             here = self.positions[agent]
             mind = self.minds[agent]
             blocked = mind.sense(here, world.neighbours[here])
@@ -313,7 +332,7 @@ class Trial:
             if observation.seen and agent not in self.liars:
                 self.sighted_in[command] = round_
             commands.append(command)
-            copies = self.spec.n - 1  # one radio broadcast heard by every other agent
+            copies = self.spec.agents - 1  # one radio broadcast heard by every other agent
             self.radio_messages[agent] += copies
             self.radio_bytes[agent] += copies * (len(command) + SIGNATURE)
         return commands
@@ -357,7 +376,7 @@ class Trial:
 
     def move(self) -> None:
         world = self.world
-        for agent in range(self.spec.n):
+        for agent in range(self.spec.agents):
             here = self.positions[agent]
             free = world.neighbours[here]
             if not free:

@@ -66,7 +66,7 @@ def test_bad_map_files_exit_2_naming_the_problem(tmp_path, capsys, map_text, ext
     (["--grid=-4x5"], "grid size must be positive"),
     (["--grid", "20by20"], "grid must be WIDTHxHEIGHT"),
     (["--trials", "0"], "--trials must be at least 1"),
-    (["--situations", "A,D"], "--situations takes a comma-separated subset of A,B,C"),
+    (["--situations", "A,D"], "--situations takes a comma-separated subset of A,A-f,B,C"),
     (["--strategy", "nonsense"], "unknown strategy 'nonsense'"),
     (["--target", "30,30"], "outside the 20x20 grid"),
     (["--density", "-0.1"], "--density must be in [0, 1)"),

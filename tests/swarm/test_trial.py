@@ -84,3 +84,22 @@ def test_a_trial_becomes_a_mavlink_flight():
     assert kinds[-2:] == ["target_confirmed", "task_complete"] and "target_sighted" in kinds
     assert [e.round for e in flight.events] == sorted(e.round for e in flight.events)
 
+
+
+def test_situation_a_minus_f_flies_the_regular_agents_of_b_alone():
+    """A-f: B's trial without its Byzantine agents (n - k honest agents, each drawing its moves
+    from the random stream it has in B), so B against A-f is what consensus under a Byzantine
+    member costs. Seed 0, open environment, trials 0..4 (pinned)."""
+    from swarm.trial import Trial, TrialSpec, derive_seed
+
+    rounds = []
+    for index in range(5):
+        seeds = {"world_seed": derive_seed(0, "world", "open", index), "agent_seed": derive_seed(0, "agents", "open", index)}
+        spec = TrialSpec(situation="A-f", environment="open", index=index, **seeds)
+        result = Trial(spec, spec.validate().world()).run()
+        assert (result.n, result.k, result.byzantine_agents) == (3, 0, [])
+        assert len(result.tracks) == 3 and result.false_completions == 0
+        rounds.append(result.rounds)
+    assert rounds == [61, 32, 124, 40, 11]
+    seven = TrialSpec(situation="A-f", n=7, byzantine=2)
+    assert (seven.agents, seven.k, seven.f) == (5, 0, 1)
