@@ -436,6 +436,206 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
     yield _timed("timers", "SetTimer names the replica's view", body)
 
 
+def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80, long_steps: int = 650) -> Iterator[CheckOutcome]:
+    """What `SystemModel.apply` reports is what happened, in seeded walks of the default model
+    (Config(4, 1)), one of them long (mostly deliveries: past 256 signatures and views, where
+    CPython's small-int cache no longer makes `is` look like `==`): `Outcome.changed` is whether the
+    successor differs from the state by value, `changed_nodes` are exactly the nodes whose state
+    differs, and the stepped node's new state is what the plain replica step (`replica.step`, no
+    memo) gives it, so no update is lost or invented by the system's change detection. And the
+    default network drops nothing: no Drop event is ever enabled."""
+    import random
+
+    from hotstuff_spec import Config, Deliver, Drop, FireTimeout, InvalidMessage, Receive, SystemModel, Timeout
+
+    def body():
+        model = SystemModel(Config(4, 1), rules, workload=("a", "b"))
+        plain = Config(4, 1)  # plain validation: the reference the stepped node must equal
+
+        def expected(state, event):
+            node = event.envelope.dst if isinstance(event, Deliver) else event.node
+            behaviour = model.behaviours[node]
+            if isinstance(event, Deliver):
+                envelope = event.envelope
+                stimulus = Receive(sender=model.identities[envelope.src], message=envelope.message, via=envelope.src)
+            else:
+                stimulus = Timeout(behaviour.timer_view(state.nodes[node]))
+            try:
+                return node, behaviour.receive(plain, rules, state.nodes[node], stimulus)[0]
+            except InvalidMessage:
+                return node, state.nodes[node]
+
+        def long_walk():
+            rng = random.Random(seed)
+            state = model.initial_state()
+            for _ in range(long_steps):
+                events = model.enabled_events(state)
+                if not events:
+                    return
+                deliveries = [e for e in events if isinstance(e, Deliver)]
+                event = rng.choice(deliveries if deliveries and rng.random() < 0.97 else events)
+                after, outcome = model.apply(state, event)
+                yield "long", state, events, after, outcome, event
+                state = after
+
+        def short_walks():
+            rng = random.Random(seed + 1)
+            for walk in range(walks):
+                state = model.initial_state()
+                for _ in range(steps):
+                    events = model.enabled_events(state)
+                    if not events:
+                        break
+                    event = rng.choice(events)
+                    after, outcome = model.apply(state, event)
+                    yield walk, state, events, after, outcome, event
+                    state = after
+
+        checked = 0
+        most_signatures = 0
+        for walk, before, events, after, outcome, event in [*short_walks(), *long_walk()]:
+            where = f"walk {walk}, step {checked + 1} ({describe(event)})"
+            if any(isinstance(e, Drop) for e in events):
+                return False, f"{where}: the default network offers a Drop", {}, {"step_contract": False}, None
+            if outcome.changed != (after != before):
+                return False, (f"{where}: Outcome.changed is {outcome.changed}, but the successor "
+                               f"{'differs' if after != before else 'does not differ'}"), {}, {"step_contract": False}, None
+            differing = tuple(i for i, (a, b) in enumerate(zip(after.nodes, before.nodes)) if a != b)
+            if tuple(outcome.changed_nodes) != differing:
+                return False, f"{where}: changed_nodes {tuple(outcome.changed_nodes)}, but nodes {differing} changed", {}, \
+                    {"step_contract": False}, None
+            if isinstance(event, Deliver | FireTimeout):
+                node, reference = expected(before, event)
+                if after.nodes[node] != reference:
+                    return False, f"{where}: node {node}'s new state is not what the replica step gives it", {}, \
+                        {"step_contract": False}, None
+            checked += 1
+            most_signatures = max(most_signatures, len(after.signatures))
+        return True, f"{checked} steps report what changed; up to {most_signatures} signatures; no drops by default", \
+            {"steps": checked, "signatures": most_signatures, "seed": seed}, {"step_contract": True}, None
+
+    from adversaries.scenario import describe_event as describe
+
+    yield _timed("step-contract", "apply reports what changed", body)
+
+
+def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
+    """The protocol's edges, on a replica in view 1 (Config(4, 1), view window W): a proposal of
+    view 1 + W is in range and one of 2 + W is not; a NEW-VIEW carrying QC(v2) may name views up
+    to 3 + W (its QC counts toward the replica's view) and not 4 + W; a valid vote delivered to a
+    replica that does not lead the next view, and a vote for a block below the leader's qc_high,
+    leave the replica unchanged. Hostile senders reach these edges; the bounded checks, whose
+    replicas stay within a few views, do not."""
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
+    from hotstuff_spec.errors import ViewOutOfRange
+    from hotstuff_spec.replica import initial_state
+
+    def body():
+        config = Config(4, 1)
+        window = config.view_window
+        quorum = tuple(range(rules.quorum_size(config.n, config.f)))
+        b1 = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=config.leader(1))
+        qc1 = QC(1, b1, quorum)
+        b2 = Block(parent=b1, view=2, commands=(), justify=qc1, proposer=config.leader(2))
+        qc2 = QC(2, b2, quorum)
+
+        def fresh(identity):
+            return initial_state(config, rules, identity)[0]
+
+        def outcome(identity, sender, message):
+            try:
+                step(config, rules, fresh(identity), Receive(sender, message))
+            except ViewOutOfRange:
+                return "out of range"
+            except InvalidMessage as error:
+                return f"rejected ({type(error).__name__})"
+            return "in range"
+
+        def proposal(view):
+            leader = config.leader(view)
+            return leader, Proposal(Block(parent=GENESIS, view=view, commands=(), justify=GENESIS_QC, proposer=leader))
+
+        edges = {
+            f"proposal of view 1 + W = {1 + window}": (proposal(1 + window), "in range"),
+            f"proposal of view 2 + W = {2 + window}": (proposal(2 + window), "out of range"),
+            f"NEW-VIEW on QC(v2) for view 3 + W = {3 + window}": ((2, NewView(3 + window, qc2, 2)), "in range"),
+            f"NEW-VIEW on QC(v2) for view 4 + W = {4 + window}": ((2, NewView(4 + window, qc2, 2)), "out of range"),
+        }
+        for what, ((sender, message), want) in edges.items():
+            for identity in config.replicas:
+                if identity == sender:
+                    continue
+                got = outcome(identity, sender, message)
+                if got != want:
+                    return False, f"{what} at replica {identity}: {got}, expected {want}", {}, {"boundaries": False}, None
+        ignored = 0
+        for identity in config.replicas:
+            if identity == config.leader(2):
+                continue
+            for voter in quorum:
+                state = fresh(identity)
+                after, effects = step(config, rules, state, Receive(voter, Vote(b1, voter)))
+                if after != state or effects:
+                    return False, f"a vote of view 1 delivered to replica {identity}, which does not lead view 2, changed it", {}, \
+                        {"boundaries": False}, None
+                ignored += 1
+        leader = config.leader(2)
+        state = fresh(leader)
+        state, _ = step(config, rules, state, Receive(3, NewView(3, qc2, 3)))  # the leader learns QC(v2)
+        if state.qc_high.view != 2:
+            return False, "a NEW-VIEW carrying QC(v2) did not raise the receiver's qc_high to view 2", {}, {"boundaries": False}, None
+        for voter in quorum:
+            after, effects = step(config, rules, state, Receive(voter, Vote(b1, voter)))
+            if after != state or effects:
+                return False, f"a vote for a block of view 1, below qc_high v2, changed leader {leader}", {}, {"boundaries": False}, None
+            ignored += 1
+        return True, f"view window edges at W = {window} hold; {ignored} votes that are not the receiver's to count are ignored", \
+            {"window": window, "ignored_votes": ignored}, {"boundaries": True}, None
+
+    yield _timed("boundaries", "view window and ignored votes", body)
+
+
+def memo_checks(rules: Rules) -> Iterator[CheckOutcome]:
+    """The opt-in validation memo (hotstuff_spec.memo, what the CLI runs) gives the plain
+    validation's verdicts when one process validates the same objects under different quorums and
+    replica sets: a QC of three voters is valid at n=4 with the rules' quorum, invalid under a
+    quorum of 4; a block proposed by replica 5 is valid at n=7 and invalid at n=4."""
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage
+    from hotstuff_spec.memo import MemoisedValidation
+
+    def body():
+        memo = MemoisedValidation()
+        four, seven = Config(4, 1), Config(7, 2)
+        quorum_of_four = replace(rules, quorum_size=_quorum_of_four)
+        b1 = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=0)
+        qc = QC(1, b1, (0, 1, 2))
+        far = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=5)
+        cases = [("QC of 3 voters", lambda v, c, r: v.qc(c, r, qc), [(four, rules), (four, quorum_of_four), (four, rules)]),
+                 ("block by replica 5", lambda v, c, r: v.block_shape(c, far), [(seven, rules), (four, rules), (seven, rules)])]
+        compared = 0
+        for what, validate, runs in cases:
+            for config, audited in runs:
+                verdicts = []
+                for validation in (memo, config.validation):
+                    try:
+                        validate(validation, config, audited)
+                        verdicts.append("valid")
+                    except InvalidMessage as error:
+                        verdicts.append(f"invalid ({type(error).__name__})")
+                compared += 1
+                if verdicts[0] != verdicts[1]:
+                    return False, (f"{what} at n={config.n}, quorum {audited.quorum_size(config.n, config.f)}: the memo says "
+                                   f"{verdicts[0]}, the plain validation {verdicts[1]}"), {}, {"memo_agrees": False}, None
+        return True, f"the memo agrees with the plain validation in {compared} mixed-configuration cases", \
+            {"cases": compared}, {"memo_agrees": True}, None
+
+    yield _timed("memo", "memoised validation equals plain", body)
+
+
+def _quorum_of_four(n: int, f: int) -> int:
+    return 4
+
+
 def fifo_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> Iterator[CheckOutcome]:
     """On a network with ordered (FIFO) channels, the only envelope deliverable on a channel is its
     oldest in flight, in seeded random walks of the default model (Config(4, 1)). No audit
@@ -627,12 +827,12 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"hostile-input": 0.01, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.45, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"hostile-input": 0.01, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.45, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
            "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
@@ -652,6 +852,9 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
         ("hostile-input", functools.partial(hostile_input_checks, rules)),
         ("timers", functools.partial(timer_checks, rules, seed)),
         ("fifo", functools.partial(fifo_checks, rules, seed)),
+        ("step-contract", functools.partial(step_contract_checks, rules, seed)),
+        ("boundaries", functools.partial(boundary_checks, rules)),
+        ("memo", functools.partial(memo_checks, rules)),
         *exhaustive,
         ("mutants", functools.partial(mutant_checks, profile, out)),
         ("fuzz", functools.partial(fuzz_checks, profile, rules_spec, seed, out)),

@@ -50,7 +50,7 @@ def test_a_clean_audit_passes_and_writes_every_report(baseline):
     assert code == 0
     document = json.loads(paths["json"].read_text())
     groups = {check["group"] for check in document["checks"]}
-    assert groups == {"proofs", "decisions", "hostile-input", "timers", "fifo", "exhaustive", "mutants", "fuzz", "twins", "corpus"}
+    assert groups == {"proofs", "decisions", "hostile-input", "timers", "fifo", "step-contract", "boundaries", "memo", "exhaustive", "mutants", "fuzz", "twins", "corpus"}
     assert document["passed"] and len(document["spec_digest"]) == 64 and len(document["rules_digest"]) == 64
     exhaustive = {c["name"]: c for c in document["checks"] if c["group"] == "exhaustive"}
     assert exhaustive["honest n=4 v<=1"]["observed"]["distinct_states"] == 222

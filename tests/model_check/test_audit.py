@@ -75,3 +75,55 @@ def test_every_profile_check_declares_witnesses_and_the_liveness_checks_bite():
     for profile in PROFILES.values():
         assert all(entry.witnesses for entry in profile.exhaustive)
         assert any(entry.horizon >= 10 for entry in profile.exhaustive)  # two premise windows: commit-once stalls fail
+
+
+def _one(checks):
+    [outcome] = list(checks)
+    return outcome
+
+
+def test_the_step_contract_holds_on_the_spec_and_catches_a_lost_update(monkeypatch):
+    from hotstuff_spec import HOTSTUFF, system
+    from model_check.audit import step_contract_checks
+
+    clean = _one(step_contract_checks(HOTSTUFF, 0))
+    assert clean.passed and clean.figures["signatures"] > 256  # past CPython's small-int cache
+    # a change detection that misses a qc_high-only change drops the update: caught against the plain step
+    monkeypatch.setattr(system, "states_differ", lambda a, b: (a.view, a.last_voted_view, a.locked) != (b.view, b.last_voted_view, b.locked))
+    broken = _one(step_contract_checks(HOTSTUFF, 0))
+    assert not broken.passed and "is not what the replica step gives it" in broken.message
+
+
+def test_the_boundary_checks_hold_on_the_spec_and_catch_an_off_by_one_window(monkeypatch):
+    from hotstuff_spec import HOTSTUFF, replica
+    from hotstuff_spec.errors import ViewOutOfRange
+    from model_check.audit import boundary_checks
+
+    assert _one(boundary_checks(HOTSTUFF)).passed
+
+    def narrower(config, view, current):
+        if view >= current + config.view_window:
+            raise ViewOutOfRange(view, current, config.view_window)
+
+    monkeypatch.setattr(replica, "check_view_in_range", narrower)
+    broken = _one(boundary_checks(HOTSTUFF))
+    assert not broken.passed and "expected in range" in broken.message
+
+
+def test_the_memo_check_catches_a_memo_that_ignores_the_quorum(monkeypatch):
+    from hotstuff_spec import HOTSTUFF
+    from hotstuff_spec.memo import MemoisedValidation
+    from hotstuff_spec.validation import check_qc
+    from model_check.audit import memo_checks
+
+    assert _one(memo_checks(HOTSTUFF)).passed
+    remembered = {}
+
+    def forgetful_qc(self, config, rules, qc):  # keyed by the QC alone
+        if id(qc) not in remembered:
+            check_qc(config, rules, qc, self)
+            remembered[id(qc)] = qc
+
+    monkeypatch.setattr(MemoisedValidation, "qc", forgetful_qc)
+    broken = _one(memo_checks(HOTSTUFF))
+    assert not broken.passed and "the memo says valid, the plain validation invalid" in broken.message
