@@ -374,6 +374,11 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
             except Forgery:
                 continue
             return False, f"{defect}: not caught as a forgery", {}, {"rejected": False, "defect": defect}, None
+        try:  # a faulty replica's vote for genesis carries no QC: nothing to forge, and nothing to crash on
+            check_unforged(Vote(GENESIS, 3), 3, frozenset(), frozenset({3}))
+        except Exception as error:
+            return False, f"a faulty vote for genesis (no QC): check_unforged raised {type(error).__name__}: {error}", {}, \
+                {"rejected": False, "defect": "vote for genesis"}, None
         return True, f"all {len(hostile)} malformed messages rejected as InvalidMessage, {len(forgeries)} forgeries caught", \
             {"messages": len(hostile), "forgeries": len(forgeries)}, {"rejected": True}, None
 
@@ -443,10 +448,11 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
     successor differs from the state by value, `changed_nodes` are exactly the nodes whose state
     differs, and the stepped node's new state is what the plain replica step (`replica.step`, no
     memo) gives it, so no update is lost or invented by the system's change detection. And the
-    default network drops nothing: no Drop event is ever enabled."""
+    default network drops nothing (no Drop event is ever enabled), and the same network built from
+    strings made at run time enables the same events (values decide, not object identity)."""
     import random
 
-    from hotstuff_spec import Config, Deliver, Drop, FireTimeout, InvalidMessage, Receive, SystemModel, Timeout
+    from hotstuff_spec import Config, Deliver, Drop, FireTimeout, InvalidMessage, NetworkSemantics, Receive, SystemModel, Timeout
 
     def body():
         model = SystemModel(Config(4, 1), rules, workload=("a", "b"))
@@ -491,9 +497,16 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
                     yield walk, state, events, after, outcome, event
                     state = after
 
+        # the same network from strings made at run time (as a scenario file gives them), not literals:
+        # the model must decide on their values, never on their identity
+        runtime = SystemModel(Config(4, 1), rules, workload=("a", "b"),
+                              network=NetworkSemantics(timeouts="".join(["when_", "idle"])))
         checked = 0
         most_signatures = 0
         for walk, before, events, after, outcome, event in [*short_walks(), *long_walk()]:
+            if walk != "long" and runtime.enabled_events(before) != events:
+                return False, (f"walk {walk}, step {checked + 1}: the network built from run-time strings enables other "
+                               "events than the same network from literals"), {}, {"step_contract": False}, None
             where = f"walk {walk}, step {checked + 1} ({describe(event)})"
             if any(isinstance(e, Drop) for e in events):
                 return False, f"{where}: the default network offers a Drop", {}, {"step_contract": False}, None
@@ -521,8 +534,8 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
 
 def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
     """The protocol's edges, on a replica in view 1 (Config(4, 1), view window W): a proposal of
-    view 1 + W is in range and one of 2 + W is not; a NEW-VIEW carrying QC(v2) may name views up
-    to 3 + W (its QC counts toward the replica's view) and not 4 + W; a valid vote delivered to a
+    view 1 + W is in range and one of 2 + W is not; a proposal or NEW-VIEW carrying QC(v2) may name
+    views up to 3 + W (its QC counts toward the replica's view) and not 4 + W; a valid vote delivered to a
     replica that does not lead the next view, and a vote for a block below the leader's qc_high,
     leave the replica unchanged. Hostile senders reach these edges; the bounded checks, whose
     replicas stay within a few views, do not."""
@@ -555,9 +568,15 @@ def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
             leader = config.leader(view)
             return leader, Proposal(Block(parent=GENESIS, view=view, commands=(), justify=GENESIS_QC, proposer=leader))
 
+        def proposal_on_qc2(view):
+            leader = config.leader(view)
+            return leader, Proposal(Block(parent=b2, view=view, commands=(), justify=qc2, proposer=leader))
+
         edges = {
             f"proposal of view 1 + W = {1 + window}": (proposal(1 + window), "in range"),
             f"proposal of view 2 + W = {2 + window}": (proposal(2 + window), "out of range"),
+            f"proposal on QC(v2) of view 3 + W = {3 + window}": (proposal_on_qc2(3 + window), "in range"),
+            f"proposal on QC(v2) of view 4 + W = {4 + window}": (proposal_on_qc2(4 + window), "out of range"),
             f"NEW-VIEW on QC(v2) for view 3 + W = {3 + window}": ((2, NewView(3 + window, qc2, 2)), "in range"),
             f"NEW-VIEW on QC(v2) for view 4 + W = {4 + window}": ((2, NewView(4 + window, qc2, 2)), "out of range"),
         }
