@@ -10,6 +10,7 @@ in docs/mutation-equivalent.toml, with its argument, is equivalent and leaves th
 from __future__ import annotations
 
 import ast
+import hashlib
 import json
 import os
 import random
@@ -85,6 +86,8 @@ class MutationReport:
     baseline_seconds: float = 0.0
     jobs: int = 1
     survivors: list[dict] = field(default_factory=list)
+    timed_out_jobs: list[str] = field(default_factory=list)
+    modules_digest: str = ""  # of the mutated files' text: a rerun needs the same positions
     equivalent_but_killed: list[dict] = field(default_factory=list)
     per_module: dict[str, dict[str, int]] = field(default_factory=dict)
 
@@ -291,7 +294,8 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
     session, log = out / "session.sqlite", out / "cosmic-ray.log"
     session.unlink(missing_ok=True)
     log.write_text("")
-    report = MutationReport(profile, modules, _commit(repository), sample, seed, jobs=jobs)
+    report = MutationReport(profile, modules, _commit(repository), sample, seed, jobs=jobs,
+                            modules_digest=modules_digest(repository, modules))
 
     with tempfile.TemporaryDirectory(prefix="hotswarm-mutation-") as scratch:
         copies = [copy_repository(repository, Path(scratch) / f"worker-{index}") for index in range(jobs)]
@@ -314,20 +318,69 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
         mutants, chosen = plan_mutants(config, session, copies[0], environments[0], log, sample, seed, report)
         say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen)} to run")
 
-        workers = [subprocess.Popen([sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)], cwd=copy,
-                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                   for copy, env, port in zip(copies, environments, ports)]
-        try:
-            _wait_for_ports(ports)
-            started = time.perf_counter()
-            _run([sys.executable, "-m", "cosmic_ray.cli", "exec", str(config), str(session)], copies[0], environments[0], log)
-            report.seconds = round(time.perf_counter() - started, 1)
-        finally:
-            for worker in workers:
-                worker.terminate()
-            for worker in workers:
-                worker.wait(timeout=30)
+        report.seconds = _execute(config, session, copies, environments, ports, log)
     _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
+    (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
+    return report
+
+
+def modules_digest(repository: Path, modules: Iterable[str]) -> str:
+    """A digest of the mutated files' text, in order (a mutant is a position in them)."""
+    digest = hashlib.sha256()
+    for module in modules:
+        digest.update(module.encode() + b"\0" + (repository / module).read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _execute(config: Path, session: Path, copies: list[Path], environments: list[dict], ports: list[int], log: Path) -> float:
+    """`cosmic-ray exec` of the session's pending mutants on one HTTP worker per copy; its wall seconds."""
+    workers = [subprocess.Popen([sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)], cwd=copy,
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+               for copy, env, port in zip(copies, environments, ports)]
+    try:
+        _wait_for_ports(ports)
+        started = time.perf_counter()
+        _run([sys.executable, "-m", "cosmic_ray.cli", "exec", str(config), str(session)], copies[0], environments[0], log)
+        return round(time.perf_counter() - started, 1)
+    finally:
+        for worker in workers:
+            worker.terminate()
+        for worker in workers:
+            worker.wait(timeout=30)
+
+
+def rerun_survivors(out: Path, jobs: int = 2, timeout: float | None = None, repository: Path = REPOSITORY,
+                    progress=None) -> MutationReport:
+    """Run the survivors (and timed-out mutants) of the finished run in `out` again, against the
+    audit as it is now (after a check was added for them), and recount. The spec files must be
+    those the run mutated (a mutant is a position in them); the other results are kept."""
+    import sqlite3
+
+    out = Path(out).resolve()
+    previous = retally(out, repository)
+    session = out / "session.sqlite"
+    say = progress or (lambda message: None)
+    if previous.modules_digest != modules_digest(repository, previous.modules):
+        raise MutationInputError(f"the spec files are not those the run in {out} mutated (or it predates --rerun-survivors): "
+                                 "mutant positions would not match; run it anew")
+    again = [s["job_id"] for s in previous.survivors if not s.get("why")] + previous.timed_out_jobs
+    if not again:
+        say("no survivor to run again")
+        return previous
+    with sqlite3.connect(session) as database:  # pending again: cosmic-ray exec runs what has no result
+        database.executemany("DELETE FROM work_results WHERE job_id = ?", [(job_id,) for job_id in again])
+    say(f"running {len(again)} survivors again")
+    with tempfile.TemporaryDirectory(prefix="hotswarm-mutation-") as scratch:
+        copies = [copy_repository(repository, Path(scratch) / f"worker-{index}") for index in range(jobs)]
+        environments = [dict(os.environ, PYTHONPATH=str(copy), PYTHONDONTWRITEBYTECODE="1") for copy in copies]
+        ports = [_free_port() for _ in copies]
+        config = out / "cosmic-ray.toml"
+        budget = timeout or max(60.0, 4 * (previous.baseline_seconds or 15.0))
+        config.write_text(_config(previous.modules, previous.profile, budget, [f"http://127.0.0.1:{port}" for port in ports]))
+        seconds = _execute(config, session, copies, environments, ports, out / "cosmic-ray.log")
+    report = retally(out, repository)
+    report.seconds = round((previous.seconds or 0) + seconds, 1)
+    report.commit = _commit(repository)
     (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
     return report
 
@@ -371,7 +424,8 @@ def retally(out: Path, repository: Path = REPOSITORY) -> MutationReport:
     except (OSError, ValueError) as error:
         raise MutationInputError(f"no finished mutation run in {out}: {error}") from None
     report = MutationReport(**{key: saved[key] for key in ("profile", "modules", "commit", "sample", "seed", "excluded",
-                                                           "not_sampled", "seconds", "baseline_seconds", "jobs")})
+                                                           "not_sampled", "seconds", "baseline_seconds", "jobs")},
+                            modules_digest=saved.get("modules_digest", ""))
     session = out / "session.sqlite"
     with use_db(str(session), WorkDB.Mode.open) as database:
         skipped = {job_id for job_id, result in database.results if result.worker_outcome == WorkerOutcome.SKIPPED}
@@ -411,7 +465,7 @@ def _tally(report: MutationReport, session: Path, run: dict[str, Mutant], equiva
     for job_id, mutant in sorted(run.items(), key=lambda item: (item[1].module, item[1].line_number, item[1].column, item[1].operator)):
         result = results.get(job_id)
         listed = equivalent_for(mutant, equivalents)
-        entry = {"name": mutant.name, "module": mutant.module, "operator": mutant.operator, "line": mutant.line,
+        entry = {"job_id": job_id, "name": mutant.name, "module": mutant.module, "operator": mutant.operator, "line": mutant.line,
                  "column": mutant.column, "diff": (result.diff if result else None)}
         if result is None or result.worker_outcome != WorkerOutcome.NORMAL or result.test_outcome == TestOutcome.INCOMPETENT:
             verdict = "errors"
@@ -420,6 +474,7 @@ def _tally(report: MutationReport, session: Path, run: dict[str, Mutant], equiva
             report.survivors.append(entry | ({"why": listed.why} if listed else {}))
         elif (result.output or "").strip() == "timeout":
             verdict = "timed_out"
+            report.timed_out_jobs.append(job_id)
         else:
             verdict = "killed"
             if listed:

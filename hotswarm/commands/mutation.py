@@ -27,6 +27,9 @@ def register(subparsers) -> None:
                         help="do not first run the audit on the unmutated copy (only when it is known to pass: else every mutant counts as killed)")
     parser.add_argument("--retally", action="store_true",
                         help="run nothing: recount the finished run in --out with the current docs/mutation-equivalent.toml")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="run the survivors and timed-out mutants of the finished run in --out again, against the audit as it "
+                             "is now (after adding a check for them), and recount")
     parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
     parser.set_defaults(handler=handle)
 
@@ -36,11 +39,19 @@ def handle(args: argparse.Namespace) -> int:
         import cosmic_ray  # noqa: F401
     except ImportError:
         raise UsageError("Cosmic Ray is not installed: pip install 'hotswarm[mutation]'") from None
-    from model_check.mutation import retally, run_mutation
+    from model_check.mutation import rerun_survivors, retally, run_mutation
+
+    def say(message: str) -> None:
+        print(message, file=sys.stderr)
 
     try:
-        report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
-                              progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
+        if args.retally and args.rerun_survivors:
+            raise UsageError("--retally runs nothing; --rerun-survivors runs the survivors: choose one")
+        if args.rerun_survivors:
+            report = rerun_survivors(Path(args.out), args.jobs, args.timeout, progress=say)
+        else:
+            report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
+                              progress=say, check_clean=not args.skip_clean_check)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
     except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did

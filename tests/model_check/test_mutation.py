@@ -1,6 +1,7 @@
 """The mutation runner: what it excludes, how it samples, how it matches reviewed equivalents, and a
 fixed sample of safety_rules.py mutants through the real runner (Cosmic Ray, the quick audit)."""
 
+import json
 import os
 from pathlib import Path
 
@@ -93,6 +94,15 @@ def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
     [equivalent] = report.survivors
     assert equivalent["operator"] == "core/ReplaceComparisonOperator_Eq_LtE" and equivalent["column"] == 55 and equivalent["why"]
     assert report.score == 1.0 and (Path(tmp_path) / "report.json").is_file()
+    # --rerun-survivors: the one survivor is a listed equivalent, so nothing runs again
+    from model_check.mutation import MutationInputError, rerun_survivors
+
+    said = []
+    assert rerun_survivors(tmp_path, progress=said.append).killed == 5 and said == ["no survivor to run again"]
+    saved = json.loads((Path(tmp_path) / "report.json").read_text())
+    (Path(tmp_path) / "report.json").write_text(json.dumps(saved | {"modules_digest": "another spec"}))
+    with pytest.raises(MutationInputError, match="mutant positions would not match"):
+        rerun_survivors(tmp_path)
 
 
 @pytest.mark.slow
