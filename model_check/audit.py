@@ -352,6 +352,7 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
             "justify not for the parent": (1, Proposal(child(parent=GENESIS))),
             "proposer not a replica": (1, Proposal(child(proposer=9))),
             "vote for a block of view 0": (2, Vote(Block(parent=GENESIS, view=0, commands=(), justify=GENESIS_QC, proposer=0), 2)),
+            "NEW-VIEW carrying a QC of its own view": (2, NewView(1, certified((0, 1, 2)), 2)),
         }
         for defect, (sender, message) in hostile.items():
             try:
@@ -447,12 +448,15 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
     CPython's small-int cache no longer makes `is` look like `==`): `Outcome.changed` is whether the
     successor differs from the state by value, `changed_nodes` are exactly the nodes whose state
     differs, and the stepped node's new state is what the plain replica step (`replica.step`, no
-    memo) gives it, so no update is lost or invented by the system's change detection. And the
+    memo) gives it, so no update is lost or invented by the system's change detection; no replica's
+    view ever goes back, and a replica is always past its qc_high's view (the pacemaker moves
+    forward, and observing QC(v) enters view v + 1). And the
     default network drops nothing (no Drop event is ever enabled), and the same network built from
     strings made at run time enables the same events (values decide, not object identity)."""
     import random
 
     from hotstuff_spec import Config, Deliver, Drop, FireTimeout, InvalidMessage, NetworkSemantics, Receive, SystemModel, Timeout
+    from hotstuff_spec.replica import ReplicaState
 
     def body():
         model = SystemModel(Config(4, 1), rules, workload=("a", "b"))
@@ -517,6 +521,16 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
             if tuple(outcome.changed_nodes) != differing:
                 return False, f"{where}: changed_nodes {tuple(outcome.changed_nodes)}, but nodes {differing} changed", {}, \
                     {"step_contract": False}, None
+            for i in differing:
+                node_state = after.nodes[i]
+                if not isinstance(node_state, ReplicaState):
+                    continue
+                if node_state.view < before.nodes[i].view:
+                    return False, f"{where}: replica {i} went back from view {before.nodes[i].view} to {node_state.view}", \
+                        {}, {"step_contract": False}, None
+                if node_state.view <= node_state.qc_high.view:  # observing QC(v) enters view v + 1 (Alg. 5)
+                    return False, f"{where}: replica {i} holds QC(v{node_state.qc_high.view}) but is in view {node_state.view}", \
+                        {}, {"step_contract": False}, None
             if isinstance(event, Deliver | FireTimeout):
                 node, reference = expected(before, event)
                 if after.nodes[node] != reference:
@@ -608,6 +622,17 @@ def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
             if after != state or effects:
                 return False, f"a vote for a block of view 1, below qc_high v2, changed leader {leader}", {}, {"boundaries": False}, None
             ignored += 1
+        # replica ids past CPython's small-int cache: a vote's voter and its sender are equal ints, not one object
+        large = Config(301, 100)
+        voter = int("300")
+        first = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=0)
+        leader_of_two = large.leader(2)
+        try:
+            counted, _ = step(large, rules, initial_state(large, rules, leader_of_two)[0], Receive(300, Vote(first, voter)))
+        except InvalidMessage as error:
+            return False, f"at n=301, replica 300's vote was rejected: {error}", {}, {"boundaries": False}, None
+        if not counted.votes:
+            return False, "at n=301, replica 300's vote to the leader of view 2 was not counted", {}, {"boundaries": False}, None
         return True, f"view window edges at W = {window} hold; {ignored} votes that are not the receiver's to count are ignored", \
             {"window": window, "ignored_votes": ignored}, {"boundaries": True}, None
 
