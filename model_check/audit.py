@@ -543,7 +543,8 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
 
     from adversaries.scenario import describe_event as describe
 
-    yield _timed("step-contract", "apply reports what changed", body)
+    name = "apply reports what changed" + (" (a long walk past 256 signatures)" if not walks else "")
+    yield _timed("step-contract", name, body)
 
 
 def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
@@ -643,7 +644,8 @@ def memo_checks(rules: Rules) -> Iterator[CheckOutcome]:
     """The opt-in validation memo (hotstuff_spec.memo, what the CLI runs) gives the plain
     validation's verdicts when one process validates the same objects under different quorums and
     replica sets: a QC of three voters is valid at n=4 with the rules' quorum, invalid under a
-    quorum of 4; a block proposed by replica 5 is valid at n=7 and invalid at n=4."""
+    quorum of 4; a QC with voter 4 is valid at n=5, f=1 and invalid at n=4, f=0 (one quorum, other
+    replicas); a block proposed by replica 5 is valid at n=7 and invalid at n=4."""
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage
     from hotstuff_spec.memo import MemoisedValidation
 
@@ -654,7 +656,11 @@ def memo_checks(rules: Rules) -> Iterator[CheckOutcome]:
         b1 = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=0)
         qc = QC(1, b1, (0, 1, 2))
         far = Block(parent=GENESIS, view=1, commands=(), justify=GENESIS_QC, proposer=5)
+        # n=5, f=1 and n=4, f=0 have one quorum (4) but other replicas: voter 4 exists only in the first
+        five, four_fault_free = Config(5, 1), Config(4, 0)
+        qc_with_4 = QC(1, b1, (0, 1, 2, 4))
         cases = [("QC of 3 voters", lambda v, c, r: v.qc(c, r, qc), [(four, rules), (four, quorum_of_four), (four, rules)]),
+                 ("QC with voter 4", lambda v, c, r: v.qc(c, r, qc_with_4), [(five, rules), (four_fault_free, rules)]),
                  ("block by replica 5", lambda v, c, r: v.block_shape(c, far), [(seven, rules), (four, rules), (seven, rules)])]
         compared = 0
         for what, validate, runs in cases:
@@ -871,12 +877,12 @@ def _slug(text: str) -> str:
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.45, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.45, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
            "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
@@ -896,7 +902,10 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
         ("hostile-input", functools.partial(hostile_input_checks, rules)),
         ("timers", functools.partial(timer_checks, rules, seed)),
         ("fifo", functools.partial(fifo_checks, rules, seed)),
-        ("step-contract", functools.partial(step_contract_checks, rules, seed)),
+        # two units: the short walks are cheap and catch most (they run before the liveness checks,
+        # which a mutant may make explode); the long walk reaches past CPython's small-int cache
+        ("step-contract", functools.partial(step_contract_checks, rules, seed, long_steps=0)),
+        ("step-contract/long walk", functools.partial(step_contract_checks, rules, seed, walks=0)),
         ("boundaries", functools.partial(boundary_checks, rules)),
         ("memo", functools.partial(memo_checks, rules)),
         *exhaustive,

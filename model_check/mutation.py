@@ -59,6 +59,7 @@ class Mutant:
     line_number: int
     column: int
     line: str
+    next_line: str = ""  # the source line after it (stripped): tells decorators of one text apart
 
     @property
     def name(self) -> str:
@@ -170,13 +171,15 @@ def choose_sample(mutants: list[Mutant], size: int | None, seed: int) -> set[str
 
 @dataclass(frozen=True)
 class Equivalent:
-    """A reviewed equivalent mutant, matched by module, operator and the exact source line and column."""
+    """A reviewed equivalent mutant, matched by module, operator and the exact source line and column,
+    and by the line after it when `context` is given (a decorator's text repeats on many classes)."""
 
     module: str
     operator: str
     line: str
     column: int
     why: str
+    context: str | None = None
 
 
 def load_equivalents(path: Path) -> list[Equivalent]:
@@ -187,14 +190,16 @@ def load_equivalents(path: Path) -> list[Equivalent]:
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise MutationInputError(f"cannot read the equivalent mutants in {path}: {error}") from None
     try:
-        return [Equivalent(e["module"], e["operator"], e["line"], int(e["column"]), e["why"]) for e in document.get("equivalent", [])]
+        return [Equivalent(e["module"], e["operator"], e["line"], int(e["column"]), e["why"], e.get("context"))
+                for e in document.get("equivalent", [])]
     except (KeyError, TypeError, ValueError) as error:
         raise MutationInputError(f"{path}: every [[equivalent]] needs module, operator, line, column and why ({error})") from None
 
 
 def equivalent_for(mutant: Mutant, equivalents: Iterable[Equivalent]) -> Equivalent | None:
     for entry in equivalents:
-        if (entry.module, entry.operator, entry.line, entry.column) == (mutant.module, mutant.operator, mutant.line, mutant.column):
+        if (entry.module, entry.operator, entry.line, entry.column) == (mutant.module, mutant.operator, mutant.line, mutant.column) \
+                and entry.context in (None, mutant.next_line):
             return entry
     return None
 
@@ -247,7 +252,7 @@ def _mutants(session: Path, copy: Path) -> list[Mutant]:
             lines = lines_of.setdefault(module, (copy / module).read_text().splitlines())
             line_number, column = mutation.start_pos
             found.append(Mutant(item.job_id, module, mutation.operator_name, mutation.occurrence, line_number, column,
-                                lines[line_number - 1].strip()))
+                                lines[line_number - 1].strip(), lines[line_number].strip() if line_number < len(lines) else ""))
     return found
 
 
