@@ -70,6 +70,15 @@ def test_the_reviewed_equivalents_load_and_each_names_a_current_source_line():
     for entry in entries:
         lines = [line.strip() for line in (REPOSITORY / entry.module).read_text().splitlines()]
         assert entry.line in lines and entry.why, entry
+        if entry.context is not None:  # the line after names the one place meant
+            assert [i for i, line in enumerate(lines[:-1]) if line == entry.line and lines[i + 1] == entry.context], entry
+
+
+def test_an_equivalent_with_a_context_matches_only_the_decorator_of_its_class():
+    entry = Equivalent("m.py", "core/RemoveDecorator", "@dataclass(frozen=True)", 0, "why", context="class Silent:")
+    silent = Mutant("j1", "m.py", "core/RemoveDecorator", 0, 10, 0, "@dataclass(frozen=True)", "class Silent:")
+    state = Mutant("j2", "m.py", "core/RemoveDecorator", 1, 20, 0, "@dataclass(frozen=True)", "class SystemState:")
+    assert equivalent_for(silent, [entry]) is entry and equivalent_for(state, [entry]) is None
 
 
 def _cosmic_ray():
