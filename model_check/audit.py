@@ -68,6 +68,10 @@ class Profile:
     twins_views: int
     twins_sample: int
     bounded_proof_sizes: tuple[tuple[int, int, int], ...]  # (n, f, views) for the symbolic safety proof
+    # Distinct states an exhaustive check may visit before it stops without a verdict (a failure):
+    # a change that makes a small search explode fails there, in seconds, instead of running for
+    # ever. Deterministic, unlike a time limit. None: no budget.
+    state_budget: int | None = None
 
 
 PROFILES = {
@@ -83,6 +87,7 @@ PROFILES = {
             Exhaustive("synchronous honest n=4 v<=4 (por)", {"network": {"timeouts": "never"}}, 4, por=True),
         ),
         mutants_in_ci_only=True, fuzz_runs=40, twins_views=2, twins_sample=24, bounded_proof_sizes=((7, 2, 2),),
+        state_budget=250_000,  # 4x the largest clean search (59,268 states)
     ),
     "ci": Profile(
         "ci",
@@ -726,7 +731,7 @@ def exhaustive_checks(profile: Profile, rules_spec: str, out: Path) -> Iterator[
             scenario = Scenario.make(4, **entry.scenario)
             if entry.horizon:
                 scenario = liveness_scenario(scenario, entry.horizon)
-            bounds = Bounds(max_view=entry.max_view)
+            bounds = Bounds(max_view=entry.max_view, max_states=profile.state_budget)
             scenario = replace(scenario, rules=rules_spec)
             system = scenario.model()
             report = check_hotstuff(scenario, bounds, liveness=bool(entry.horizon), por=entry.por, properties=SAFETY + WITNESSES,
