@@ -7,13 +7,16 @@ them, `emit_flights(args, flights)` writes or sends what they ask for (`hotswarm
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import os
 import re
 
 from swarm.mavlink.example import example_flight
 from swarm.mavlink.flight import Flight
-from swarm.mavlink.plans import Home, write_plans
+from swarm.mavlink.geo import Home, HomeError
+from swarm.mavlink.plans import write_plans
 from swarm.mavlink.sinks import GROUND_STATION_PORT, OFFBOARD_BASE_PORT, SinkError, Tally, UdpTarget, send_udp, write_tlog
 from swarm.mavlink.streams import Encoders, StreamError, StreamSettings, flight_duration_us, flight_packets, system_id
 
@@ -106,7 +109,10 @@ def add_mavlink_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--altitude", dest="mavlink_altitude", type=float, default=10.0, metavar="M",
                        help="flight altitude above the start in metres (default 10)")
     group.add_argument("--home", dest="mavlink_home", default=None, metavar="LAT,LON[,ALT]",
-                       help="global position of the start cell for .plan files (default PX4 SITL home 47.397742,8.545594,488)")
+                       help="global position of the start cell (telemetry, .plan and .ulg; default PX4 SITL's home "
+                            "47.397742,8.545594,488)")
+    group.add_argument("--cell-size", dest="mavlink_cell_size", type=float, default=None, metavar="M",
+                       help="grid cell size in metres (default: the flight's, 1 m)")
 
 
 def _parse_home(text: str | None) -> Home:
@@ -121,16 +127,26 @@ def _parse_home(text: str | None) -> Home:
         raise UsageError(f"--home expects LAT,LON[,ALT], got {text!r}")
     try:
         return Home(*values).validate()
-    except StreamError as error:
+    except HomeError as error:
         raise UsageError(f"--home: {error}") from None
 
 
 def _settings(args: argparse.Namespace) -> StreamSettings:
+    home = _parse_home(getattr(args, "mavlink_home", None))
     try:
         return StreamSettings(round_seconds=getattr(args, "mavlink_round_seconds", None),
-                              altitude_m=getattr(args, "mavlink_altitude", 10.0)).validate()
+                              altitude_m=getattr(args, "mavlink_altitude", 10.0), home=home).validate()
     except StreamError as error:
         raise UsageError(f"MAVLink settings: {error}") from None
+
+
+def _with_cell_size(args: argparse.Namespace, flights: list[Flight]) -> list[Flight]:
+    cell_size = getattr(args, "mavlink_cell_size", None)
+    if cell_size is None:
+        return flights
+    if not (math.isfinite(cell_size) and cell_size > 0):
+        raise UsageError(f"--cell-size must be a positive number of metres, got {cell_size}")
+    return [dataclasses.replace(flight, cell_size_m=cell_size) for flight in flights]
 
 
 def parse_udp_spec(rest: str, allow_remote: bool, gcs_port: int) -> UdpTarget:
@@ -184,7 +200,8 @@ def emit_flights(args: argparse.Namespace, flights: list[Flight], names: list[st
         raise UsageError("no flights to write as MAVLink")
     names = _check_names(list(names) if names is not None else _default_names(flights), flights)
     settings = _settings(args)
-    home = _parse_home(getattr(args, "mavlink_home", None))
+    home = settings.home
+    flights = _with_cell_size(args, flights)
     parts: list[str] = []
     try:
         if spec is not None:

@@ -5,36 +5,13 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from .flight import Flight, VehicleTrack
+from .geo import DEFAULT_HOME, Home, HomeError, local_to_global
 from .streams import StreamError, cell_to_ned, system_id, validate_flight
-
-EARTH_RADIUS_M = 6_378_137.0  # WGS-84 equatorial radius; a flat-earth offset is exact enough over a grid of metres
-
-
-@dataclass(frozen=True)
-class Home:
-    """Where the start cell lies: degrees and metres above mean sea level (PX4 SITL's default home by default)."""
-
-    latitude: float = 47.397742
-    longitude: float = 8.545594
-    altitude_amsl_m: float = 488.0
-
-    def validate(self) -> Home:
-        if not -90 < self.latitude < 90 or not -180 <= self.longitude <= 180:
-            raise StreamError(f"home ({self.latitude}, {self.longitude}) is not a valid latitude, longitude")
-        return self
-
-
-def local_to_global(north_m: float, east_m: float, home: Home) -> tuple[float, float]:
-    """Latitude and longitude of a point north_m, east_m metres from home."""
-    latitude = home.latitude + math.degrees(north_m / EARTH_RADIUS_M)
-    longitude = home.longitude + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(home.latitude))))
-    return latitude, longitude
 
 
 def _simple_item(jump_id: int, command: int, latitude: float, longitude: float, altitude_m: float, param1: float = 0) -> dict:
@@ -61,10 +38,13 @@ def path_cells(track: VehicleTrack) -> list[tuple[int, int]]:
     return cells
 
 
-def vehicle_plan(track: VehicleTrack, flight: Flight, home: Home = Home(), altitude_m: float = 10.0,
+def vehicle_plan(track: VehicleTrack, flight: Flight, home: Home = DEFAULT_HOME, altitude_m: float = 10.0,
                  cruise_speed_m_s: float = 1.0) -> dict[str, Any]:
     """One vehicle's flight as a QGroundControl plan: takeoff over its start, a waypoint per cell, land on its last."""
-    home.validate()
+    try:
+        home.validate()
+    except HomeError as error:
+        raise StreamError(str(error)) from None
     if not altitude_m > 0:
         raise StreamError(f"altitude_m must be positive, got {altitude_m}")
     points = [local_to_global(*cell_to_ned(cell, flight), home) for cell in path_cells(track)]
@@ -90,7 +70,7 @@ def vehicle_plan(track: VehicleTrack, flight: Flight, home: Home = Home(), altit
     }
 
 
-def write_plans(directory: str | os.PathLike, flight: Flight, name: str = "flight", home: Home = Home(),
+def write_plans(directory: str | os.PathLike, flight: Flight, name: str = "flight", home: Home = DEFAULT_HOME,
                 altitude_m: float = 10.0, cruise_speed_m_s: float = 1.0) -> list[str]:
     """One `<name>-vehicle<system id>.plan` per vehicle; returns the paths written."""
     validate_flight(flight)

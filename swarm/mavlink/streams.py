@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import heapq
+import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
@@ -10,7 +11,10 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from infrastructure.errors import InputError
+
 from .flight import EVENT_KINDS, Cell, Flight, SwarmEvent, VehicleTrack
+from .geo import Home, HomeError, local_to_global
 
 VEHICLE_COMPONENT = mavlink.MAV_COMP_ID_AUTOPILOT1  # 1: the flight controller
 ONBOARD_COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191: the companion computer running our framework
@@ -39,11 +43,67 @@ EVENT_SEVERITY = {
 }
 STATUSTEXT_BYTES = 50  # STATUSTEXT.text is char[50]; longer texts go out as chunks sharing an id
 
+# PX4's default rates (Hz) on a "normal" (ground station) link, src/modules/mavlink/mavlink_main.cpp,
+# streams_mode_normal; docs/mavlink.md cites them. HEARTBEAT is 1 Hz on every link.
+PX4_NORMAL_RATES_HZ = {
+    "GLOBAL_POSITION_INT": 5.0,
+    "GPS_RAW_INT": 5.0,
+    "ATTITUDE": 15.0,
+    "SYS_STATUS": 1.0,
+    "EXTENDED_SYS_STATE": 1.0,
+    "BATTERY_STATUS": 0.5,
+    "HOME_POSITION": 0.5,
+}
+# Every sensor and controller PX4 SITL reports on a multicopter, present, enabled and healthy.
+SENSORS_HEALTHY = (
+    mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO | mavlink.MAV_SYS_STATUS_SENSOR_3D_ACCEL | mavlink.MAV_SYS_STATUS_SENSOR_3D_MAG
+    | mavlink.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | mavlink.MAV_SYS_STATUS_SENSOR_GPS
+    | mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
+    | mavlink.MAV_SYS_STATUS_SENSOR_YAW_POSITION | mavlink.MAV_SYS_STATUS_SENSOR_Z_ALTITUDE_CONTROL
+    | mavlink.MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL | mavlink.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    | mavlink.MAV_SYS_STATUS_AHRS | mavlink.MAV_SYS_STATUS_SENSOR_BATTERY | mavlink.MAV_SYS_STATUS_PREARM_CHECK
+)
+GPS_SATELLITES, GPS_HDOP_CENTI, GPS_VDOP_CENTI = 10, 70, 100  # a good 3D fix, as PX4 SITL's simulated receiver gives
+GPS_H_ACC_MM, GPS_V_ACC_MM, GPS_VEL_ACC_MM_S = 500, 800, 250
+UNKNOWN_U16, UNKNOWN_I16 = 0xFFFF, 0x7FFF  # MAVLink's "not known" for unsigned and signed 16-bit fields
+
+
+@dataclass(frozen=True)
+class Battery:
+    """A 4S LiPo drained at a constant current on the ground and another in the air; voltage falls with use and sags with load."""
+
+    cells: int = 4
+    capacity_mah: float = 5000.0
+    ground_current_a: float = 0.5  # avionics only
+    flying_current_a: float = 15.0  # a 1.5 kg quadrotor hovering
+    full_cell_v: float = 4.2
+    empty_cell_v: float = 3.5
+    resistance_ohm: float = 0.02  # internal: the sag under load
+
+    def validate(self) -> Battery:
+        if not (self.cells >= 1 and self.capacity_mah > 0 and self.ground_current_a >= 0 and self.flying_current_a >= 0
+                and self.full_cell_v > self.empty_cell_v > 0 and self.resistance_ohm >= 0):
+            raise StreamError(f"battery model out of range: {self}")
+        return self
+
+
+@dataclass(frozen=True)
+class BatteryState:
+    voltage_v: float
+    current_a: float
+    consumed_mah: float
+    remaining: float  # 0..1
+
+    @property
+    def remaining_percent(self) -> int:
+        return max(0, min(100, round(self.remaining * 100)))
+
+
 DEFAULT_EPOCH_US = 1_767_225_600_000_000  # 2026-01-01T00:00:00Z: a fixed epoch keeps .tlog files byte-identical
 MICROS = 1_000_000
 
 
-class StreamError(ValueError):
+class StreamError(InputError):
     """A Flight or a setting that cannot be turned into MAVLink streams."""
 
 
@@ -60,8 +120,19 @@ class StreamSettings:
     heartbeat_rate_hz: float = 1.0
     onboard_component: int = ONBOARD_COMPONENT
     epoch_us: int = DEFAULT_EPOCH_US
+    home: Home = Home()  # the start cell's centre, the local NED origin of every vehicle
+    battery: Battery = Battery()
+    telemetry_rates_hz: tuple[tuple[str, float], ...] = tuple(PX4_NORMAL_RATES_HZ.items())
 
     def validate(self) -> StreamSettings:
+        try:
+            self.home.validate()
+        except HomeError as error:
+            raise StreamError(str(error)) from None
+        self.battery.validate()
+        for name, rate in self.telemetry_rates_hz:
+            if name not in PX4_NORMAL_RATES_HZ or not rate > 0:
+                raise StreamError(f"telemetry rate {name}={rate}: expected a positive rate for one of {sorted(PX4_NORMAL_RATES_HZ)}")
         for name in ("altitude_m", "climb_speed_m_s", "position_rate_hz", "setpoint_rate_hz", "heartbeat_rate_hz"):
             if not getattr(self, name) > 0:
                 raise StreamError(f"{name} must be positive, got {getattr(self, name)}")
@@ -196,6 +267,46 @@ class VehicleTimeline:
         seconds = self.round_us / MICROS
         return n0 + (n1 - n0) * fraction, e0 + (e1 - e0) * fraction, -altitude, (n1 - n0) / seconds, (e1 - e0) / seconds, 0.0
 
+    @cached_property
+    def _headings(self) -> tuple[float, ...]:
+        # Yaw while flying round r: towards the next cell; a vehicle that waits keeps the heading it had (north at first).
+        headings, heading = [], 0.0
+        for (n0, e0), (n1, e1) in zip(self.track.cells, self.track.cells[1:]):
+            if (n0, e0) != (n1, e1):
+                heading = math.atan2(e1 - e0, n1 - n0)
+            headings.append(heading)
+        return tuple(headings) or (0.0,)
+
+    def heading_at(self, time_us: int) -> float:
+        """Yaw in radians (0 north, pi/2 east), in -pi..pi."""
+        if time_us < self.explore_start_us:
+            return self._headings[0] if self.rounds else 0.0
+        round_ = min(self.rounds - 1, (time_us - self.explore_start_us) // self.round_us) if self.rounds else 0
+        return self._headings[max(0, round_)]
+
+    def global_position_at(self, time_us: int) -> tuple[float, float, float, float]:
+        """(latitude, longitude, altitude AMSL m, altitude above home m) of the vehicle."""
+        north, east, down, *_ = self.position_at(time_us)
+        home = self.settings.home
+        latitude, longitude = local_to_global(north, east, home)
+        return latitude, longitude, home.altitude_amsl_m - down, -down
+
+    def landed_state_at(self, time_us: int) -> int:
+        name = self.phase_at(time_us).name
+        return {"takeoff": mavlink.MAV_LANDED_STATE_TAKEOFF, "explore": mavlink.MAV_LANDED_STATE_IN_AIR,
+                "land": mavlink.MAV_LANDED_STATE_LANDING}.get(name, mavlink.MAV_LANDED_STATE_ON_GROUND)
+
+    def battery_at(self, time_us: int) -> BatteryState:
+        """The discharge model: ground current until takeoff and after touchdown, flying current between."""
+        battery = self.settings.battery
+        flying_us = max(0, min(time_us, self.end_us) - self.preflight_us)
+        ground_us = max(0, time_us) - flying_us
+        consumed_mah = (battery.ground_current_a * ground_us + battery.flying_current_a * flying_us) / MICROS / 3.6
+        remaining = max(0.0, 1.0 - consumed_mah / battery.capacity_mah)
+        current = battery.flying_current_a if self.preflight_us <= time_us < self.end_us else battery.ground_current_a
+        cell_v = battery.empty_cell_v + (battery.full_cell_v - battery.empty_cell_v) * remaining
+        return BatteryState(max(0.0, battery.cells * cell_v - current * battery.resistance_ohm), current, consumed_mah, remaining)
+
     def setpoint_at(self, time_us: int) -> tuple[float, float, float]:
         """The cell the vehicle is heading for: the start cell until exploring, then the current round's target."""
         cells = self.track.cells
@@ -298,6 +409,8 @@ def _events_for(track: VehicleTrack, events: Iterable[SwarmEvent]) -> list[Swarm
 
 # Messages within one instant go out in this order: state first, then commands, then text.
 _ORDER_HEARTBEAT, _ORDER_POSITION, _ORDER_SETPOINT, _ORDER_TEXT = 0, 1, 2, 3
+# Telemetry at one instant: after LOCAL_POSITION_NED (n = 0), in this order.
+_TELEMETRY_ORDER = {name: n for n, name in enumerate(PX4_NORMAL_RATES_HZ, start=1)}
 
 
 def _vehicle_schedule(timeline: VehicleTimeline, events: Iterable[SwarmEvent], text_ids: Iterator[int]) -> list[tuple]:
@@ -310,6 +423,9 @@ def _vehicle_schedule(timeline: VehicleTimeline, events: Iterable[SwarmEvent], t
         schedule.append((time_us, onboard, _ORDER_HEARTBEAT, 0, ("onboard_heartbeat",)))
     for time_us in _ticks(0, timeline.end_us, settings.position_rate_hz, inclusive=True):
         schedule.append((time_us, VEHICLE_COMPONENT, _ORDER_POSITION, 0, ("position",)))
+    for name, rate in settings.telemetry_rates_hz:
+        for time_us in _ticks(0, timeline.end_us, rate, inclusive=True):
+            schedule.append((time_us, VEHICLE_COMPONENT, _ORDER_POSITION, _TELEMETRY_ORDER[name], (name,)))
     for time_us in _ticks(timeline.setpoint_start_us, timeline.land_start_us, settings.setpoint_rate_hz):
         schedule.append((time_us, onboard, _ORDER_SETPOINT, 0, ("setpoint",)))
     for n, event in enumerate(_events_for(timeline.track, events)):
@@ -342,8 +458,60 @@ def _build(timeline: VehicleTimeline, time_us: int, time_boot_us: int, spec: tup
         return mavlink.MAVLink_set_position_target_local_ned_message(
             time_boot_ms, system_id(timeline.track.index), VEHICLE_COMPONENT, mavlink.MAV_FRAME_LOCAL_NED,
             POSITION_ONLY_TYPE_MASK, x, y, z, 0, 0, 0, 0, 0, 0, 0, 0)
+    if kind in _TELEMETRY_ORDER:
+        return telemetry_message(kind, timeline, time_us, time_boot_us)
     _, severity, chunk, text_id, chunk_seq = spec
     return mavlink.MAVLink_statustext_message(severity, chunk, text_id, chunk_seq)
+
+
+def _degrees_e7(degrees: float) -> int:
+    return round(degrees * 1e7)
+
+
+def home_position_message(home: Home, time_boot_us: int):
+    """HOME_POSITION: the start cell, which is also the local NED origin (x = y = z = 0), level."""
+    return mavlink.MAVLink_home_position_message(
+        _degrees_e7(home.latitude), _degrees_e7(home.longitude), round(home.altitude_amsl_m * 1000), 0.0, 0.0, 0.0,
+        [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, time_boot_us)
+
+
+def telemetry_message(kind: str, timeline: VehicleTimeline, time_us: int, time_boot_us: int):
+    """The vehicle's `kind` message (a key of PX4_NORMAL_RATES_HZ) at `time_us` of its flight."""
+    time_boot_ms = (time_boot_us // 1000) & 0xFFFFFFFF
+    if kind == "HOME_POSITION":
+        return home_position_message(timeline.settings.home, time_boot_us)
+    if kind == "EXTENDED_SYS_STATE":
+        return mavlink.MAVLink_extended_sys_state_message(mavlink.MAV_VTOL_STATE_UNDEFINED, timeline.landed_state_at(time_us))
+    if kind in ("SYS_STATUS", "BATTERY_STATUS"):
+        battery = timeline.battery_at(time_us)
+        millivolts, centiamps = round(battery.voltage_v * 1000), round(battery.current_a * 100)
+        if kind == "SYS_STATUS":
+            return mavlink.MAVLink_sys_status_message(
+                SENSORS_HEALTHY, SENSORS_HEALTHY, SENSORS_HEALTHY, 250, millivolts, centiamps, battery.remaining_percent,
+                0, 0, 0, 0, 0, 0)
+        cells = timeline.settings.battery.cells
+        voltages = [round(millivolts / cells)] * min(cells, 10) + [UNKNOWN_U16] * (10 - min(cells, 10))
+        seconds_left = round(battery.remaining * timeline.settings.battery.capacity_mah * 3.6 / battery.current_a) if battery.current_a else 0
+        charge = mavlink.MAV_BATTERY_CHARGE_STATE_OK if battery.remaining > 0.15 else mavlink.MAV_BATTERY_CHARGE_STATE_LOW
+        return mavlink.MAVLink_battery_status_message(
+            0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, UNKNOWN_I16, voltages, centiamps,
+            round(battery.consumed_mah), -1, battery.remaining_percent, seconds_left, charge)
+    heading = timeline.heading_at(time_us)
+    if kind == "ATTITUDE":
+        return mavlink.MAVLink_attitude_message(time_boot_ms, 0.0, 0.0, heading, 0.0, 0.0, 0.0)
+    _, _, _, vn, ve, vd = timeline.position_at(time_us)
+    latitude, longitude, altitude_amsl, altitude_relative = timeline.global_position_at(time_us)
+    heading_cdeg = round(math.degrees(heading) * 100) % 36000
+    if kind == "GLOBAL_POSITION_INT":
+        return mavlink.MAVLink_global_position_int_message(
+            time_boot_ms, _degrees_e7(latitude), _degrees_e7(longitude), round(altitude_amsl * 1000),
+            round(altitude_relative * 1000), round(vn * 100), round(ve * 100), round(vd * 100), heading_cdeg)
+    ground_speed = math.hypot(vn, ve)
+    course = round(math.degrees(math.atan2(ve, vn)) * 100) % 36000 if ground_speed > 0 else UNKNOWN_U16
+    return mavlink.MAVLink_gps_raw_int_message(
+        time_boot_us, mavlink.GPS_FIX_TYPE_3D_FIX, _degrees_e7(latitude), _degrees_e7(longitude), round(altitude_amsl * 1000),
+        GPS_HDOP_CENTI, GPS_VDOP_CENTI, round(ground_speed * 100), course, GPS_SATELLITES,
+        round(altitude_amsl * 1000), GPS_H_ACC_MM, GPS_V_ACC_MM, GPS_VEL_ACC_MM_S, 0, 0)
 
 
 def flight_packets(

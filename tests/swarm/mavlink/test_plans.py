@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from swarm.mavlink.plans import EARTH_RADIUS_M, Home, local_to_global, path_cells, plan_problems, vehicle_plan, write_plans
+from swarm.mavlink.geo import EARTH_RADIUS_M
+from swarm.mavlink.plans import Home, local_to_global, path_cells, plan_problems, vehicle_plan, write_plans
 
 
 @pytest.fixture()
