@@ -19,6 +19,7 @@ from swarm.mavlink.geo import Home, HomeError
 from swarm.mavlink.plans import write_plans
 from swarm.mavlink.sinks import GROUND_STATION_PORT, OFFBOARD_BASE_PORT, SinkError, Tally, UdpTarget, send_udp, write_tlog
 from swarm.mavlink.streams import Encoders, StreamError, StreamSettings, flight_duration_us, flight_packets, system_id
+from swarm.mavlink.vehicle import LinkStats, LiveVehicles
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import positive
@@ -253,15 +254,25 @@ def _emit_udp(args: argparse.Namespace, rest: str, flights: list[Flight], settin
         speed = 1.0
     if speed is not None and not speed > 0:
         raise UsageError(f"--speedup must be positive, got {speed}")
-    encoders = Encoders()  # shared by every flight: one link, so sequence numbers continue
+    encoders = Encoders()  # shared by every flight and the answers: one link, so sequence numbers continue
+    vehicles = LiveVehicles(encoders, settings)
 
     def packets():
         start_us = 0
         for flight in flights:
+            vehicles.fly(flight)  # the mission a ground station downloads is this flight's
             yield from flight_packets(flight, settings, encoders, start_us)
             start_us += flight_duration_us(flight, settings) + _FLIGHT_GAP_US
 
-    tally = send_udp(packets(), target, speed)
+    tally = send_udp(packets(), target, speed, vehicles=vehicles)
     ports = f"{target.vehicle_port(systems[0])}..{target.vehicle_port(systems[-1])}"
     gcs = f" and ground station {target.ground_station_port}" if target.ground_station_port else ""
-    return f"{_describe(tally, len(flights), len(systems))} sent to {target.host} ports {ports}{gcs}"
+    return f"{_describe(tally, len(flights), len(systems))} sent to {target.host} ports {ports}{gcs}{_describe_answers(vehicles.stats())}"
+
+
+def _describe_answers(stats: LinkStats) -> str:
+    if not (stats.received or stats.malformed or stats.foreign):
+        return ""
+    answered = ", ".join(f"{kind} {count}" for kind, count in sorted(stats.answered.items())) or "nothing"
+    return (f"; received {sum(stats.received.values())} requests, answered {answered}; "
+            f"ignored {stats.malformed} malformed and {stats.foreign} foreign packets")

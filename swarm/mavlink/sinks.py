@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import ipaddress
 import os
+import selectors
 import socket
 import struct
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from .streams import Packet
+
+if TYPE_CHECKING:
+    from .vehicle import LiveVehicles
 
 OFFBOARD_BASE_PORT = 14540  # PX4 SITL instance i: offboard API endpoint on UDP 14540 + i
 GROUND_STATION_PORT = 14550  # QGroundControl listens here
@@ -119,19 +124,26 @@ def send_udp(
     speed: float | None = None,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
+    vehicles: LiveVehicles | None = None,
 ) -> Tally:
-    """Send each packet as one datagram; speed None = as fast as possible, 1.0 = real time, 10 = ten times faster."""
+    """Send each packet as one datagram; speed None = as fast as possible, 1.0 = real time, 10 = ten times faster.
+
+    With `vehicles`, each vehicle sends from a socket of its own, as a PX4 instance does, and answers what
+    arrives there (mission download, commands, parameters) between packets: reading never blocks the stream,
+    and waiting for a packet's due time is spent answering.
+    """
     if speed is not None and not speed > 0:
         raise SinkError(f"speed must be positive, got {speed}")
     target.check(())  # the host first: nothing is opened, resolved or sent for a refused address
     host = target.host if is_loopback(target.host) or not target.allow_remote else socket.gethostbyname(target.host)
     if host.lower() == "localhost":
         host = "127.0.0.1"
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
     tally = Tally()
     checked: set[int] = set()
     started = clock()
     first_us: int | None = None
-    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM) as sender:
+    with _Link(family, host, vehicles) as link:
         for packet in packets:
             if packet.system not in checked:
                 target.check([packet.system])
@@ -141,11 +153,79 @@ def send_udp(
                 due = started + (packet.time_us - first_us) / 1e6 / speed
                 delay = due - clock()
                 if delay > 0:
-                    sleep(delay)
+                    link.wait(delay, packet.time_us, tally) if vehicles is not None else sleep(delay)
+            if vehicles is not None:
+                link.wait(0, packet.time_us, tally)
             for port in target.destinations(packet.system):
-                try:
-                    sender.sendto(packet.data, (host, port))
-                except ConnectionRefusedError:  # nobody listening yet on loopback: UDP is fire-and-forget
-                    pass
+                link.send(packet.system, packet.data, (host, port))
             tally.add(packet)
     return tally
+
+
+class _Link:
+    """The sending sockets: one shared (no vehicles to answer for) or one per vehicle, polled for requests."""
+
+    def __init__(self, family: int, host: str, vehicles: LiveVehicles | None):
+        self.family, self.host, self.vehicles = family, host, vehicles
+        self.sockets: dict[int | None, socket.socket] = {}
+        self.selector = selectors.DefaultSelector()
+
+    def __enter__(self) -> _Link:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.selector.close()
+        for sock in self.sockets.values():
+            sock.close()
+
+    def _socket(self, system: int) -> socket.socket:
+        key = system if self.vehicles is not None else None
+        sock = self.sockets.get(key)
+        if sock is None:
+            sock = socket.socket(self.family, socket.SOCK_DGRAM)
+            if self.vehicles is not None:
+                # Bound where replies can reach it: loopback for a loopback target, any address for a remote one.
+                sock.bind((self.host if is_loopback(self.host) else ("::" if self.family == socket.AF_INET6 else "0.0.0.0"), 0))
+                sock.setblocking(False)
+                self.selector.register(sock, selectors.EVENT_READ, system)
+            self.sockets[key] = sock
+        return sock
+
+    def send(self, system: int, data: bytes, address: tuple) -> None:
+        try:
+            self._socket(system).sendto(data, address)
+        except ConnectionRefusedError:  # nobody listening yet on loopback: UDP is fire-and-forget
+            pass
+
+    def wait(self, timeout_s: float, now_us: int, tally: Tally) -> None:
+        """Answer every request that arrives within timeout_s (0: only those already waiting)."""
+        if not self.sockets:
+            if timeout_s > 0:
+                time.sleep(timeout_s)
+            return
+        deadline = time.monotonic() + timeout_s
+        while True:
+            remaining = max(0.0, deadline - time.monotonic())
+            ready = self.selector.select(remaining)
+            for key, _events in ready:
+                self._drain(key.fileobj, key.data, now_us, tally)
+            if remaining <= 0:
+                return
+
+    def _drain(self, sock: socket.socket, system: int, now_us: int, tally: Tally) -> None:
+        responder = self.vehicles.responders.get(system)
+        while True:
+            try:
+                datagram, sender = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return
+            except ConnectionRefusedError:  # an ICMP error for an earlier datagram: nothing to read
+                continue
+            if responder is None:
+                continue
+            for answer in responder.handle(datagram, now_us):
+                try:
+                    sock.sendto(answer.data, sender)
+                except OSError:
+                    pass
+                tally.add(answer)
