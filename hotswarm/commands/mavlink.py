@@ -12,6 +12,7 @@ import json
 import math
 import os
 import re
+import tempfile
 
 from swarm.mavlink.example import example_flight
 from swarm.mavlink.flight import Flight
@@ -19,7 +20,8 @@ from swarm.mavlink.geo import Home, HomeError
 from swarm.mavlink.plans import write_plans
 from swarm.mavlink.sinks import GROUND_STATION_PORT, OFFBOARD_BASE_PORT, SinkError, Tally, UdpTarget, send_udp, write_tlog
 from swarm.mavlink.streams import Encoders, StreamError, StreamSettings, flight_duration_us, flight_packets, system_id
-from swarm.mavlink.vehicle import LinkStats, LiveVehicles
+from swarm.mavlink.ulog import write_ulogs
+from swarm.mavlink.vehicle import LinkStats, LiveVehicles, vehicle_parameters
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import positive
@@ -33,7 +35,7 @@ def register(subparsers) -> None:
     actions = parser.add_subparsers(dest="mavlink_command", metavar="ACTION", required=True)
 
     demo = actions.add_parser("demo", help="fly an example swarm (one Byzantine UAV) to a .tlog, UDP and/or .plan files")
-    demo.add_argument("--out", metavar="DIR", help="write DIR/demo.tlog and DIR/plans/*.plan (unless --mavlink/--plan say otherwise)")
+    demo.add_argument("--out", metavar="DIR", help="write DIR/demo.tlog, DIR/plans/*.plan and DIR/ulog/*.ulg (unless --mavlink/--plan/--ulog say otherwise)")
     demo.add_argument("--vehicles", type=int, default=3, help="number of UAVs (default 3)")
     demo.add_argument("--rounds", type=int, default=None, help="rounds to fly (default: one sweep of each strip)")
     add_mavlink_arguments(demo)
@@ -55,8 +57,10 @@ def handle_demo(args: argparse.Namespace) -> int:
             args.mavlink = "tlog:" + os.path.join(args.out, "demo.tlog")
         if args.mavlink_plan is None:
             args.mavlink_plan = os.path.join(args.out, "plans")
-    if args.mavlink is None and args.mavlink_plan is None:
-        raise UsageError("nothing to do: give --out DIR, --mavlink SPEC or --plan DIR")
+        if args.mavlink_ulog is None:
+            args.mavlink_ulog = os.path.join(args.out, "ulog")
+    if args.mavlink is None and args.mavlink_plan is None and args.mavlink_ulog is None:
+        raise UsageError("nothing to do: give --out DIR, --mavlink SPEC, --plan DIR or --ulog DIR")
     flight = example_flight(vehicles=vehicles, rounds=rounds, byzantine=2 if vehicles > 2 else None)
     summary = emit_flights(args, [flight], ["demo"])
     print(f"example flight: {vehicles} UAVs, {flight.rounds} rounds, {len(flight.events)} swarm events")
@@ -105,6 +109,8 @@ def add_mavlink_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--allow-remote", dest="mavlink_allow_remote", action="store_true",
                        help="allow udp: to a host other than loopback")
     group.add_argument("--plan", dest="mavlink_plan", metavar="DIR", help="write a QGroundControl .plan per vehicle into DIR")
+    group.add_argument("--ulog", dest="mavlink_ulog", metavar="DIR",
+                       help="write a PX4 ULog (.ulg) per vehicle into DIR (pyulog, Flight Review)")
     group.add_argument("--round-seconds", dest="mavlink_round_seconds", type=float, default=None, metavar="S",
                        help="simulated duration of one round (default: 1 s per metre of cell)")
     group.add_argument("--altitude", dest="mavlink_altitude", type=float, default=10.0, metavar="M",
@@ -191,31 +197,59 @@ def _describe(tally: Tally, flights: int, vehicles: int) -> str:
 
 
 def emit_flights(args: argparse.Namespace, flights: list[Flight], names: list[str] | None = None) -> str:
-    """Write or send what the MAVLink flags ask for; returns a one-line summary ('' when no flag asked for output)."""
+    """Write or send what the MAVLink flags ask for; returns a one-line summary ('' when no flag asked for output).
+
+    Every flag is checked before anything is written or sent: bad input writes nothing.
+    """
     spec = getattr(args, "mavlink", None)
     plan_directory = getattr(args, "mavlink_plan", None)
-    if spec is None and plan_directory is None:
+    ulog_directory = getattr(args, "mavlink_ulog", None)
+    if spec is None and plan_directory is None and ulog_directory is None:
         return ""
     flights = list(flights)
     if not flights:
         raise UsageError("no flights to write as MAVLink")
     names = _check_names(list(names) if names is not None else _default_names(flights), flights)
     settings = _settings(args)
-    home = settings.home
     flights = _with_cell_size(args, flights)
+    if spec is not None and (_SCHEME.match(spec) or [""])[0].lower() == "udp:":
+        _udp_target(args, spec[len("udp:"):], flights)
+    for flag, directory in (("--plan", plan_directory), ("--ulog", ulog_directory)):
+        if directory is not None:
+            _check_writable_directory(flag, directory)
     parts: list[str] = []
     try:
         if spec is not None:
             parts.append(_emit_stream(args, spec, flights, names, settings))
         if plan_directory is not None:
-            count = sum(len(write_plans(plan_directory, flight, name, home, settings.altitude_m))
+            count = sum(len(write_plans(plan_directory, flight, name, settings.home, settings.altitude_m))
                         for flight, name in zip(flights, names))
             parts.append(f"{count} .plan files in {plan_directory}")
+        if ulog_directory is not None:
+            paths = [path for flight, name in zip(flights, names)
+                     for path in write_ulogs(ulog_directory, flight, name, settings, lambda system: vehicle_parameters(system, settings))]
+            parts.append(f"{len(paths)} .ulg files ({sum(os.path.getsize(path) for path in paths)} bytes) in {ulog_directory}")
     except (StreamError, SinkError) as error:
         raise UsageError(f"MAVLink: {error}") from None
     except OSError as error:
         raise UsageError(f"MAVLink output: {error.strerror or error} ({error.filename or spec})") from None
     return "MAVLink: " + "; ".join(parts)
+
+
+def _check_writable_directory(flag: str, directory: str) -> None:
+    """DIR exists as a folder we can write, or can be made in one; probed with a file created and removed at once."""
+    path = os.path.abspath(directory)
+    existing = path
+    while not os.path.exists(existing):
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        raise UsageError(f"{flag} {directory}: {existing} is not a folder")
+    try:
+        handle, probe = tempfile.mkstemp(dir=existing, prefix=".hotswarm-write-probe-")
+        os.close(handle)
+        os.unlink(probe)
+    except OSError as error:
+        raise UsageError(f"{flag} {directory}: folder {existing} is not writable ({error.strerror or error})") from None
 
 
 def _emit_stream(args: argparse.Namespace, spec: str, flights: list[Flight], names: list[str], settings: StreamSettings) -> str:
@@ -241,14 +275,19 @@ def _emit_stream(args: argparse.Namespace, spec: str, flights: list[Flight], nam
     return f"{_describe(total, len(flights), max(len(f.tracks) for f in flights))} -> {where}"
 
 
-def _emit_udp(args: argparse.Namespace, rest: str, flights: list[Flight], settings: StreamSettings) -> str:
+def _udp_target(args: argparse.Namespace, rest: str, flights: list[Flight]) -> UdpTarget:
     target = parse_udp_spec(rest, getattr(args, "mavlink_allow_remote", False),
                             getattr(args, "mavlink_gcs_port", GROUND_STATION_PORT))
     systems = sorted({system_id(track.index) for flight in flights for track in flight.tracks})
     try:
-        target.check(systems)
+        return target.check(systems)
     except SinkError as error:
         raise UsageError(f"--mavlink: {error}") from None
+
+
+def _emit_udp(args: argparse.Namespace, rest: str, flights: list[Flight], settings: StreamSettings) -> str:
+    target = _udp_target(args, rest, flights)
+    systems = sorted({system_id(track.index) for flight in flights for track in flight.tracks})
     speed = getattr(args, "mavlink_speedup", None)
     if speed is None and getattr(args, "mavlink_realtime", False):
         speed = 1.0
