@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import os
 
 import pytest
@@ -110,3 +111,63 @@ def test_cli_usage_errors_exit_2(tmp_path, capsys):
     assert main(["mavlink", "demo"]) == 2
     assert main(["mavlink", "demo", "--mavlink", "udp:203.0.113.9"]) == 2
     assert "non-loopback" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("extra, complaint", [
+    (["--ulog", "{file}/ulog"], "is not a folder"),
+    (["--home", "47.4,8.5,12000"], "altitude"),
+    (["--home=-91,8.5"], "latitude"),
+    (["--home", "47.4,181"], "latitude"),
+    (["--mavlink", "udp:192.0.2.7"], "--allow-remote"),
+    (["--cell-size", "0"], "--cell-size"),
+])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, extra, complaint):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    out = tmp_path / "out"
+    argv = ["mavlink", "demo", "--out", str(out), *[arg.format(file=blocker) for arg in extra]]
+    assert main(argv) == 2
+    error = capsys.readouterr().err
+    assert complaint in error and error.count("\n") == 1
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+def test_a_folder_nobody_may_write_is_refused(tmp_path, capsys):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        probe = locked / "probe"
+        try:
+            probe.write_text("")  # root may write anyway: then there is nothing to refuse
+            probe.unlink()
+            pytest.skip("running as a user who may write a read-only folder")
+        except PermissionError:
+            pass
+        assert main(["mavlink", "demo", "--mavlink", str(tmp_path / "tlogs"), "--ulog", str(locked / "ulog")]) == 2
+        assert "not writable" in capsys.readouterr().err and not (tmp_path / "tlogs").exists()
+    finally:
+        locked.chmod(0o700)
+
+
+def test_demo_writes_ulogs_that_pyulog_reads_and_home_and_cell_size_reach_every_file(tmp_path, capsys):
+    from pyulog import ULog
+
+    assert main(["mavlink", "demo", "--out", str(tmp_path), "--home", "46.5,7.25,1200", "--cell-size", "5"]) == 0
+    assert ".ulg files" in capsys.readouterr().out
+    ulogs = sorted((tmp_path / "ulog").iterdir())
+    assert [p.name for p in ulogs] == ["demo-vehicle1.ulg", "demo-vehicle2.ulg", "demo-vehicle3.ulg"]
+    local = ULog(str(ulogs[0])).get_dataset("vehicle_local_position").data
+    assert max(local["y"]) == pytest.approx(25.0)  # six columns of 5 m cells
+    plan = json.loads((tmp_path / "plans" / "demo-vehicle1.plan").read_text())
+    assert plan["mission"]["plannedHomePosition"] == [46.5, 7.25, 1200.0]
+    easts = [math.radians(item["params"][5] - 7.25) * 6_378_137.0 * math.cos(math.radians(46.5)) for item in plan["mission"]["items"]]
+    assert max(easts) == pytest.approx(25.0, abs=0.01)  # the plan's easternmost waypoint is the log's
+
+
+def test_explore_and_trials_take_ulog(tmp_path, capsys):
+    from pyulog import ULog
+
+    assert main(["explore", "--seed", "1", "--grid", "8x8", "--out", str(tmp_path / "m.png"), "--ulog", str(tmp_path / "ulog")]) == 0
+    files = sorted((tmp_path / "ulog").glob("*.ulg"))
+    assert len(files) == 4 and all(ULog(str(path)).logged_messages for path in files)
