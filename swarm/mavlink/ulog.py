@@ -62,7 +62,8 @@ class Topic:
         return struct.Struct("<HQ" + body)  # msg_id, timestamp, fields
 
 
-# Rates: PX4's logger default profile logs these topics at 5-20 Hz; fields in PX4's names and units.
+# Rates: PX4's logger default profile (src/modules/logger/logged_topics.cpp: local position every 100 ms, global
+# position, status and battery every 200 ms, attitude every 50 ms); fields in PX4's names and units.
 TOPICS = (
     Topic("vehicle_local_position", (
         ("bool", "xy_valid"), ("bool", "z_valid"), ("float", "x"), ("float", "y"), ("float", "z"),
@@ -72,14 +73,14 @@ TOPICS = (
     Topic("vehicle_global_position", (
         ("double", "lat"), ("double", "lon"), ("float", "alt"), ("float", "eph"), ("float", "epv"),
     ), 5.0),
-    Topic("vehicle_attitude", (("float[4]", "q"),), 10.0),
+    Topic("vehicle_attitude", (("float[4]", "q"),), 20.0),
     Topic("vehicle_status", (
         ("uint8_t", "nav_state"), ("uint8_t", "arming_state"), ("uint8_t", "vehicle_type"),
         ("uint8_t", "system_id"), ("uint8_t", "component_id"),
-    ), 2.0),
+    ), 5.0),
     Topic("battery_status", (
         ("float", "voltage_v"), ("float", "current_a"), ("float", "discharged_mah"), ("float", "remaining"),
-    ), 2.0),
+    ), 5.0),
 )
 MICROS = 1_000_000
 
