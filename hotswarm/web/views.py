@@ -1,0 +1,329 @@
+"""JSON views for the browser explorer: a saved schedule step by step, an interactive walk, an audit, a trial.
+
+Every state shown is computed here by the spec's own `apply` (via the replay of model_check), never
+in the page: the page only draws what these functions return. Each view is a plain dict of
+JSON-able values, so the views are tested without a browser.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+from adversaries.scenario import Schedule, describe_event
+from hotstuff_spec.properties import SAFETY, violations
+from hotstuff_spec.replica import ReplicaState
+
+MAX_FIELD_TEXT = 160  # a state field longer than this is cut in the page (the JSON says so)
+
+
+class ViewError(ValueError):
+    """A request the views cannot answer: a malformed file, a path that is not served, a bad step."""
+
+
+# ----------------------------------------------------------------------------- node states
+
+
+def _block(block) -> str:
+    return "genesis" if block.view == 0 else f"v{block.view} {block.id[:6]}"
+
+
+def node_fields(state: object) -> dict[str, str]:
+    """One node's state as named, readable fields: a replica's view, lock, qc_high, last voted view
+    and committed chain; any other node state (a Byzantine strategy's) field by field."""
+    if isinstance(state, ReplicaState):
+        return {
+            "view": str(state.view),
+            "lock": _block(state.locked),
+            "qc_high": f"QC v{state.qc_high.view} ({_block(state.qc_high.block)})",
+            "last voted view": str(state.last_voted_view),
+            "committed": " → ".join(_block(b) for b in state.committed) or "(none)",
+            "votes held": _votes(state.votes),
+            "new-views held": ", ".join(f"v{v} from {s}" for v, s in sorted(state.new_views)) or "(none)",
+            "proposed in view": str(state.proposed_view) if state.proposed_view else "(none)",
+        }
+    for wrapper in ("core", "inner"):  # a Byzantine strategy's state around a replica's: both shown
+        inner = getattr(state, wrapper, None)
+        if isinstance(inner, ReplicaState):
+            extra = {name: value for name, value in generic_fields(state).items() if name != wrapper}
+            return node_fields(inner) | {f"strategy {name}": value for name, value in extra.items()}
+    return generic_fields(state)
+
+
+def _votes(votes) -> str:
+    """A leader's collected votes, per block: "2 for v1 c9fff3"."""
+    voters: dict = {}
+    for block, _key, voter in votes:
+        voters.setdefault(block, set()).add(voter)
+    return "; ".join(f"{len(v)} for {_block(b)}" for b, v in sorted(voters.items(), key=lambda i: (i[0].view, i[0].id))) or "(none)"
+
+
+def generic_fields(state: object) -> dict[str, str]:
+    """Any value as fields: a dataclass or NamedTuple by field, a dict by key, a tuple by position."""
+    if dataclasses.is_dataclass(state) and not isinstance(state, type):
+        items = [(f.name, getattr(state, f.name)) for f in dataclasses.fields(state)]
+    elif isinstance(state, tuple) and hasattr(state, "_fields"):
+        items = list(zip(state._fields, state))
+    elif isinstance(state, dict):
+        items = [(str(k), v) for k, v in state.items()]
+    elif isinstance(state, (tuple, list)):
+        items = [(f"[{i}]", v) for i, v in enumerate(state)]
+    else:
+        items = [("value", state)]
+    return {name: _text(value) for name, value in items}
+
+
+def _text(value: object) -> str:
+    if isinstance(value, frozenset):
+        text = "{" + ", ".join(sorted(map(repr, value))) + "}"
+    else:
+        text = repr(value)
+    return text if len(text) <= MAX_FIELD_TEXT else text[:MAX_FIELD_TEXT - 1] + "…"
+
+
+def _changed(before: dict[str, str] | None, after: dict[str, str]) -> list[str]:
+    if before is None:
+        return []
+    return [name for name, value in after.items() if before.get(name) != value]
+
+
+def node_names(model) -> list[str]:
+    """Node labels as the charts write them: the replica id, a prime for a twin, the strategy of a faulty node."""
+    names = []
+    for node, (identity, behaviour) in enumerate(zip(model.identities, model.behaviours)):
+        twin = "'" if model.nodes_of(identity).index(node) > 0 else ""
+        names.append(f"{identity}{twin}" + ("" if behaviour.honest else f" ({behaviour.name})"))
+    return names
+
+
+def _nodes(model, state, previous_fields: list[dict] | None) -> list[dict]:
+    shown = []
+    for node, node_state in enumerate(state.nodes):
+        fields = node_fields(node_state)
+        before = previous_fields[node]["fields"] if previous_fields else None
+        shown.append({"node": node, "honest": model.behaviours[node].honest, "fields": fields,
+                      "changed": _changed(before, fields)})
+    return shown
+
+
+def _verdicts(model, state, before) -> list[dict]:
+    failing = {prop.name: reason for prop, reason in violations(model, state, before, SAFETY)}
+    return [{"property": prop.name, "holds": prop.name not in failing, "reason": failing.get(prop.name, "")}
+            for prop in SAFETY]
+
+
+# ----------------------------------------------------------------------------- a saved schedule
+
+
+def load_schedule(path: Path) -> Schedule:
+    from adversaries.scenario import ScenarioError
+
+    try:
+        return Schedule.load(path)
+    except ScenarioError as error:
+        raise ViewError(str(error)) from None
+
+
+def counterexample_view(schedule: Schedule, title: str = "") -> dict:
+    """The schedule replayed on the spec: per step, the event, every node's fields (changes marked)
+    and every safety property's verdict; the violating step, the lasso, and the SVG diagram."""
+    from model_check.render import svg_chart
+    from model_check.replaying import replay_schedule
+
+    try:
+        verdict = replay_schedule(schedule)
+    except Exception as error:  # a schedule whose events the spec does not accept: shown, not fatal
+        raise ViewError(f"the schedule does not replay on the spec: {error}") from None
+    model, trace = verdict.model, verdict.trace
+    steps = []
+    previous = None
+    for index, state in enumerate(trace.states):
+        before = trace.states[index - 1] if index else None
+        nodes = _nodes(model, state, previous)
+        steps.append({
+            "step": index,
+            "event": "initial state" if index == 0 else describe_event(trace.actions[index - 1]),
+            "nodes": nodes,
+            "verdicts": _verdicts(model, state, before),
+        })
+        previous = nodes
+    expect = schedule.expect or {}
+    return {
+        "kind": "counterexample",
+        "title": title,
+        "summary": verdict.summary,
+        "property": verdict.property or expect.get("property"),
+        "violating_step": verdict.step,
+        "lasso_start": schedule.lasso_start,
+        "origin": schedule.origin,
+        "scenario": schedule.scenario.to_json(),
+        "node_names": node_names(model),
+        "steps": steps,
+        "svg": svg_chart(model, trace, title),
+    }
+
+
+# ----------------------------------------------------------------------------- interactive walks
+
+
+class Walk:
+    """Interactive exploration of a model from its initial state: `at(path)` follows the indices
+    of enabled events (or actions) from the first initial state and lists what is enabled there,
+    each with the state it leads to. HotStuff scenarios step by `SystemModel.apply`; any other
+    model by its own `next_state`."""
+
+    def __init__(self, model, label: str):
+        self.model = model
+        self.label = label
+        self.system = hasattr(model, "enabled_events") and hasattr(model, "apply")
+
+    def _initial(self):
+        if self.system:
+            return self.model.initial_state()
+        return next(iter(self.model.initial_states()))
+
+    def _enabled(self, state) -> list:
+        if self.system:
+            return list(self.model.enabled_events(state))
+        return [a for a in self.model.actions(state) if self.model.next_state(state, a) is not None]
+
+    def _next(self, state, action):
+        if self.system:
+            return self.model.apply(state, action)[0]
+        return self.model.next_state(state, action)
+
+    def _label(self, action) -> str:
+        return describe_event(action) if self.system else repr(action)
+
+    def _fields(self, state) -> list[dict]:
+        if self.system:
+            return _nodes(self.model, state, None)
+        decode = getattr(self.model, "decode", None)
+        return [{"node": 0, "honest": True, "fields": generic_fields(decode(state) if decode else state), "changed": []}]
+
+    def at(self, path: Sequence[int]) -> dict:
+        state = self._initial()
+        trail = []
+        for depth, choice in enumerate(path):
+            enabled = self._enabled(state)
+            if not 0 <= choice < len(enabled):
+                raise ViewError(f"step {depth + 1} of the path picks event {choice}, but {len(enabled)} are enabled there")
+            trail.append(self._label(enabled[choice]))
+            state = self._next(state, enabled[choice])
+        fields = self._fields(state)
+        if path:
+            before = self._initial()
+            for choice in path[:-1]:
+                before = self._next(before, self._enabled(before)[choice])
+            for now, old in zip(fields, self._fields(before)):
+                now["changed"] = _changed(old["fields"], now["fields"])
+        options = []
+        for index, action in enumerate(self._enabled(state)):
+            after = self._fields(self._next(state, action))
+            differs = [{"node": a["node"], "changed": _changed(b["fields"], a["fields"])} for a, b in zip(after, fields)]
+            options.append({"index": index, "event": self._label(action),
+                            "leads_to": [d for d in differs if d["changed"]]})
+        verdicts = _verdicts(self.model, state, None) if self.system else []
+        return {"kind": "explore", "label": self.label, "path": list(path), "trail": trail,
+                "node_names": node_names(self.model) if self.system else ["state"],
+                "nodes": fields, "verdicts": verdicts, "enabled": options}
+
+
+# ----------------------------------------------------------------------------- audits and trials
+
+
+def audit_view(folder: Path, schedule_ids: dict[Path, str]) -> dict:
+    """An audit output folder: the JSON report if one is there (failures first, the behavioural
+    diff), and every saved counterexample with the id under which it is served."""
+    from infrastructure.json_files import read_json
+
+    reports = []
+    for candidate in sorted(folder.glob("*.json")):
+        try:
+            data = read_json(candidate, "audit report", ViewError)
+        except ViewError:
+            continue
+        if isinstance(data, dict) and isinstance(data.get("checks"), list):
+            reports.append((candidate, data))
+    checks, changes, summary = [], [], {}
+    if reports:
+        _, data = reports[0]
+        checks = sorted(data["checks"], key=lambda c: (c.get("status") == "pass", c.get("group", ""), c.get("name", "")))
+        changes = data.get("changes") or []
+        summary = data.get("summary") or {}
+    counterexamples = [{"id": identifier, "name": str(path.relative_to(folder))}
+                       for path, identifier in sorted(schedule_ids.items()) if folder in path.parents]
+    return {"kind": "audit", "folder": folder.name, "report": reports[0][0].name if reports else None,
+            "checks": checks, "changes": changes, "summary": summary, "counterexamples": counterexamples}
+
+
+def trials_view(folder: Path) -> dict:
+    """A trials output folder: its parameters and one row per trial (results.json)."""
+    from infrastructure.json_files import read_json
+
+    data = read_json(folder / "results.json", "trial results", ViewError)
+    if not isinstance(data, dict) or not isinstance(data.get("trials"), list):
+        raise ViewError(f"{folder / 'results.json'} holds no trials")
+    rows = [{"index": i, "environment": t.get("environment"), "situation": t.get("situation"), "trial": t.get("index"),
+             "rounds": t.get("rounds"), "success": t.get("success")} for i, t in enumerate(data["trials"])]
+    return {"kind": "trials", "folder": folder.name, "parameters": data.get("parameters", {}), "trials": rows}
+
+
+def trial_replay_view(folder: Path, row: int) -> dict:
+    """Trial `row` of a trials folder, re-run from its recorded parameters and seeds (a trial is
+    deterministic for them): every agent's cell per round, the marks, the events (claims,
+    confirmations, commits) with their rounds, and the map."""
+    from swarm.trial import Trial
+
+    data = _results(folder)
+    try:
+        parameters, trial = data["parameters"], data["trials"][row]
+    except (KeyError, IndexError, TypeError):
+        raise ViewError(f"{folder.name} has no trial {row}") from None
+    try:
+        spec = spec_from_results(parameters, trial)
+        world = spec.validate().world()
+    except Exception as error:
+        raise ViewError(f"trial {row} of {folder.name} cannot be rebuilt: {error}") from None
+    result = Trial(spec, world).run()
+    if result.rounds != trial.get("rounds"):
+        raise ViewError(f"trial {row} re-ran in {result.rounds} rounds, results.json says {trial.get('rounds')}: "
+                        "the code changed since it was written")
+    grid = [[not world.free[r * world.width + c] for c in range(world.width)] for r in range(world.height)]
+    return {
+        "kind": "trial", "folder": folder.name, "row": row, "environment": result.environment,
+        "situation": result.situation, "index": result.index, "rounds": result.rounds, "success": result.success,
+        "width": world.width, "height": world.height, "obstacles": grid, "start": list(result.start),
+        "target": list(result.target), "byzantine": result.byzantine_agents,
+        "tracks": [[list(cell) for cell in track] for track in result.tracks],
+        "events": [{"round": r, "agent": a, "kind": k, "text": t} for r, a, k, t in result.events],
+        "final_marks": list(result.final_marks),
+    }
+
+
+def spec_from_results(parameters: dict, trial: dict):
+    """The TrialSpec a trials folder's results.json records for one trial (its parameters, seeds and index)."""
+    from swarm.trial import TrialSpec
+
+    width, height = (int(x) for x in str(parameters["grid"]).split("x"))
+    target = parameters.get("target")
+    return TrialSpec(
+        situation=trial["situation"], environment=trial["environment"], n=parameters["n"], byzantine=parameters["k"],
+        width=width, height=height, obstacle_density=parameters["density"],
+        map_text=Path(parameters["map"]).read_text() if parameters.get("map") else None,
+        start=tuple(parameters["start"]), target=tuple(target) if target else None,
+        world_seed=trial["world_seed"], agent_seed=trial["agent_seed"], index=trial["index"],
+        radio_range=parameters.get("radio_range"), strategy=parameters["strategy"], lies=tuple(parameters["lies"]),
+        lie_rate=parameters["lie_rate"], rules=parameters["rules"], exploration=parameters["exploration"],
+        vouched_by=parameters["vouched_by"], max_rounds=parameters.get("max_rounds"),
+    )
+
+
+def _results(folder: Path) -> dict:
+    from infrastructure.json_files import read_json
+
+    data = read_json(folder / "results.json", "trial results", ViewError)
+    if not isinstance(data, dict):
+        raise ViewError(f"{folder / 'results.json'} is not a trials results file")
+    return data
