@@ -54,23 +54,22 @@ def _walk(args: argparse.Namespace):
 
 
 def handle(args: argparse.Namespace) -> int:
-    from ..web.server import Explorer, SourceError, discover, is_loopback, make_server
+    from ..web.server import Explorer, SourceError, is_loopback, make_server
 
     if not is_loopback(args.host) and not args.allow_remote:
         raise UsageError(f"--host {args.host} is not a loopback address; add --allow-remote to serve other machines")
     if not 0 <= args.port < 65536:
         raise UsageError(f"--port must be 0..65535, got {args.port}")
     try:
-        sources = discover(args.paths)
+        explorer = Explorer.from_paths(args.paths, _walk(args))
     except SourceError as error:
         raise UsageError(str(error)) from None
-    explorer = Explorer(sources, _walk(args))
     try:
         server = make_server(explorer, args.host, args.port, quiet=args.quiet)
     except OSError as error:
         raise UsageError(f"cannot listen on {args.host}:{args.port}: {error.strerror or error}") from None
     host, port = server.server_address[:2]
-    print(f"hotswarm serve: {len(sources)} source(s); open http://{host}:{port}/ (Ctrl-C stops)", flush=True)
+    print(f"hotswarm serve: {len(explorer.sources)} source(s); open http://{host}:{port}/ (Ctrl-C stops)", flush=True)
     try:
         server.serve_forever(poll_interval=0.2)
     finally:

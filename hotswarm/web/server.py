@@ -58,7 +58,12 @@ def discover(paths: list[str]) -> list[Source]:
     found: list[tuple[str, Path, str]] = []
     for text in paths:
         path = Path(text)
-        if path.is_file():
+        if path.is_file() and views.read_audit_report(path) is not None:
+            found.append(("audit", path.resolve(), path.name))
+            out = Path(views.read_audit_report(path).get("out", path.parent))
+            found += [("schedule", p.resolve(), f"{out.name}/{p.relative_to(out)}")
+                      for p in sorted(out.rglob("*.json")) if _is_schedule(p)] if out.is_dir() else []
+        elif path.is_file():
             found.append(("schedule", path.resolve(), path.name))
         elif (path / "results.json").is_file():
             found.append(("trials", path.resolve(), path.name or str(path)))
@@ -84,8 +89,14 @@ class Explorer:
 
     sources: list[Source]
     walk: views.Walk | None = None
+    default: str | None = None  # the source `/` opens: the only PATH, when one was given
     _cache: dict = field(default_factory=dict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    @classmethod
+    def from_paths(cls, paths: list[str], walk: views.Walk | None = None) -> Explorer:
+        sources = discover(paths)
+        return cls(sources, walk, sources[0].id if len(paths) == 1 else None)
 
     def source(self, identifier: str) -> Source:
         for source in self.sources:
@@ -103,8 +114,7 @@ class Explorer:
         return value
 
     def index(self) -> dict:
-        default = self.sources[0].id if len(self.sources) == 1 else None
-        return {"sources": [{"id": s.id, "kind": s.kind, "name": s.name} for s in self.sources], "default": default,
+        return {"sources": [{"id": s.id, "kind": s.kind, "name": s.name} for s in self.sources], "default": self.default,
                 "explore": self.walk.label if self.walk else None}
 
     def view(self, identifier: str) -> dict:

@@ -233,29 +233,46 @@ class Walk:
 # ----------------------------------------------------------------------------- audits and trials
 
 
-def audit_view(folder: Path, schedule_ids: dict[Path, str]) -> dict:
-    """An audit output folder: the JSON report if one is there (failures first, the behavioural
-    diff), and every saved counterexample with the id under which it is served."""
+def read_audit_report(path: Path) -> dict | None:
+    """The audit JSON report (`hotswarm audit --json FILE`) at `path`, or None if it is not one."""
     from infrastructure.json_files import read_json
 
-    reports = []
-    for candidate in sorted(folder.glob("*.json")):
-        try:
-            data = read_json(candidate, "audit report", ViewError)
-        except ViewError:
-            continue
-        if isinstance(data, dict) and isinstance(data.get("checks"), list):
-            reports.append((candidate, data))
-    checks, changes, summary = [], [], {}
-    if reports:
-        _, data = reports[0]
-        checks = sorted(data["checks"], key=lambda c: (c.get("status") == "pass", c.get("group", ""), c.get("name", "")))
-        changes = data.get("changes") or []
-        summary = data.get("summary") or {}
-    counterexamples = [{"id": identifier, "name": str(path.relative_to(folder))}
-                       for path, identifier in sorted(schedule_ids.items()) if folder in path.parents]
-    return {"kind": "audit", "folder": folder.name, "report": reports[0][0].name if reports else None,
-            "checks": checks, "changes": changes, "summary": summary, "counterexamples": counterexamples}
+    try:
+        data = read_json(path, "audit report", ViewError)
+    except ViewError:
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("checks"), list) and "profile" in data else None
+
+
+def audit_view(path: Path, schedule_ids: dict[Path, str]) -> dict:
+    """An audit: its JSON report (a file, or the first one found in an output folder) with the
+    failures first, each linked to its saved counterexample; the behavioural diff; and every
+    schedule saved under the output folder, with the id under which it is served."""
+    report_path = path if path.is_file() else next((p for p in sorted(path.glob("*.json")) if read_audit_report(p)), None)
+    report = read_audit_report(report_path) if report_path else None
+    if path.is_file() and report is None:
+        raise ViewError(f"{path.name} is not an audit report (hotswarm audit --json FILE writes one)")
+    folder = path if path.is_dir() else Path(report.get("out", path.parent))
+    checks = []
+    for check in (report or {}).get("checks", []):
+        saved = check.get("counterexample")
+        served = None
+        if saved:
+            for candidate in (Path(saved), folder / saved, path.parent / saved):
+                served = schedule_ids.get(candidate.resolve())
+                if served:
+                    break
+        checks.append({"group": check.get("group", ""), "name": check.get("name", ""), "passed": bool(check.get("passed")),
+                       "message": check.get("message", ""), "seconds": check.get("seconds"),
+                       "explanation": (check.get("evidence") or {}).get("explanation", ""),
+                       "counterexample": saved, "counterexample_id": served})
+    checks.sort(key=lambda c: c["passed"])  # failures first, otherwise in the audit's order
+    counterexamples = [{"id": identifier, "name": str(p.relative_to(folder.resolve()))}
+                       for p, identifier in sorted(schedule_ids.items()) if folder.resolve() in p.parents]
+    summary = {k: v for k, v in (report or {}).items() if k not in ("checks", "changes")}
+    return {"kind": "audit", "folder": folder.name, "report": report_path.name if report_path else None,
+            "checks": checks, "changes": (report or {}).get("changes") or [], "summary": summary,
+            "counterexamples": counterexamples}
 
 
 def trials_view(folder: Path) -> dict:

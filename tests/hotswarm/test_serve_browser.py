@@ -143,3 +143,38 @@ def test_a_malformed_file_and_an_unknown_path_give_error_pages(site, page):
     assert response.status == 404
     page.goto(f"{base}/#/s/{ids[AGREEMENT.name]}")  # and the server still serves
     page.wait_for_selector("#step-title")
+
+
+@pytest.fixture(scope="module")
+def audit_report(tmp_path_factory):
+    """A real failing audit: a mutant of the rules, stopped at its first failed check."""
+    from hotswarm.cli import main
+
+    out = tmp_path_factory.mktemp("audit") / "audit-out"
+    assert main(["audit", "--profile", "quick", "--rules", "vote-twice", "--fail-fast", "--quiet", "--out", str(out),
+                 "--json", str(out / "report.json")]) == 1
+    return out / "report.json"
+
+
+def test_an_audit_shows_failures_first_and_links_its_counterexamples(browser, audit_report):
+    explorer = Explorer.from_paths([str(audit_report)])
+    server = make_server(explorer, "127.0.0.1", 0, quiet=True)
+    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+    context = browser.new_context(viewport={"width": 1400, "height": 900})
+    page = context.new_page()
+    try:
+        page.goto(f"http://127.0.0.1:{server.server_address[1]}/")  # one PATH: / opens it
+        page.wait_for_selector("#checks")
+        assert "failed" in page.inner_text("#summary")
+        first = page.locator("#checks tbody tr").first
+        assert first.get_attribute("class") == "failed" and "FAIL" in first.inner_text()
+        links = page.locator("#counterexamples a")
+        assert links.count() >= 1
+        _shot(page, "audit")
+        links.first.click()
+        page.wait_for_selector("#step-title")
+        assert "reproduced" in page.inner_text("#summary")
+    finally:
+        context.close()
+        server.shutdown()
+        server.server_close()

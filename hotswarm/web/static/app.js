@@ -144,20 +144,23 @@ function showCounterexample(id, data, params) {
 // ------------------------------------------------------------------ an audit folder
 
 function showAudit(id, data) {
-  const failing = data.checks.filter(c => c.status !== "pass");
+  const failing = data.checks.filter(c => !c.passed);
+  const changes = data.changes.map(c => typeof c === "string" ? c : `${c.key}: ${c.what} ${JSON.stringify(c.before)} → ${JSON.stringify(c.after)} ${c.detail || ""}`);
   show(
-    el("h1", {}, "Audit " + data.folder),
+    el("h1", {}, "Audit " + (data.summary.profile ? `(${data.summary.profile} profile) ` : "") + data.folder),
     data.report ? el("p", { class: "summary" + (failing.length ? " bad" : ""), id: "summary" },
-      `${data.checks.length} checks, ${failing.length} not passing (report ${data.report})`) :
+      failing.length ? `${failing.length} of ${data.checks.length} checks failed` : `all ${data.checks.length} checks passed`,
+      data.summary.rules_spec ? `; rules ${data.summary.rules_spec}` : "") :
       el("p", { class: "hint" }, "No JSON report in this folder (hotswarm audit --json FILE writes one); its counterexamples:"),
+    changes.length ? el("div", {}, el("h2", {}, "Behavioural diff against the baseline"),
+      el("ul", { id: "changes" }, changes.map(text => el("li", { class: "mono" }, text)))) : null,
     data.checks.length ? el("table", { id: "checks" },
-      el("thead", {}, el("tr", {}, ["status", "group", "check", "detail"].map(h => el("th", {}, h)))),
-      el("tbody", {}, data.checks.map(c => el("tr", {},
-        el("td", { class: c.status === "pass" ? "pass" : "fail" }, c.status), el("td", {}, c.group || ""),
-        el("td", {}, c.name || ""), el("td", { class: "mono" }, c.detail || c.summary || ""))))) : null,
-    data.changes.length ? el("div", {}, el("h2", {}, "Behavioural diff against the baseline"),
-      el("ul", { id: "changes" }, data.changes.map(c => el("li", { class: "mono" }, typeof c === "string" ? c : JSON.stringify(c))))) : null,
-    el("h2", {}, "Counterexamples"),
+      el("thead", {}, el("tr", {}, ["", "group", "check", "what it found", "counterexample"].map(h => el("th", {}, h)))),
+      el("tbody", {}, data.checks.map(c => el("tr", { class: c.passed ? "passed" : "failed" },
+        el("td", { class: c.passed ? "pass" : "fail" }, c.passed ? "pass" : "FAIL"), el("td", {}, c.group),
+        el("td", {}, c.name), el("td", {}, c.message, c.explanation ? el("div", { class: "hint" }, c.explanation) : null),
+        el("td", {}, c.counterexample_id ? el("a", { href: "#/s/" + c.counterexample_id }, "open") : (c.counterexample || "")))))) : null,
+    el("h2", {}, "Saved counterexamples"),
     data.counterexamples.length ? el("ul", { id: "counterexamples" }, data.counterexamples.map(c =>
       el("li", {}, el("a", { href: "#/s/" + c.id }, c.name)))) : el("p", { class: "hint" }, "none saved"),
   );
