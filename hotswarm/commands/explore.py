@@ -6,7 +6,11 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from infrastructure.figures import figure_path
+
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ._figures import add_figure_arguments
+from .common import input_errors_as_usage
 from .mavlink import add_mavlink_arguments
 from .trials import add_swarm_arguments, base_spec, emit_mavlink
 
@@ -18,8 +22,10 @@ def register(subparsers) -> None:
     parser.add_argument("--env", default="obstacles", help="open or obstacles (default obstacles)")
     parser.add_argument("--situation", default="A", help="A, B or C (default A)")
     parser.add_argument("--trial", type=int, default=0, metavar="INDEX", help="trial index within the seed's campaign (default 0)")
-    parser.add_argument("--out", default=None, metavar="PNG", help="map image (default explore-<env>-<situation>-seed<S>.png)")
+    parser.add_argument("--out", default=None, metavar="FILE",
+                        help="map image; its suffix sets the format unless --format does (default explore-<env>-<situation>-seed<S>.png)")
     parser.add_argument("--schedules", default=".", metavar="DIR", help="where a violation's schedule is saved (default .)")
+    add_figure_arguments(parser)
     add_swarm_arguments(parser)
     add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
@@ -41,6 +47,8 @@ def handle(args: argparse.Namespace) -> int:
         world_seed=derive_seed(args.seed, "world", args.env, args.trial),
         agent_seed=derive_seed(args.seed, "agents", args.env, args.trial), schedule_dir=args.schedules,
     )
+    with input_errors_as_usage():  # a contradictory --out and --format is reported before the trial runs
+        out = figure_path(args.out or f"explore-{spec.environment}-{spec.situation}-seed{args.seed}.{args.format or 'png'}", args.format)
     try:
         world = spec.validate().world()
     except (WorldError, TrialError) as error:
@@ -57,8 +65,7 @@ def handle(args: argparse.Namespace) -> int:
     for round_, vehicle, kind, text in result.events:
         if kind != "target_sighted" or vehicle is not None:
             print(f"  round {round_:>4}  {kind:<25} {text}")
-    out = Path(args.out) if args.out else Path(f"explore-{spec.environment}-{spec.situation}-seed{args.seed}.png")
-    map_plot(result, world, out)
+    map_plot(result, world, out, format=args.format, dpi=args.dpi)
     print(f"map: {out}")
     if result.violation:
         print(f"VIOLATION of {result.violation}: schedule {Path(args.schedules) / result.schedule if result.schedule else '-'}")

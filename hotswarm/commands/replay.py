@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import replace
+from pathlib import Path
+
+from infrastructure.figures import figure_path
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ._figures import add_figure_arguments
+from .common import input_errors_as_usage
 
 
 def register(subparsers) -> None:
@@ -14,7 +19,9 @@ def register(subparsers) -> None:
     parser.add_argument("--rules", metavar="REF", default=None,
                         help="replay with these rules instead of the schedule's: hotstuff, a mutant name or package.module:ATTRIBUTE")
     parser.add_argument("--chart", action="store_true", help="print the message-sequence chart")
-    parser.add_argument("--svg", metavar="FILE", help="draw the run as an SVG message-sequence chart")
+    parser.add_argument("--figure", metavar="FILE", help="draw the message-sequence chart into FILE (format: --format, else FILE's suffix)")
+    parser.add_argument("--svg", metavar="FILE", help="the same as --figure FILE --format svg")
+    add_figure_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="only the verdict")
     parser.set_defaults(handler=handle)
 
@@ -22,9 +29,12 @@ def register(subparsers) -> None:
 def handle(args: argparse.Namespace) -> int:
     from adversaries.scenario import ReplayError, ScenarioError, Schedule
     from model_check.explain import explain
-    from model_check.render import sequence_chart, write_svg
+    from model_check.render import chart_figure, sequence_chart
     from model_check.replaying import replay_schedule
 
+    with input_errors_as_usage():  # a figure name that contradicts --format fails before the replay
+        figures = [figure_path(args.figure, args.format)] if args.figure else []
+        figures += [figure_path(args.svg, "svg")] if args.svg else []
     try:
         schedule = Schedule.load(args.file)
         if args.rules is not None:
@@ -37,11 +47,12 @@ def handle(args: argparse.Namespace) -> int:
         print(f"schedule {args.file}: rules {schedule.scenario.rules}, n={schedule.scenario.n}, {len(schedule.events)} events ({origin})")
         for index, line in enumerate(verdict.lines, 1):
             print(f"  {index:>4}  {line}")
-    if args.chart or args.svg:
-        if args.chart:
-            print(sequence_chart(verdict.model, verdict.trace))
-        if args.svg:
-            write_svg(verdict.model, verdict.trace, args.svg, title=f"{args.file}: {verdict.property or 'no violation'}")
+    if args.chart:
+        print(sequence_chart(verdict.model, verdict.trace, violated=verdict.property, step=verdict.step))
+    for figure in figures:
+        chart_figure(verdict.model, verdict.trace, figure, title=f"{Path(args.file).name}: {verdict.property or 'no violation'}",
+                     violated=verdict.property, step=verdict.step, dpi=args.dpi)
+        print(f"chart: {figure}")
     print(verdict.summary)
     if verdict.property is not None:
         print(explain(schedule, verdict))

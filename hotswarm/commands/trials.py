@@ -10,6 +10,7 @@ from pathlib import Path
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ._figures import add_figure_arguments
 from .common import executor_of, input_errors_as_usage, integers
 from .mavlink import add_mavlink_arguments, emit_flights
 
@@ -135,6 +136,7 @@ def register(subparsers) -> None:
     add_executor_arguments(parser)
     parser.add_argument("--out", default="swarm-trials", metavar="DIR", help="output directory (default swarm-trials)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_figure_arguments(parser)
     add_swarm_arguments(parser)
     add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
@@ -171,13 +173,13 @@ def handle(args: argparse.Namespace) -> int:
         write_results(directory, results, summary, parameters)
         table = format_table(summary)
         (directory / "summary.txt").write_text(table + "\n")
-        box_plot(results, directory / "rounds.png",
-                 title=f"n={base.n}, k={parameters['k']}, {parameters['grid']}, {args.trials} trials, seed {args.seed}")
+        figure = box_plot(results, directory / f"rounds.{args.format or 'png'}", format=args.format, dpi=args.dpi,
+                          title=f"n={base.n}, k={parameters['k']}, {parameters['grid']}, {args.trials} trials, seed {args.seed}")
         flights = [r.to_flight() for r in results]
         names = [f"{r.environment}-{r.situation}-{r.index:03d}" for r in results]
     elapsed = time.perf_counter() - started
     print(table)
-    print(f"{len(results)} trials in {elapsed:.1f} s; wrote {out}/results.json, results.csv, summary.txt, rounds.png")
+    print(f"{len(results)} trials in {elapsed:.1f} s; wrote {out}/results.json, results.csv, summary.txt, {figure.name}")
     violations = [r for r in results if r.violation]
     for r in violations:
         print(f"VIOLATION of {r.violation} in {r.environment}/{r.situation}/{r.index}: schedule {out}/violations/{r.schedule}",
