@@ -212,7 +212,8 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
     node_x = [loop_x + 0.45 + COLUMN * i for i in range(len(names))]
     text_x = node_x[-1] + 0.4
     width = text_x + text_width
-    header_y = 0.35  # chart coordinates are inches from the top of the chart, below the title and the legend
+    # chart coordinates are inches from the top of the chart, below the title and the legend; a Byzantine node's name takes two lines
+    header_y = 0.22 if len(model.honest_nodes) == len(names) else 0.35
     first_y = header_y + 0.15
     y_of = {row.step: first_y + ROW * (row.step - 1) for row in rows}
     last_y = first_y + ROW * (len(rows) - 1 + (1 if lasso_note else 0))

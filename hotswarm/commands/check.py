@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
+from infrastructure.figures import figure_path
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
+from ._figures import add_figure_arguments
 from .common import executor_of, input_errors_as_usage, integers, write_json
 
 NETWORKS = ("reliable", "lossy", "duplicating", "reordering", "fifo")
@@ -41,7 +43,10 @@ def register(subparsers) -> None:
                              "all (both); default none")
     parser.add_argument("--strategy", choices=("bfs", "dfs"), default="bfs", help="search order (bfs gives shortest counterexamples)")
     parser.add_argument("--out", metavar="FILE", help="where to write the counterexample schedule (default counterexample-RULES.json)")
-    parser.add_argument("--svg", metavar="FILE", help="also draw the counterexample as an SVG message-sequence chart")
+    parser.add_argument("--figure", metavar="FILE",
+                        help="also draw the counterexample's message-sequence chart into FILE (format: --format, else FILE's suffix)")
+    parser.add_argument("--svg", metavar="FILE", help="the same as --figure FILE --format svg")
+    add_figure_arguments(parser)
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     add_executor_arguments(parser, jobs=1)  # --dask: partition the BFS across a Dask cluster's workers
@@ -120,8 +125,11 @@ def handle(args: argparse.Namespace) -> int:
 
     from model_check.checking import check_hotstuff
     from model_check.hotstuff import liveness_scenario
-    from model_check.render import sequence_chart, write_svg
+    from model_check.render import chart_figure, sequence_chart
 
+    with input_errors_as_usage():  # a figure name that contradicts --format fails before the search
+        figures = [figure_path(args.figure, args.format)] if args.figure else []
+        figures += [figure_path(args.svg, "svg")] if args.svg else []
     scenario, bounds, liveness, note = scenario_and_bounds(args)
     bounds = replace(bounds, max_depth=args.depth if args.depth is not None else bounds.max_depth,
                      max_states=args.max_states if args.max_states is not None else bounds.max_states)
@@ -175,9 +183,12 @@ def handle(args: argparse.Namespace) -> int:
         shape = f"lasso: stem {lasso}, cycle {len(violation.trace) - lasso}" if lasso is not None else f"{len(violation.trace)} steps"
         print(f"VIOLATED {violation.property.name}: {violation.reason}")
         print(f"counterexample ({shape}) written to {out}; re-run it with `hotswarm replay {out}`")
-        print(sequence_chart(report.scenario.model(), violation.trace))
-        if args.svg:
-            write_svg(report.scenario.model(), violation.trace, args.svg, title=f"{scenario.rules}: {violation.property.name}")
+        step = len(violation.trace) if lasso is None else None  # a safety counterexample ends at the violating state
+        print(sequence_chart(report.scenario.model(), violation.trace, violated=violation.property.name, step=step))
+        for figure in figures:
+            chart_figure(report.scenario.model(), violation.trace, figure, title=f"{scenario.rules}: {violation.property.name}",
+                         violated=violation.property.name, step=step, dpi=args.dpi)
+            print(f"chart: {figure}")
         status = EXIT_VIOLATION
     if args.json:
         write_json(args.json, summary)
