@@ -13,11 +13,11 @@ def test_check_spec_passes_and_writes_json(tmp_path, capsys):
     assert {"property", "seconds", "trace_length", "bounds"} <= set(document)
 
 
-def test_check_mutant_exits_1_and_replay_reproduces(tmp_path, capsys):
+def test_check_mutant_exits_1_and_replay_reproduces(tmp_path, capsys, figures):
     schedule = tmp_path / "cx.json"
     assert main(["check", "--mutant", "quorum-2f", "--quiet", "--out", str(schedule), "--svg", str(tmp_path / "cx.svg")]) == 1
     assert "VIOLATED QuorumIntegrity" in capsys.readouterr().out
-    assert (tmp_path / "cx.svg").read_text().startswith("<svg")
+    figures.assert_file(tmp_path / "cx.svg", "svg")
     assert main(["replay", str(schedule), "--chart"]) == 1
     assert "VIOLATED QuorumIntegrity at step 4" in capsys.readouterr().out
 
