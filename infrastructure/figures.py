@@ -22,6 +22,7 @@ STYLE = {
     "ytick.labelsize": 7,
     "axes.spines.top": False,
     "axes.spines.right": False,
+    "font.monospace": ["DejaVu Sans Mono", "Bitstream Vera Sans Mono", "Courier New"],  # SVG text names them, then "monospace"
     "svg.hashsalt": "hotswarm",  # element ids from a fixed salt, not a random one: SVG output is reproducible
     "svg.fonttype": "none",  # text stays text in an SVG (searchable, editable), not outlines
     "pdf.fonttype": 42,  # TrueType in PDFs: editable text, and accepted by publishers that refuse Type 3

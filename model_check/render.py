@@ -177,7 +177,9 @@ def sequence_chart(model: SystemModel, trace: Trace, width: int = 12, violated: 
 MESSAGE_COLOURS = {"Proposal": "#1f5fa8", "Vote": "#2e8b57", "NewView": "#8e44ad"}
 OTHER_COLOUR, DROP_MARK, TIMEOUT_COLOUR, COMMIT_COLOUR = "#333333", "#c0151b", "#e08214", "#ffd21f"
 VIOLATION_COLOUR, LOOP_COLOUR, BYZANTINE_COLOUR = "#c0151b", "#7b3294", "#a01010"
-BLOCK_COLOURS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e")
+# Solid tints, not transparency: every SVG and PDF viewer draws them alike.
+BLOCK_COLOURS = ("#7fcdb5", "#f0a36b", "#b1aedb", "#f39ac6", "#a8d08a")
+VIOLATION_BAND = "#f7d6d6"
 # Layout in inches.
 ROW, COLUMN, CHAR = 0.22, 0.78, 0.056  # a step's height, a node's width, a monospaced character at 6.5 pt
 
@@ -224,7 +226,7 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
     axis.set_xlim(0, width)
     axis.set_ylim(height, 0)
     axis.axis("off")
-    mono = {"family": "DejaVu Sans Mono", "size": 6.5}
+    mono = {"family": "monospace", "size": 6.5}  # the monospace list of infrastructure.figures.STYLE, ending in the generic name
     seen = set()  # which glyph classes the chart shows: the legend lists those
 
     # view bands, their headings, and partitions as lifeline colours
@@ -261,14 +263,14 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
         for step_number, labels in partitioned_rows.items():
             y = y_of[step_number]
             axis.plot([x, x], [y - ROW / 2, y + ROW / 2], color=BLOCK_COLOURS[labels[node] % len(BLOCK_COLOURS)], linewidth=2.4,
-                      alpha=0.55, solid_capstyle="butt", zorder=1)
+                      solid_capstyle="butt", zorder=1)
 
     # the steps
     for row in rows:
         y = y_of[row.step]
         colour = MESSAGE_COLOURS.get(row.label.split(" ")[0], OTHER_COLOUR)
         if row.step == marked:
-            axis.add_patch(Rectangle((0, y - ROW / 2), width, ROW, facecolor=VIOLATION_COLOUR, alpha=0.13, edgecolor="none", zorder=0))
+            axis.add_patch(Rectangle((0, y - ROW / 2), width, ROW, facecolor=VIOLATION_BAND, edgecolor="none", zorder=0))
             seen.add("violation")
         in_cycle = trace.lasso_start is not None and row.step > trace.lasso_start
         number_colour = VIOLATION_COLOUR if row.step == marked else LOOP_COLOUR if in_cycle else "#555555"
@@ -342,8 +344,8 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
         "commit": Line2D([], [], marker="*", color=COMMIT_COLOUR, markeredgecolor="black", markeredgewidth=0.5, linestyle="none",
                          markersize=8, label="commit"),
         "view": Line2D([], [], color="#777777", linestyle=(0, (4, 3)), linewidth=0.7, label="view boundary"),
-        "partition": Patch(facecolor=BLOCK_COLOURS[0], alpha=0.55, label="partition block (lifeline colour)"),
-        "violation": Patch(facecolor=VIOLATION_COLOUR, alpha=0.25, label=f"violating step ({violated})"),
+        "partition": Patch(facecolor=BLOCK_COLOURS[0], label="partition block (lifeline colour)"),
+        "violation": Patch(facecolor=VIOLATION_BAND, edgecolor=VIOLATION_COLOUR, linewidth=0.5, label=f"violating step ({violated})"),
         "loop": Line2D([], [], color=LOOP_COLOUR, marker=r"$\circlearrowleft$", linestyle="none", markersize=8,
                        label="lasso: loops forever"),
         "byzantine": Line2D([], [], color=BYZANTINE_COLOUR, marker=r"$\mathbf{n}$", linestyle="none", markersize=6,

@@ -37,8 +37,9 @@ def box_plot(results: Sequence[TrialResult], path: str | Path, title: str = "", 
 
     environments = list(dict.fromkeys(r.environment for r in results))
     situations = list(dict.fromkeys(r.situation for r in results))
-    width = max(3.4, 0.95 * len(situations) + 0.9)
-    figure, axes = plt.subplots(1, len(environments), figsize=(width * len(environments), 3.5), sharey=True, squeeze=False,
+    width = max(3.4, 0.95 * len(situations) + 0.9) * len(environments)
+    width = max(width, 4.6)  # room for the legend below a single narrow panel
+    figure, axes = plt.subplots(1, len(environments), figsize=(width, 3.5), sharey=True, squeeze=False,
                                 layout="constrained")
     highest = max(max(r.rounds for r in results), max(r.bound for r in results))
     for axis, environment in zip(axes[0], environments):
@@ -79,7 +80,7 @@ def box_plot(results: Sequence[TrialResult], path: str | Path, title: str = "", 
                label="failed trial (rounds when stopped)"),
         Line2D([], [], linestyle="--", color=BOUND, linewidth=1, label="failure bound"),
     ]
-    figure.legend(handles=legend, loc="outside lower center", ncol=4, frameon=False, fontsize=7)
+    figure.legend(handles=legend, loc="outside lower center", ncol=4 if width >= 6.8 else 2, frameon=False, fontsize=7)
     if title:
         figure.suptitle(title, fontsize=9)
     return save_figure(figure, path, format, dpi)
@@ -124,7 +125,7 @@ def map_plot(result: TrialResult, world: World, path: str | Path, format: str | 
     figure, axis = plt.subplots(figsize=(side * width / max(width, height) + 2.2, side * height / max(width, height) + 1.3),
                                 layout="constrained")
     edges_x, edges_y = np.arange(width + 1) - 0.5, np.arange(height + 1) - 0.5
-    grid_line = {"edgecolors": "#ffffff", "linewidth": 0.3} if max(width, height) <= 40 else {}
+    grid_line = {"edgecolors": "#ffffff", "linewidth": 0.3} if max(width, height) <= 25 else {}  # cell edges while cells are large
     axis.pcolormesh(edges_x, edges_y, np.ma.masked_invalid(classes), cmap=ListedColormap([OBSTACLE, UNMARKED_FREE, UNREACHABLE]),
                     vmin=-0.5, vmax=2.5, **grid_line)
     ramp = LinearSegmentedColormap.from_list("c-marks", MARK_COLOURS)
