@@ -129,7 +129,8 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "trials", help="run the swarm experiment (environments x situations x trials), write results and the box plot",
         description="Situations: A no Byzantine agent; B k Byzantine agents with consensus (hotstuff_spec); "
-                    "C k Byzantine agents without consensus. Writes results.json, results.csv, summary.txt and rounds.png.")
+                    "C k Byzantine agents without consensus. Writes results.json, results.csv, summary.txt and rounds.png "
+                    "(rounds.svg or rounds.pdf with --format).")
     parser.add_argument("--trials", type=int, default=30, help="trials per environment and situation (default 30)")
     parser.add_argument("--envs", default="open,obstacles", help="environments, comma-separated (default open,obstacles)")
     parser.add_argument("--situations", default="A,B,C", help="situations, comma-separated (default A,B,C)")
