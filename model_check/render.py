@@ -195,8 +195,8 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
                  step: int | None = None, format: str | None = None, dpi: int = DEFAULT_DPI) -> Path:
     """The message-sequence chart as a figure: lifelines, one arrow per delivered (dashed: dropped)
     message, a loop for a message a node sent itself, an hourglass for a timeout, a star for a commit;
-    bands per view with its partition's blocks as lifeline colours; the violating `step` in red; a lasso's cycle, or its stutter, drawn as a loop.
-    Written as `format` (default: the suffix of `path`, else png). Returns the file written."""
+    bands per view with its partition's blocks as lifeline colours; the violating `step` in red; a
+    lasso's cycle, or its stutter, drawn as a loop. Written as `format` (default: the suffix of `path`, else png). Returns the file written."""
     plt = pyplot()
     from matplotlib.lines import Line2D
     from matplotlib.patches import FancyArrowPatch, Patch, Rectangle
@@ -255,7 +255,8 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
         short, _, behaviour = name.partition("(")  # a Byzantine node's behaviour on a line of its own
         axis.text(x, header_y, short.strip() + (f"\n({behaviour}" if behaviour else ""), ha="center", va="bottom", fontsize=7,
                   fontweight="bold", color="#222222" if honest else BYZANTINE_COLOUR, linespacing=1.1)
-        seen.update(() if honest else ("byzantine",))
+        if not honest:
+            seen.add("byzantine")
         end = last_y + (ROW / 2 if not lasso_note else -ROW / 2)
         axis.plot([x, x], [header_y + 0.05, end], color="#9a9a9a", linewidth=0.8, zorder=1)
         if lasso_note:  # the run goes on: the lifelines trail off
