@@ -3,7 +3,8 @@
     python benchmarks/serve.py
 
 Each corpus schedule is rendered by the same view the server answers /api/source/ID with
-(replay on the spec, node fields per step, verdicts, SVG); the baseline line is the bare replay
+(replay on the spec, node fields per step, verdicts), and its chart as /api/chart/ID draws it
+(matplotlib's SVG, fetched by the page after the steps); the baseline is the bare replay
 (model_check.replaying.replay_schedule) in the same run, so the ratio is the view's own cost.
 """
 
@@ -20,7 +21,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 from counterexample_corpus import root  # noqa: E402
 
 from adversaries.scenario import Scenario, Schedule  # noqa: E402
-from hotswarm.web.views import Walk, counterexample_view  # noqa: E402
+from hotswarm.web.views import Walk, chart_view, counterexample_view  # noqa: E402
 from model_check.replaying import replay_schedule  # noqa: E402
 
 
@@ -38,8 +39,9 @@ def main() -> None:
         schedule = Schedule.load(path)
         replay = _best(lambda schedule=schedule: replay_schedule(schedule))
         view = _best(lambda schedule=schedule: counterexample_view(schedule))
+        chart = _best(lambda schedule=schedule: chart_view(schedule), repeats=1)
         print(json.dumps({"benchmark": "serve-counterexample", "schedule": str(path.relative_to(root())),
-                          "steps": len(schedule.events), "view_ms": round(view * 1000, 1),
+                          "steps": len(schedule.events), "view_ms": round(view * 1000, 1), "chart_ms": round(chart * 1000, 1),
                           "baseline_replay_ms": round(replay * 1000, 1), "ratio": round(view / replay, 2)}), flush=True)
     walk = Walk(Scenario.make(4).model(), "n=4")
     path = [0] * 20

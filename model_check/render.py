@@ -315,6 +315,10 @@ def chart_figure(model: SystemModel, trace: Trace, path: str | Path, title: str 
             seen.add("commit")
         axis.text(text_x, y, texts[row.step], ha="left", va="center", color=VIOLATION_COLOUR if row.step == marked else "#222222",
                   fontweight="bold" if row.step == marked else "normal", **mono)
+        # an invisible box per step, named in the SVG (id "step-N"): a viewer can find and mark the step
+        step_box = Rectangle((0, y - ROW / 2), width, ROW, facecolor="none", edgecolor="none", zorder=0)
+        step_box.set_gid(f"step-{row.step}")
+        axis.add_patch(step_box)
 
     # the lasso: its cycle goes back up to its first step, or the last state stutters
     if lasso_note:

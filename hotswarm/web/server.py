@@ -127,6 +127,12 @@ class Explorer:
             return views.audit_view(source.path, ids)
         return views.trials_view(source.path)
 
+    def chart(self, identifier: str) -> dict:
+        source = self.source(identifier)
+        if source.kind != "schedule":
+            raise LookupError(f"source {identifier} is not a schedule")
+        return self.cached(("chart", identifier), lambda: views.chart_view(views.load_schedule(source.path), source.name))
+
     def trial(self, identifier: str, row: int) -> dict:
         source = self.source(identifier)
         if source.kind != "trials":
@@ -173,6 +179,8 @@ class Handler(BaseHTTPRequestHandler):
                 return self._json(self.explorer.index(), started)
             if route.startswith("/api/source/"):
                 return self._json(self.explorer.view(route[len("/api/source/"):]), started)
+            if route.startswith("/api/chart/"):
+                return self._json(self.explorer.chart(route[len("/api/chart/"):]), started)
             if route.startswith("/api/trial/"):
                 identifier, _, row = route[len("/api/trial/"):].partition("/")
                 if not row.isdigit():

@@ -127,8 +127,7 @@ def load_schedule(path: Path) -> Schedule:
 
 def counterexample_view(schedule: Schedule, title: str = "") -> dict:
     """The schedule replayed on the spec: per step, the event, every node's fields (changes marked)
-    and every safety property's verdict; the violating step, the lasso, and the SVG diagram."""
-    from model_check.render import svg_chart
+    and every safety property's verdict; the violating step and the lasso (the chart: chart_view)."""
     from model_check.replaying import replay_schedule
 
     try:
@@ -160,8 +159,31 @@ def counterexample_view(schedule: Schedule, title: str = "") -> dict:
         "scenario": schedule.scenario.to_json(),
         "node_names": node_names(model),
         "steps": steps,
-        "svg": svg_chart(model, trace, title),
     }
+
+
+def chart_view(schedule: Schedule, title: str = "") -> dict:
+    """The schedule's sequence chart as SVG, apart from the step view: drawing it takes longer than
+    the replay, so the page shows the steps first and the chart when it comes."""
+    from model_check.replaying import replay_schedule
+
+    try:
+        verdict = replay_schedule(schedule)
+    except Exception as error:
+        raise ViewError(f"the schedule does not replay on the spec: {error}") from None
+    return {"kind": "chart", "svg": chart_svg(verdict.model, verdict.trace, title, verdict.property, verdict.step)}
+
+
+def chart_svg(model, trace, title: str, violated: str | None, step: int | None) -> str:
+    """The sequence chart of model_check.render as SVG text (each step's row has the id "step-N")."""
+    import tempfile
+
+    from model_check.render import chart_figure
+
+    with tempfile.TemporaryDirectory(prefix="hotswarm-serve-") as scratch:
+        path = chart_figure(model, trace, Path(scratch) / "chart.svg", title, violated, step, format="svg")
+        text = path.read_text()
+    return text[text.index("<svg"):]  # inline in the page: no XML declaration or doctype
 
 
 # ----------------------------------------------------------------------------- interactive walks

@@ -91,7 +91,7 @@ def test_a_corpus_agreement_counterexample_stepped_to_the_violation(site, page):
     assert committed[0].startswith("v1 c9fff3") and committed[2].startswith("v4 cf3831")
     assert page.locator('.verdicts .fails[data-property="Agreement"]').count() == 1
     assert "conflicting blocks" in page.inner_text("#summary")
-    assert page.locator("#diagram svg").count() == 1
+    page.wait_for_selector("#diagram svg rect.selected-step")  # the chart comes after the steps, with the step marked
     _shot(page, "counterexample-agreement")
     page.goto(f"{base}/#/s/{ids[AGREEMENT.name]}?step=12")  # a link opens the exact moment
     page.reload()

@@ -15,7 +15,7 @@ from counterexample_corpus import root as corpus_root
 
 from adversaries.scenario import Scenario, Schedule
 from hotswarm.web.server import Explorer, discover, make_server
-from hotswarm.web.views import Walk, counterexample_view, node_fields
+from hotswarm.web.views import Walk, chart_view, counterexample_view, node_fields
 
 AGREEMENT = corpus_root() / "model_check" / "no-lock-check-Agreement.json"
 
@@ -54,7 +54,9 @@ def test_a_counterexample_view_replays_every_step_on_the_spec():
         assert [n["fields"] for n in step["nodes"]] == [node_fields(s) for s in state.nodes]
     last = view["steps"][-1]
     assert [v["property"] for v in last["verdicts"] if not v["holds"]] == ["Agreement"]
-    assert "conflicting blocks" in view["summary"] and view["svg"].startswith("<svg")
+    assert "conflicting blocks" in view["summary"]
+    chart = chart_view(schedule)["svg"]
+    assert chart.startswith("<svg") and 'id="step-37"' in chart
 
 
 def _key(event):

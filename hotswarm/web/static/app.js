@@ -92,8 +92,7 @@ function showCounterexample(id, data, params) {
       el("span", { class: "n" }, s.step), s.event);
   }));
   const detail = el("div", { id: "detail" });
-  const diagram = el("div", { class: "diagram", id: "diagram" });
-  diagram.innerHTML = data.svg;
+  const diagram = el("div", { class: "diagram", id: "diagram" }, el("p", { class: "hint" }, "drawing the sequence chart…"));
   const loop = data.lasso_start !== null ?
     el("p", { class: "hint" }, `Liveness lasso: steps ${data.lasso_start + 1}..${last} repeat forever.`) : null;
   show(
@@ -117,15 +116,18 @@ function showCounterexample(id, data, params) {
         el("h2", {}, "Safety properties at this step"),
         verdictList(current.verdicts)));
     for (const mark of diagram.querySelectorAll(".selected-step")) mark.remove();
-    const row = diagram.querySelector(`[data-step="${step}"]`);
+    const row = diagram.querySelector(`#step-${step}`);
     if (row && row.getBBox) {
       const box = row.getBBox();
       const svg = diagram.querySelector("svg");
       const mark = document.createElementNS("http://www.w3.org/2000/svg", "rect");
       mark.setAttribute("class", "selected-step");
-      mark.setAttribute("x", 0); mark.setAttribute("y", box.y - 3);
-      mark.setAttribute("width", svg.getAttribute("width")); mark.setAttribute("height", box.height + 6);
-      svg.insertBefore(mark, svg.firstChild.nextSibling);
+      const full = svg.viewBox && svg.viewBox.baseVal && svg.viewBox.baseVal.width ? svg.viewBox.baseVal.width : box.width;
+      mark.setAttribute("x", 0); mark.setAttribute("y", box.y);
+      mark.setAttribute("width", full); mark.setAttribute("height", box.height);
+      svg.appendChild(mark);  // over the chart, translucent: the figure paints its own background
+      const scale = svg.getBoundingClientRect().height / (svg.viewBox.baseVal.height || svg.getBoundingClientRect().height);
+      diagram.scrollTop = Math.max(0, box.y * scale - diagram.clientHeight / 2);  // the chart scrolls, not the page
     }
     setHash(`/s/${id}?step=${step}`);
   }
@@ -139,6 +141,10 @@ function showCounterexample(id, data, params) {
     event.preventDefault();
   };
   select(step);
+  api("/api/chart/" + encodeURIComponent(id)).then(chart => {
+    diagram.innerHTML = chart.svg;
+    select(step);
+  }).catch(error => { diagram.replaceChildren(el("p", { class: "error" }, "no chart: " + error.message)); });
 }
 
 // ------------------------------------------------------------------ an audit folder
