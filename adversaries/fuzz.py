@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, replace
 
 from hotstuff_spec import SAFETY, Act, ClientSubmit, Deliver, Drop, FireTimeout, SystemModel, SystemState
 from hotstuff_spec.system import event_key
+from infrastructure.stopping import handing_back
 
 from .fastcheck import Judge
 from .mutants import resolve_rules
@@ -568,7 +569,8 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
              progress: Callable[[CampaignReport], None] | None = None) -> CampaignReport:
     """Run batches round-robin over the campaign kinds until `runs` runs or `budget` seconds; stop
     at the first batch (in batch order) that holds a violation. Results are independent of the
-    executor: batch i always covers the same runs."""
+    executor: batch i always covers the same runs. A stop (Ctrl-C, SIGTERM) propagates with the
+    report of the runs done as its `partial`."""
     from infrastructure.executors import SerialExecutor
 
     executor = executor or SerialExecutor()
@@ -578,34 +580,35 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
     jobs = getattr(executor, "jobs", 1)
     next_batch = 0
     counts = {c: 0 for c in campaigns}
-    while True:
-        if runs is not None and report.runs >= runs:
-            break
-        if budget is not None and time.monotonic() - start >= budget:
-            break
-        tasks = []
-        for _ in range(max(1, jobs * 2)):
-            kind = campaigns[next_batch % len(campaigns)]
-            size = batch if runs is None else max(0, min(batch, runs - report.runs - sum(t.count for t in tasks)))
-            if size == 0:
+    with handing_back(lambda: replace(report, seconds=time.monotonic() - start)):  # a stop carries the runs done
+        while True:
+            if runs is not None and report.runs >= runs:
                 break
-            tasks.append(FuzzTask(kind, rules, seed, counts[kind], size, tuple(strategies)))
-            counts[kind] += size
-            next_batch += 1
-        if not tasks:
-            break
-        for task, result in zip(tasks, executor.map(run_batch, tasks)):
-            report.runs += result["runs"]
-            report.steps += result["steps"]
-            report.undecided += result["undecided"]
-            if result["violation"] is not None:
-                report.violation = dict(result["violation"], campaign=task.campaign)
+            if budget is not None and time.monotonic() - start >= budget:
                 break
-        report.seconds = time.monotonic() - start
-        if progress is not None:
-            progress(report)
-        if report.violation is not None:
-            break
+            tasks = []
+            for _ in range(max(1, jobs * 2)):
+                kind = campaigns[next_batch % len(campaigns)]
+                size = batch if runs is None else max(0, min(batch, runs - report.runs - sum(t.count for t in tasks)))
+                if size == 0:
+                    break
+                tasks.append(FuzzTask(kind, rules, seed, counts[kind], size, tuple(strategies)))
+                counts[kind] += size
+                next_batch += 1
+            if not tasks:
+                break
+            for task, result in zip(tasks, executor.map(run_batch, tasks)):
+                report.runs += result["runs"]
+                report.steps += result["steps"]
+                report.undecided += result["undecided"]
+                if result["violation"] is not None:
+                    report.violation = dict(result["violation"], campaign=task.campaign)
+                    break
+            report.seconds = time.monotonic() - start
+            if progress is not None:
+                progress(report)
+            if report.violation is not None:
+                break
     report.seconds = time.monotonic() - start
     return report
 

@@ -1,12 +1,15 @@
-"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2/3/130."""
+"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2/3/130/143."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import sys
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
+
+from infrastructure.stopping import as_stopped, end_descendants, stop_on_signals
 
 from .commands import COMMAND_MODULES
 from .exits import EXIT_USAGE, UsageError
@@ -17,7 +20,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="hotswarm",
         description="Formally-checked Chained HotStuff: specification, model checking, adversaries, UAV swarm.",
         epilog="Exit codes: 0 = every checked property holds, 1 = a property was violated, 2 = bad input or usage, "
-               "3 = no verdict (an incomplete search or inconclusive liveness), 130 = interrupted.",
+               "3 = no verdict (an incomplete search or inconclusive liveness), 130 = stopped by Ctrl-C (SIGINT), "
+               "143 = stopped by SIGTERM (both print what was done so far and write no output file).",
     )
     parser.add_argument("--version", action="version", version=f"hotswarm {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -52,6 +56,11 @@ def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argpa
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = _parse(parser, argv)
+    with stop_on_signals():  # SIGINT and SIGTERM raise Stopped; a second one, while it is handled, ends at once
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.handler(args))
     except UsageError as error:
@@ -60,10 +69,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed early: not an error of ours
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print(f"hotswarm {args.command}: interrupted", file=sys.stderr)
-        return 130
-
+    except KeyboardInterrupt as interrupt:  # the command has printed what it had done, and written nothing half-done
+        stop = as_stopped(interrupt)
+        end_descendants()  # whatever the command started and did not end itself
+        with contextlib.suppress(OSError):
+            sys.stdout.flush()
+            print(f"hotswarm {args.command}: {stop}", file=sys.stderr, flush=True)
+        return stop.exit_code
 
 if __name__ == "__main__":
     sys.exit(main())

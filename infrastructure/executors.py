@@ -14,17 +14,22 @@ raises `ExecutorError`, an input error.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from urllib.parse import urlsplit
 
 from .errors import InputError
+from .stopping import end_processes, ignore_stop_signals_in_worker, requested, signals_blocked
 
 DASK_SCHEMES = ("tcp", "tls")
 CONNECT_TIMEOUT_SECONDS = 15
+STOP_TIMEOUT_SECONDS = 0.5  # closing what is left of a local cluster on a stop
 
 
 class ExecutorError(InputError):
@@ -103,23 +108,61 @@ class ProcessExecutor(_Closing):
     jobs: int
 
     def map(self, function: Callable, tasks: Iterable, progress: bool | str | None = None) -> Iterator:
-        tasks = list(tasks)
-        bar = _ProgressBar(progress, len(tasks))
+        """A list (anything with a length) is mapped in chunks of about 1/8 of a worker's share; an
+        iterator is streamed, a few tasks per worker ahead, so that a huge one is never listed whole
+        and its first results come soon."""
+        sized = _length(tasks) is not None
+        if sized:
+            tasks = list(tasks)
+        bar = _ProgressBar(progress, len(tasks) if sized else None)
         try:
-            if self.jobs <= 1 or len(tasks) <= 1:
+            if sized and (self.jobs <= 1 or len(tasks) <= 1):
                 for result in map(function, tasks):
                     yield result
                     bar.advance()
                 return
-            pool = ProcessPoolExecutor(max_workers=self.jobs)
+            pool = ProcessPoolExecutor(max_workers=self.jobs, initializer=ignore_stop_signals_in_worker)
             try:
-                for result in pool.map(function, tasks, chunksize=max(1, len(tasks) // (self.jobs * 8))):
+                if sized:
+                    with signals_blocked():  # the workers start here, at the first submit
+                        results = pool.map(function, tasks, chunksize=max(1, len(tasks) // (self.jobs * 8)))
+                else:
+                    results = _streamed(pool, function, tasks, ahead=self.jobs * 4)
+                for result in results:
                     yield result
                     bar.advance()
-            finally:  # a caller that stops early (a violation found) must not wait for the rest
-                pool.shutdown(wait=True, cancel_futures=True)
+            except GeneratorExit:  # the caller stopped early (a violation found): queued tasks are dropped
+                _end_pool(pool, at_once=requested() is not None)
+                raise
+            except BaseException:  # a stop, or a task's error: running tasks are not waited for
+                _end_pool(pool, at_once=True)
+                raise
+            else:
+                pool.shutdown(wait=True)
         finally:
             bar.close()
+
+
+def _streamed(pool: ProcessPoolExecutor, function: Callable, tasks: Iterable, ahead: int) -> Iterator:
+    """function(task) for each task through `pool`, in task order, with at most `ahead` tasks
+    submitted and not yet yielded."""
+    queued: deque = deque()
+    for task in tasks:
+        with signals_blocked():  # a submit may start a worker
+            queued.append(pool.submit(function, task))
+        if len(queued) >= ahead:
+            yield queued.popleft().result()
+    while queued:
+        yield queued.popleft().result()
+
+
+def _end_pool(pool: ProcessPoolExecutor, at_once: bool) -> None:
+    """Shut `pool` down without starting its queued tasks; `at_once`: end its workers too, rather
+    than wait for the tasks they are running."""
+    workers = list((pool._processes or {}).values())  # private, but there is no public way before Python 3.14
+    pool.shutdown(wait=not at_once, cancel_futures=True)
+    if at_once:
+        end_processes(workers)
 
 
 def make_executor(jobs: int | None = None) -> SerialExecutor | ProcessExecutor:
@@ -174,8 +217,11 @@ class DaskExecutor(_Closing):
             raise ExecutorError(f"jobs must be at least 1, got {jobs}")
         # processes: the spec is pure Python, so threads would share one GIL. No dashboard, and the
         # scheduler's HTTP endpoint on a free port, so that clusters on one machine never clash
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                               scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+        # SIGINT held back while the cluster's event-loop thread starts: the worker processes it spawns
+        # inherit the block, so a Ctrl-C to the process group leaves them to this process to end
+        with signals_blocked((signal.SIGINT,)):
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
         try:
             client = Client(cluster)
         except BaseException:
@@ -251,18 +297,52 @@ class DaskExecutor(_Closing):
                     next_to_yield += 1
         finally:
             bar.close()
-            for future in live.values():
-                future.cancel()
+            if requested() is None:  # on a stop, close() ends the workers, faster than cancelling one by one
+                for future in live.values():
+                    future.cancel()
 
     def close(self) -> None:
+        if requested() is not None:  # a stop: no graceful hand-over of the workers' state
+            self._close_at_once()
+            return
         if self._owns_client:
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
 
+    def _close_at_once(self) -> None:
+        """End a local cluster's workers first (a graceful close waits for their running tasks),
+        then close what is left within a short timeout."""
+        if self.cluster is not None:
+            end_processes(_worker_processes(self.cluster))
+        with contextlib.suppress(Exception):  # a cluster half-gone already
+            if self._owns_client:
+                self.client.close(timeout=STOP_TIMEOUT_SECONDS)
+        if self.cluster is not None:
+            with contextlib.suppress(Exception):
+                self.cluster.close(timeout=STOP_TIMEOUT_SECONDS)
+            self.cluster.shutdown_on_close = False  # else distributed's exit hook closes it again, for 10 s
+
     def __repr__(self) -> str:
         where = "local" if self.cluster is not None else getattr(self.client.scheduler, "address", "?")
         return f"DaskExecutor({where}, jobs={self.jobs})"
+
+
+def _worker_processes(cluster) -> list:
+    """The worker processes of a LocalCluster (its nannies' children), as psutil handles, which
+    their nannies will no longer restart."""
+    import psutil
+
+    processes = []
+    for nanny in getattr(cluster, "workers", {}).values():
+        with contextlib.suppress(ImportError, TypeError, AttributeError):
+            from distributed.core import Status
+
+            nanny.status = Status.closing  # a nanny replaces a worker that exits unless it is closing
+        pid = getattr(nanny, "pid", None)  # a Nanny's pid is its worker process's
+        with contextlib.suppress(psutil.Error, TypeError, ValueError):
+            processes.append(psutil.Process(pid))
+    return processes
 
 
 def _check_picklable(function: Callable) -> None:

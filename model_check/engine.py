@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from infrastructure.gc_pause import cyclic_gc_paused
+from infrastructure.stopping import handing_back
 
 ALWAYS, SOMETIMES, EVENTUALLY = "always", "sometimes", "eventually"
 
@@ -115,7 +116,7 @@ class CheckResult:
     seconds: float = 0.0
     complete: bool = True
     pruned: dict[str, int] = field(default_factory=dict)
-    stopped: str | None = None  # why an incomplete search stopped: "max_states", "max_depth" or "memory"
+    stopped: str | None = None  # why an incomplete search stopped: "max_states", "max_depth", "memory" or "interrupted"
     graph: Any = None  # networkx.DiGraph over state ids, when recorded (liveness)
     outcomes: set = field(default_factory=set)  # observe(state) over visited states, when asked
 
@@ -381,7 +382,22 @@ class Search:
 
     @cyclic_gc_paused
     def run(self) -> CheckResult:
-        """Search until the frontier is empty, a bound is hit, or a violation stops it."""
+        """Search until the frontier is empty, a bound is hit, or a violation stops it. A stop from
+        outside (Ctrl-C, SIGTERM: infrastructure.stopping) propagates, with the result so far as its
+        `partial`, marked `stopped="interrupted"`."""
+        with handing_back(self.interrupted):
+            return self.search()
+
+    def interrupted(self) -> CheckResult:
+        """The result of a search stopped anywhere: what it had counted, incomplete, without a
+        state graph (no liveness verdict is drawn from a cut search)."""
+        result = self.result
+        result.complete, result.stopped = False, "interrupted"
+        result.max_depth = max(self.depths, default=0)
+        self.edges = None
+        return self.report()
+
+    def search(self) -> CheckResult:
         result, frontier, expanded, depths, max_states = self.result, self.frontier, self.expanded, self.depths, self.max_states
         stop = self.start()
         take = frontier.popleft if self.strategy.take == "first" else frontier.pop

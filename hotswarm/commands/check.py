@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
+from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, integers, write_json
@@ -115,6 +116,22 @@ def scenario_and_bounds(args: argparse.Namespace):
     return scenario, bounds, args.liveness, None
 
 
+def print_stopped_search(stop: Stopped, scenario) -> None:
+    """The partial summary of a search stopped by a signal: what it had explored and found."""
+    from model_check.engine import CheckResult
+
+    result = stop.partial
+    if not isinstance(result, CheckResult):  # stopped before the search began, or in a Dask search
+        print(f"STOPPED by {stop.name} before a count of the states explored was made; no verdict")
+        return
+    print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}")
+    print(f"STOPPED by {stop.name} after {result.distinct_states:,} distinct states, {result.transitions:,} transitions, "
+          f"{result.boundary_states:,} at the bound, depth {result.max_depth}, {result.seconds:.2f} s")
+    for name, trace in result.witnesses.items():
+        print(f"witness {name}: " + ("none so far" if trace is None else f"found in {len(trace)} steps"))
+    print("no violation in the states explored before the stop; no verdict, and nothing written", flush=True)
+
+
 def handle(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -140,7 +157,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None
-    with input_errors_as_usage(), cluster or contextlib.nullcontext():
+    with on_stop(lambda stop: print_stopped_search(stop, scenario)), input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
                                 cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)

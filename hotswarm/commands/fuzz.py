@@ -9,6 +9,7 @@ import sys
 import time
 
 from infrastructure.executors import add_executor_arguments
+from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, write_json
@@ -55,6 +56,22 @@ def _check(args) -> tuple[list[str], list[str]]:
     return campaigns, strategies
 
 
+def print_stopped_campaign(stop: Stopped) -> None:
+    """The partial summary of a campaign stopped by a signal: the runs done and what they found."""
+    from adversaries.fuzz import CampaignReport
+
+    report = stop.partial
+    if not isinstance(report, CampaignReport):
+        print(f"STOPPED by {stop.name} before the first run; nothing written", flush=True)
+        return
+    print(f"STOPPED by {stop.name} after {report.runs} runs ({report.steps} steps) in {report.seconds:.2f} s: "
+          f"{report.runs_per_second:.1f} schedules/s, {report.undecided} undecided")
+    found = report.violation
+    print("no violation in the runs done" if found is None else
+          f"VIOLATION {found['property']} in {found['campaign']} run #{found['index']} ({found['label']}), not shrunk "
+          "or saved: re-run with the same --seed to save it", flush=True)
+
+
 def handle(args: argparse.Namespace) -> int:
     campaigns, strategies = _check(args)
     from adversaries.fuzz import LIVENESS, campaign, save_campaign_counterexample
@@ -73,7 +90,7 @@ def handle(args: argparse.Namespace) -> int:
         last[0] = time.monotonic()
         print(f"  ... {report.runs} runs, {report.runs_per_second:.1f} runs/s", file=sys.stderr, flush=True)
 
-    with executor:
+    with on_stop(print_stopped_campaign), executor:
         report = campaign(campaigns, args.rules, seed, runs=args.runs, budget=budget, strategies=strategies,
                           executor=executor, progress=progress)
     print(f"runs {report.runs} ({report.steps} steps) in {report.seconds:.2f} s: {report.runs_per_second:.1f} schedules/s, "

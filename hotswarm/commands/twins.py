@@ -11,6 +11,7 @@ import sys
 import time
 
 from infrastructure.executors import add_executor_arguments
+from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, integers, write_json
@@ -110,7 +111,16 @@ def _run(args, space, shard) -> int:
         source = itertools.islice(source, args.limit)
     # Batches come back in scenario order, so the first unsafe scenario and every count are the
     # same whatever the executor; leaving the loop early cancels what is still queued.
-    with executor:
+    def print_stopped(stop: Stopped) -> None:  # the partial summary, from the counters so far
+        seconds = time.monotonic() - start
+        print(f"STOPPED by {stop.name} after {runs} scenarios ({what}) in {seconds:.2f} s: "
+              f"{runs / seconds if seconds > 0 else 0.0:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
+        if shown := first or first_live:
+            print(f"first violation: {shown.safety or 'EveryHonestCommits'} in scenario "
+                  f"{json.dumps(space.describe(shown.scenario))}, not shrunk or saved")
+        print("nothing written", flush=True)
+
+    with on_stop(print_stopped), executor:
         for result in (r for batch in executor.map(run_batch, batches(space, source, args.rules, args.sync_views, remember_steps=args.sample is None)) for r in batch):
             if args.budget is not None and time.monotonic() - start >= args.budget:
                 break
