@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import difflib
+import os
 import sys
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 
-from infrastructure.stopping import as_stopped, end_descendants, stop_on_signals
+from infrastructure.stopping import as_stopped, end_descendants, requested, stop_on_signals
 
 from .commands import COMMAND_MODULES
 from .exits import EXIT_USAGE, UsageError
@@ -54,10 +55,20 @@ def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argpa
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line `argv` (default: this process's own arguments) and return its exit code.
+    Run as the program (argv None), a stopped command ends the process as soon as it has cleaned up
+    and flushed its output: the interpreter's teardown (a second or more once Dask, numpy and
+    matplotlib are loaded) would delay the exit past what a user waits after Ctrl-C."""
     parser = build_parser()
     args = _parse(parser, argv)
     with stop_on_signals():  # SIGINT and SIGTERM raise Stopped; a second one, while it is handled, ends at once
-        return _run(args)
+        code = _run(args)
+        if argv is None and requested() is not None:
+            with contextlib.suppress(OSError, ValueError):  # a closed stream
+                sys.stdout.flush()
+                sys.stderr.flush()
+            os._exit(code)
+    return code
 
 
 def _run(args: argparse.Namespace) -> int:

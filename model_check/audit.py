@@ -26,6 +26,7 @@ from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Rules
 from hotstuff_spec.replica import ReplicaState
 from infrastructure.errors import InputError
+from infrastructure.stopping import handing_back
 
 from .audit_reports import CheckOutcome
 
@@ -677,15 +678,16 @@ def run_audit(profile_name: str = "quick", rules_spec: str = "hotstuff", out: Pa
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     outcomes: list[CheckOutcome] = []
-    for _unit, run in check_units(profile, rules, rules_spec, out, seed, corpus):
-        for outcome in run():
-            outcomes.append(outcome)
-            if on_outcome is not None:
-                on_outcome(outcome)
-            if fail_fast and not outcome.passed:
+    with handing_back(lambda: outcomes):  # a stop (Ctrl-C, SIGTERM) carries the checks finished
+        for _unit, run in check_units(profile, rules, rules_spec, out, seed, corpus):
+            for outcome in run():
+                outcomes.append(outcome)
+                if on_outcome is not None:
+                    on_outcome(outcome)
+                if fail_fast and not outcome.passed:
+                    break
+            if fail_fast and outcomes and not outcomes[-1].passed:
                 break
-        if fail_fast and outcomes and not outcomes[-1].passed:
-            break
     summary = {
         "profile": profile_name, "rules": rules.describe(), "rules_spec": rules_spec, "seed": seed, "out": str(out),
         "spec_digest": spec_digest(), "rules_digest": rules_digest(rules),

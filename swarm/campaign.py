@@ -19,6 +19,7 @@ import numpy as np
 
 from infrastructure.executors import make_executor
 from infrastructure.json_files import write_json
+from infrastructure.stopping import handing_back
 
 from .trial import TrialResult, TrialSpec, derive_seed, run_trial
 
@@ -48,11 +49,15 @@ def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situa
 def run_trials(specs: Sequence[TrialSpec], jobs: int | None = None, progress: bool = False,
                runner: Callable[[TrialSpec], TrialResult] = run_trial, executor=None) -> list[TrialResult]:
     """Run the trials through infrastructure.executors (results in spec order, whatever the
-    executor: `executor` if given, else a local pool of `jobs`)."""
+    executor: `executor` if given, else a local pool of `jobs`). A stop (Ctrl-C, SIGTERM)
+    propagates with the results so far, in spec order, as its `partial`."""
     if executor is None:
         with make_executor(jobs) as local:
-            return list(local.map(runner, list(specs), progress="trials" if progress else None))
-    return list(executor.map(runner, list(specs), progress="trials" if progress else None))
+            return run_trials(specs, progress=progress, runner=runner, executor=local)
+    done: list[TrialResult] = []
+    with handing_back(lambda: done):
+        done.extend(executor.map(runner, list(specs), progress="trials" if progress else None))
+    return done
 
 
 def _percentile(values: list[float], q: float) -> float:

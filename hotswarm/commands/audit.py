@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from infrastructure.stopping import Stopped, on_stop
 from model_check.audit import PROFILES, AuditInputError, run_audit
 from model_check.audit_reports import (
     behavioural_diff,
@@ -47,6 +48,15 @@ def _load_baseline(path: str) -> dict:
     return document
 
 
+def print_stopped_audit(stop: Stopped) -> None:
+    """The partial summary of an audit stopped by a signal: the checks finished (their rows are
+    printed already unless --quiet), and no report file."""
+    finished = stop.partial if isinstance(stop.partial, list) else []
+    failed = sum(not o.passed for o in finished)
+    print(f"STOPPED by {stop.name} after {len(finished)} checks ({failed} failed): not a verdict; no report written",
+          flush=True)
+
+
 def handle(args: argparse.Namespace) -> int:
     baseline = _load_baseline(args.baseline) if args.baseline else None
 
@@ -56,8 +66,9 @@ def handle(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(terminal_header(), flush=True)
     try:
-        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress,
-                                      fail_fast=args.fail_fast)
+        with on_stop(print_stopped_audit):
+            outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress,
+                                          fail_fast=args.fail_fast)
     except AuditInputError as error:
         raise UsageError(str(error)) from None
     changes = None

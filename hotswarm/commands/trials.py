@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
+from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from .common import executor_of, input_errors_as_usage, integers
@@ -140,6 +141,19 @@ def register(subparsers) -> None:
     parser.set_defaults(handler=handle)
 
 
+def print_stopped_trials(stop: Stopped, total: int, out: Path, seconds: float) -> None:
+    """The partial summary of a campaign stopped by a signal: the table of the trials done (the
+    first ones, in campaign order); --out is left as it was."""
+    from swarm.campaign import format_table, summarize
+
+    done = stop.partial if isinstance(stop.partial, list) else []
+    if done:
+        print(format_table(summarize(done)))
+    violations = sum(1 for r in done if r.violation)
+    print(f"STOPPED by {stop.name} after {len(done)} of {total} trials in {seconds:.1f} s"
+          + (f", {violations} with a safety violation" if violations else "") + f"; nothing written to {out}", flush=True)
+
+
 def handle(args: argparse.Namespace) -> int:
     from swarm.campaign import OutputDirectory, format_table, run_trials, summarize, trial_specs, write_results
     from swarm.plots import box_plot
@@ -163,7 +177,9 @@ def handle(args: argparse.Namespace) -> int:
     }
     executor = executor_of(args)
     started = time.perf_counter()
-    with executor, OutputDirectory(out) as directory:
+    total = args.trials * len(environments) * len(situations)
+    with on_stop(lambda stop: print_stopped_trials(stop, total, out, time.perf_counter() - started)), executor, \
+            OutputDirectory(out) as directory:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.
         specs = trial_specs(_replace(base, schedule_dir=str(directory / "violations")), args.trials, environments, situations, args.seed)
         results = run_trials(specs, progress=not args.no_progress, executor=executor)
