@@ -33,4 +33,7 @@ def write_json(path: str | Path, document: Any, what: str, error: type[Exception
     except OSError as problem:
         temporary.unlink(missing_ok=True)
         raise error(f"cannot write {what} {path}: {problem.strerror or problem}") from None
+    except BaseException:  # a stop (Ctrl-C, SIGTERM) mid-write leaves no temporary behind either
+        temporary.unlink(missing_ok=True)
+        raise
     return path
