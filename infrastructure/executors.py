@@ -16,7 +16,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
-import signal
 import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -217,11 +216,10 @@ class DaskExecutor(_Closing):
             raise ExecutorError(f"jobs must be at least 1, got {jobs}")
         # processes: the spec is pure Python, so threads would share one GIL. No dashboard, and the
         # scheduler's HTTP endpoint on a free port, so that clusters on one machine never clash
-        # SIGINT held back while the cluster's event-loop thread starts: the worker processes it spawns
-        # inherit the block, so a Ctrl-C to the process group leaves them to this process to end
-        with signals_blocked((signal.SIGINT,)):
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+        # A Ctrl-C reaches the workers too (their nannies spawn them from threads that do not block
+        # it); once started they shut down quietly on it, and close() ends them on a stop either way.
+        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                               scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
         try:
             client = Client(cluster)
         except BaseException:

@@ -104,8 +104,11 @@ def handle(args: argparse.Namespace) -> int:
         v = report.violation
         verdict = v["property"]  # what the campaign's run showed; the re-run reproduces it
         name = f"{args.rules}-{verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
-        path, shrunk = save_campaign_counterexample(v, args.rules, seed, os.path.join(args.out, name), "hotswarm fuzz",
-                                                    strategies, shrink_budget=args.shrink_budget)
+        with on_stop(lambda stop: print(f"VIOLATION {verdict} found after {report.runs} runs ({v['campaign']} run "
+                                        f"#{v['index']}); STOPPED by {stop.name} while shrinking it, nothing saved: "
+                                        f"re-run with --seed {seed} to save it", flush=True)):
+            path, shrunk = save_campaign_counterexample(v, args.rules, seed, os.path.join(args.out, name), "hotswarm fuzz",
+                                                        strategies, shrink_budget=args.shrink_budget)
         print(f"VIOLATION {verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")
         continuation = " plus the synchronous continuation the replay regenerates" if verdict == LIVENESS else ""

@@ -150,7 +150,10 @@ def _run(args, space, shard) -> int:
     shown = first or first_live
     if shown is not None:
         status = EXIT_VIOLATION
-        saved = save_counterexample(space, shown.scenario, args.rules, args.sync_views, args.out)
+        with on_stop(lambda stop: print(f"VIOLATION {shown.safety or 'EveryHonestCommits'} in scenario "
+                                        f"{json.dumps(space.describe(shown.scenario))} after {runs} scenarios; STOPPED by "
+                                        f"{stop.name} while shrinking it, nothing saved", flush=True)):
+            saved = save_counterexample(space, shown.scenario, args.rules, args.sync_views, args.out)
         kind = shown.safety or "EveryHonestCommits"
         print(f"VIOLATION {kind}: {shown.reason or 'an honest replica committed nothing after the scenario'}")
         print(f"scenario: {json.dumps(space.describe(shown.scenario))}")
