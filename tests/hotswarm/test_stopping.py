@@ -73,12 +73,10 @@ def wait_until(condition, seconds: float, what: str) -> None:
         time.sleep(0.05)
 
 
-@pytest.mark.parametrize("how", list(SIGNALS))
-@pytest.mark.parametrize("command", list(LONG_RUNS))
-def test_a_long_run_stops_promptly_with_a_partial_summary(command, how, tmp_path):
-    arguments, workers, summary = LONG_RUNS[command]
-    signum = SIGNALS[how]
-    process = subprocess.Popen([sys.executable, "-m", "hotswarm.cli", *arguments], cwd=tmp_path, start_new_session=True,
+def stop_mid_run(arguments: list[str], workers: int, signal_it, cwd) -> tuple[subprocess.Popen, float, str, str]:
+    """Start `hotswarm ARGUMENTS` in a session of its own, wait until it is at work, call
+    signal_it(pid), and wait for the whole group to end: (process, seconds to exit, stdout, stderr)."""
+    process = subprocess.Popen([sys.executable, "-m", "hotswarm.cli", *arguments], cwd=cwd, start_new_session=True,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     stdout, stderr = Output(process.stdout), Output(process.stderr)
     try:
@@ -89,10 +87,7 @@ def test_a_long_run_stops_promptly_with_a_partial_summary(command, how, tmp_path
         time.sleep(0.5)  # into the work
         assert process.poll() is None, f"ended before the signal: {stdout.text()} {stderr.text()}"
         sent = time.monotonic()
-        if signum == signal.SIGINT:
-            os.killpg(process.pid, signum)  # what Ctrl-C does: the workers get it too
-        else:
-            os.kill(process.pid, signum)
+        signal_it(process.pid)
         process.wait(timeout=30)
         took = time.monotonic() - sent
         wait_until(lambda: not group_members(process.pid), GROUP_GONE_WITHIN_SECONDS, "the whole process group ended")
@@ -100,7 +95,20 @@ def test_a_long_run_stops_promptly_with_a_partial_summary(command, how, tmp_path
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
-    out, err = stdout.text(), stderr.text()
+    return process, took, stdout.text(), stderr.text()
+
+
+def ctrl_c(pid: int) -> None:
+    os.killpg(pid, signal.SIGINT)  # what Ctrl-C does: the workers get it too
+
+
+@pytest.mark.parametrize("how", list(SIGNALS))
+@pytest.mark.parametrize("command", list(LONG_RUNS))
+def test_a_long_run_stops_promptly_with_a_partial_summary(command, how, tmp_path):
+    arguments, workers, summary = LONG_RUNS[command]
+    signum = SIGNALS[how]
+    signal_it = ctrl_c if signum == signal.SIGINT else lambda pid: os.kill(pid, signum)
+    process, took, out, err = stop_mid_run(arguments, workers, signal_it, tmp_path)
     name = signal.Signals(signum).name
     assert process.returncode == 128 + signum, (out, err)
     assert took < STOP_WITHIN_SECONDS, f"{command} took {took:.1f} s to stop"
@@ -108,3 +116,15 @@ def test_a_long_run_stops_promptly_with_a_partial_summary(command, how, tmp_path
     assert f"hotswarm {command}: stopped by {name}" in err
     assert "Traceback" not in err, err
     assert [p.name for p in tmp_path.iterdir()] == [], "a stopped run writes nothing"
+
+
+def test_a_second_ctrl_c_while_the_first_is_handled_still_ends_everything(tmp_path):
+    def twice(pid: int) -> None:
+        ctrl_c(pid)
+        time.sleep(0.05)
+        ctrl_c(pid)
+
+    process, took, _, err = stop_mid_run(LONG_RUNS["twins"][0], 2, twice, tmp_path)
+    assert process.returncode == 130, err
+    assert took < STOP_WITHIN_SECONDS
+    assert "Traceback" not in err, err
