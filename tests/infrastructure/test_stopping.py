@@ -87,9 +87,14 @@ def test_a_loop_hands_back_what_it_had_done_and_the_stop_goes_on():
 
 def test_a_stop_while_a_pool_works_ends_its_workers_at_once():
     workers: list[psutil.Process] = []
+    earlier = set(psutil.Process().children())  # a resource tracker, say, started by an earlier test
+
+    def record_workers() -> None:
+        workers.extend(set(psutil.Process().children()) - earlier)
+
     started = time.monotonic()
     with pytest.raises(Stopped), stop_on_signals():
-        _signal_soon(signal.SIGTERM, after=1.0, before=lambda: workers.extend(psutil.Process().children()))
+        _signal_soon(signal.SIGTERM, after=1.0, before=record_workers)
         list(ProcessExecutor(2).map(_sleep_long, range(8)))
     assert time.monotonic() - started < LONG_TASK_SECONDS / 2
     assert len(workers) == 2
