@@ -16,6 +16,8 @@ import signal
 import threading
 from collections.abc import Callable, Iterator
 
+import psutil  # imported now: a second signal may land while a lazy import of it is half done
+
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 END_GRACE_SECONDS = 1.0  # how long a terminated worker may take before it is killed
 
@@ -76,9 +78,11 @@ def stop_on_signals() -> Iterator[None]:
         if _received is None:
             _received = Stopped(signum)
             raise _received
-        os.write(2, f"\n{signal.Signals(signum).name} again: ending now\n".encode())
-        end_descendants(grace=0.0)
-        os._exit(128 + signum)
+        try:
+            os.write(2, f"\n{signal.Signals(signum).name} again: ending now\n".encode())
+            end_descendants(grace=0.0)
+        finally:
+            os._exit(128 + signum)
 
     previous = {signum: signal.signal(signum, handle) for signum in STOP_SIGNALS}
     try:
@@ -150,8 +154,6 @@ def end_processes(processes: list, grace: float = END_GRACE_SECONDS) -> None:
 
 
 def _kill_survivors(processes: list, grace: float) -> None:
-    import psutil
-
     handles = []
     for process in processes:
         with contextlib.suppress(psutil.Error, ValueError, AttributeError):
@@ -172,8 +174,6 @@ def end_descendants(grace: float = END_GRACE_SECONDS) -> None:
     """The last sweep of a stop: terminate every process this one started (and theirs), kill those
     left after `grace` seconds. multiprocessing's resource tracker is spared: it exits with this
     process, after releasing what workers left behind."""
-    import psutil
-
     spared = {_resource_tracker_pid()}
     try:
         descendants = [p for p in psutil.Process().children(recursive=True) if p.pid not in spared]
