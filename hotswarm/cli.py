@@ -1,12 +1,16 @@
-"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2/3/130."""
+"""Entry point of `hotswarm`: parses the subcommand and maps outcomes to exit codes 0/1/2/3/130/143."""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
+import os
 import sys
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
+
+from infrastructure.stopping import as_stopped, end_descendants, requested, stop_on_signals
 
 from .commands import COMMAND_MODULES
 from .exits import EXIT_USAGE, UsageError
@@ -17,7 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="hotswarm",
         description="Formally-checked Chained HotStuff: specification, model checking, adversaries, UAV swarm.",
         epilog="Exit codes: 0 = every checked property holds, 1 = a property was violated, 2 = bad input or usage, "
-               "3 = no verdict (an incomplete search or inconclusive liveness), 130 = interrupted.",
+               "3 = no verdict (an incomplete search or inconclusive liveness), 130 = stopped by Ctrl-C (SIGINT), "
+               "143 = stopped by SIGTERM (both print what was done so far and write no output file).",
     )
     parser.add_argument("--version", action="version", version=f"hotswarm {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -50,8 +55,23 @@ def _parse(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argpa
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line `argv` (default: this process's own arguments) and return its exit code.
+    Run as the program (argv None), a stopped command ends the process as soon as it has cleaned up
+    and flushed its output: the interpreter's teardown (a second or more once Dask, numpy and
+    matplotlib are loaded) would delay the exit past what a user waits after Ctrl-C."""
     parser = build_parser()
     args = _parse(parser, argv)
+    with stop_on_signals():  # SIGINT and SIGTERM raise Stopped; a second one, while it is handled, ends at once
+        code = _run(args)
+        if argv is None and requested() is not None:
+            with contextlib.suppress(OSError, ValueError):  # a closed stream
+                sys.stdout.flush()
+                sys.stderr.flush()
+            os._exit(code)
+    return code
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.handler(args))
     except UsageError as error:
@@ -60,10 +80,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and closed early: not an error of ours
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print(f"hotswarm {args.command}: interrupted", file=sys.stderr)
-        return 130
-
+    except KeyboardInterrupt as interrupt:  # the command has printed what it had done, and written nothing half-done
+        stop = as_stopped(interrupt)
+        end_descendants()  # whatever the command started and did not end itself
+        with contextlib.suppress(OSError):
+            sys.stdout.flush()
+            print(f"hotswarm {args.command}: {stop}", file=sys.stderr, flush=True)
+        return stop.exit_code
 
 if __name__ == "__main__":
     sys.exit(main())
