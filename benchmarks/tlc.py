@@ -10,9 +10,13 @@ One JSON line per run: engine, workers, resource_managers, distinct_states, gene
 (TLC's count: the initial states plus every successor computed, duplicates included), seconds
 (the search alone: TLC from "Computing initial states" to its verdict, ours the `check` call),
 wall_seconds (the whole child process: JVM or interpreter start and parsing included),
-cpu_seconds and peak_rss_mb (the child's, from wait4), states_per_second (distinct over
-seconds) and states_per_cpu_second. Then per size and engine of ours a comparison line with the
-ratios ours/TLC against both TLC runs (the baselines, measured in this same run). The benchmark
+cpu_seconds and peak_rss_mb (the whole child's, from wait4), search_cpu_seconds (ours: the
+`check` call's process time; TLC: its cpu_seconds less those of a 1-resource-manager run, JVM
+start and parsing, measured first), states_per_second (distinct over seconds),
+states_per_cpu_second (distinct over search_cpu_seconds) and the load average then: on a shared
+machine the wall clock says little, CPU seconds more. Then per size and engine of ours a
+comparison line with the ratios ours/TLC against both TLC runs (the baselines, measured in this
+same run). The benchmark
 stops with exit 1 if any two engines disagree on the distinct states; each comparison line says
 `distinct_states_equal`, and the last line says it held for every size.
 """
@@ -45,10 +49,12 @@ def child(engine: str, resource_managers: int) -> None:
 
     module, name = MODELS[engine]
     model = getattr(importlib.import_module(module), name)(resource_managers)
+    cpu = time.process_time()
     result = check(model)
+    cpu = time.process_time() - cpu
     print(json.dumps({"distinct_states": result.distinct_states, "transitions": result.transitions,
-                      "initial_states": len(list(model.initial_states())), "seconds": result.seconds, "ok": result.ok,
-                      "complete": result.complete}))
+                      "initial_states": len(list(model.initial_states())), "seconds": result.seconds, "search_cpu_seconds": cpu,
+                      "ok": result.ok, "complete": result.complete}))
 
 
 def run_ours(engine: str, resource_managers: int, cpus: set[int]) -> dict:
@@ -65,22 +71,25 @@ def run_ours(engine: str, resource_managers: int, cpus: set[int]) -> dict:
     found = json.loads(output)
     cpu = usage.ru_utime + usage.ru_stime
     return line(engine, 1, resource_managers, found["distinct_states"], found["transitions"] + found["initial_states"],
-                found["seconds"], wall, cpu, usage.ru_maxrss / 1024, cpus,
+                found["seconds"], wall, cpu, found["search_cpu_seconds"], usage.ru_maxrss / 1024, cpus,
                 verdict="ok" if found["ok"] and found["complete"] else "not ok")
 
 
-def tlc_line(run: TLCRun, cpus: set[int]) -> dict:
+def tlc_line(run: TLCRun, cpus: set[int], startup_cpu: float) -> dict:
+    """`startup_cpu`: the CPU seconds of TLC on one resource manager (12 states) with as many
+    workers, in this run: what starting the JVM and parsing cost, taken off to estimate the search's."""
     return line("tlc", run.workers, run.resource_managers, run.distinct_states, run.generated_states, run.search_seconds,
-                run.wall_seconds, run.cpu_seconds, run.peak_rss_mb, cpus, verdict=run.verdict, tlc_version=run.version,
-                depth=run.depth)
+                run.wall_seconds, run.cpu_seconds, max(run.cpu_seconds - startup_cpu, 0.0), run.peak_rss_mb, cpus,
+                verdict=run.verdict, tlc_version=run.version, depth=run.depth, startup_cpu_seconds=round(startup_cpu, 3))
 
 
-def line(engine, workers, resource_managers, distinct, generated, seconds, wall, cpu, rss, cpus, **extra) -> dict:
+def line(engine, workers, resource_managers, distinct, generated, seconds, wall, cpu, search_cpu, rss, cpus, **extra) -> dict:
     return {"engine": engine, "workers": workers, "resource_managers": resource_managers, "distinct_states": distinct,
             "generated_states": generated, "seconds": round(seconds, 3), "wall_seconds": round(wall, 3),
-            "cpu_seconds": round(cpu, 3), "states_per_second": round(distinct / seconds) if seconds else None,
-            "states_per_cpu_second": round(distinct / cpu) if cpu else None, "peak_rss_mb": round(rss, 1),
-            "cpus": sorted(cpus), **extra}
+            "cpu_seconds": round(cpu, 3), "search_cpu_seconds": round(search_cpu, 3),
+            "states_per_second": round(distinct / seconds) if seconds else None,
+            "states_per_cpu_second": round(distinct / search_cpu) if search_cpu else None, "peak_rss_mb": round(rss, 1),
+            "cpus": sorted(cpus), "load_average": round(os.getloadavg()[0], 2), **extra}
 
 
 def ratio(ours, theirs):
@@ -113,8 +122,13 @@ def main() -> None:
         return
     available = sorted(os.sched_getaffinity(0))
     one_core, two_cores = {available[0]}, set(available[:2])
+    startup = {1: run_tlc(1, workers=1, cpus=one_core).cpu_seconds}
+    if len(two_cores) == 2:
+        startup[2] = run_tlc(1, workers=2, cpus=two_cores).cpu_seconds
+    print(json.dumps({"tlc_startup_cpu_seconds": startup, "note": "TLC on 1 resource manager: JVM start and parsing"}),
+          flush=True)
     for resource_managers in [3, 4, 5] if args.quick else args.rms:
-        tlc_one = tlc_line(run_tlc(resource_managers, workers=1, cpus=one_core), one_core)
+        tlc_one = tlc_line(run_tlc(resource_managers, workers=1, cpus=one_core), one_core, startup[1])
         print(json.dumps(tlc_one), flush=True)
         ours = []
         for engine in MODELS:
@@ -122,7 +136,7 @@ def main() -> None:
             print(json.dumps(ours[-1]), flush=True)
         baselines = [tlc_one]
         if len(two_cores) == 2:
-            baselines.append(tlc_line(run_tlc(resource_managers, workers=2, cpus=two_cores), two_cores))
+            baselines.append(tlc_line(run_tlc(resource_managers, workers=2, cpus=two_cores), two_cores, startup[2]))
             print(json.dumps(baselines[-1]), flush=True)
         for mine in ours:
             compared = comparison(mine, baselines)
