@@ -125,8 +125,8 @@ def main() -> None:
     startup = {1: run_tlc(1, workers=1, cpus=one_core).cpu_seconds}
     if len(two_cores) == 2:
         startup[2] = run_tlc(1, workers=2, cpus=two_cores).cpu_seconds
-    print(json.dumps({"tlc_startup_cpu_seconds": startup, "note": "TLC on 1 resource manager: JVM start and parsing"}),
-          flush=True)
+    print(json.dumps({"tlc_startup_cpu_seconds": {workers: round(cpu, 3) for workers, cpu in startup.items()},
+                      "note": "TLC on 1 resource manager: JVM start and parsing"}), flush=True)
     for resource_managers in [3, 4, 5] if args.quick else args.rms:
         tlc_one = tlc_line(run_tlc(resource_managers, workers=1, cpus=one_core), one_core, startup[1])
         print(json.dumps(tlc_one), flush=True)
