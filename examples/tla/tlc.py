@@ -15,6 +15,7 @@ import re
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -163,9 +164,10 @@ def summarize(messages: list[Message], resource_managers: int, workers: int, wal
 
 
 def run_tlc(resource_managers: int, workers: int = 1, commit_on_first_prepared: bool = False,
-            cpus: set[int] | None = None) -> TLCRun:
+            cpus: set[int] | None = None, timeout: float | None = None) -> TLCRun:
     """Check TwoPhase.tla with TLC, breadth-first, deadlock checking off (the Python engine has
-    none: a decided transaction is a final state, not a deadlock). `cpus` pins the JVM there."""
+    none: a decided transaction is a final state, not a deadlock). `cpus` pins the JVM there;
+    past `timeout` seconds TLC is killed and TLCFailed raised."""
     command_java, jar = java(), tla2tools_jar()
     with tempfile.TemporaryDirectory(prefix="tlc-") as scratch:
         folder = Path(scratch)
@@ -178,11 +180,19 @@ def run_tlc(resource_managers: int, workers: int = 1, commit_on_first_prepared: 
         started = time.perf_counter()
         process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=folder,
                                    preexec_fn=pin)
+        killed = threading.Event()
+        killer = threading.Timer(timeout, lambda: (killed.set(), process.kill())) if timeout is not None else None
+        if killer is not None:
+            killer.start()
         lines = [(time.perf_counter() - started, line) for line in process.stdout]
         _, status, usage = os.wait4(process.pid, 0)
         wall = time.perf_counter() - started
-        process.returncode = os.waitstatus_to_exitcode(status)
+        process.returncode = os.waitstatus_to_exitcode(status)  # reaped: a late kill() is then a no-op
+        if killer is not None:
+            killer.cancel()
         process.stdout.close()
+        if killed.is_set():
+            raise TLCFailed(f"TLC did not finish within {timeout:g} s: killed")
     messages = parse_messages(lines)
     try:
         return summarize(messages, resource_managers, workers, wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024)

@@ -6,6 +6,8 @@ from examples.tla.tlc import SUCCESS, Message, TLCFailed, TLCUnavailable, java, 
 from examples.two_phase_commit import TwoPhaseCommit
 from model_check.engine import check
 
+TIMEOUT = 300  # seconds; a JVM start and 288 states take a few, far more only on a machine many times overloaded
+
 
 @pytest.fixture(scope="module")
 def tlc_available():
@@ -16,7 +18,7 @@ def tlc_available():
 
 
 def test_tlc_finds_our_distinct_states_and_transitions(tlc_available):
-    tlc = run_tlc(3, workers=1)
+    tlc = run_tlc(3, workers=1, timeout=TIMEOUT)
     ours = check(TwoPhaseCommit(3))
     assert tlc.verdict == "ok" and ours.ok
     assert tlc.distinct_states == ours.distinct_states == 288
@@ -26,10 +28,15 @@ def test_tlc_finds_our_distinct_states_and_transitions(tlc_available):
 
 
 def test_tlc_finds_the_broken_coordinators_violation_at_our_depth(tlc_available):
-    tlc = run_tlc(3, workers=1, commit_on_first_prepared=True)
+    tlc = run_tlc(3, workers=1, commit_on_first_prepared=True, timeout=TIMEOUT)
     (ours,) = check(TwoPhaseCommit(3, commit_on_first_prepared=True)).violations
     assert tlc.verdict == "violation" and tlc.violated == ours.property.name == "Consistent"
     assert tlc.trace_length == len(ours.trace) == 5  # both breadth-first: a shortest counterexample
+
+
+def test_a_run_past_its_timeout_is_killed_and_reported(tlc_available):
+    with pytest.raises(TLCFailed, match="did not finish within 0.5 s"):
+        run_tlc(7, workers=1, timeout=0.5)
 
 
 def test_output_without_a_verdict_is_an_error_carrying_tlcs_words():
