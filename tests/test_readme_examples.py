@@ -1,0 +1,341 @@
+"""Every `hotswarm` command in README.md's code blocks is listed here with its documented exit code and output; the fast ones run.
+
+The slow ones run in `benchmarks/readme_examples.py`, which reuses this table. An example added to the README
+without a row here fails `test_every_readme_command_is_in_the_table`, so none goes unchecked.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import resource
+import shlex
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+
+# A code-block comment states the example's cost ("~3 s", "~2 min") and may state its exit code ("exit 1").
+WALL_TIME = re.compile(r"~\s*\d[\d.,]*\s*(s|min|h)\b")
+DOCUMENTED_EXIT = re.compile(r"\bexit (\d+)\b")
+
+
+@dataclass(frozen=True)
+class Example:
+    """One run of a README example: the command as run, the exit code and an output snippet the README documents."""
+
+    command: str  # the README line with its placeholders (`...`, V, SCHEDULER) resolved as the README means them
+    exit_code: int
+    output: str  # stdout and stderr together must contain it
+    fast: bool  # a few seconds on 2 cores: runs in this test; otherwise in benchmarks/readme_examples.py
+    setup: tuple[str, ...] = ()  # run first in the same folder (an example that reads another one's output)
+    xfail: str = ""  # the code disagrees with the README today: what is wrong (strict, so the fix must drop it)
+
+
+@dataclass(frozen=True)
+class Synopsis:
+    """A usage synopsis (`hotswarm CMD [--flag ...]`): every flag it names must be one `hotswarm CMD --help` lists."""
+
+    subcommand: tuple[str, ...]
+
+
+CLUSTER = "SCHEDULER:8786"  # the README's placeholder for a Dask scheduler's address; run_example starts one
+
+EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
+    "hotswarm demo": (Example("hotswarm demo", 0, "first commit: block of view 1 in view 4", fast=True),),
+    "hotswarm spec --n 3 --f 1": (
+        Example("hotswarm spec --n 3 --f 1", 2, "n must be at least 3f+1 = 4 to tolerate f=1 Byzantine replicas", fast=True),
+    ),
+    "hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]": Synopsis(("audit",)),
+    "hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
+    "[--timeout SECONDS]": Synopsis(("mutation",)),
+    "hotswarm trials ... --mavlink out/tlogs": (
+        Example("hotswarm trials --trials 1 --envs open --mavlink out/tlogs --out out/trials", 0,
+                "MAVLink", fast=False),
+    ),
+    "hotswarm explore ... --mavlink tlog:out/run.tlog --plan out/plans": (
+        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink tlog:out/run.tlog "
+                "--plan out/plans", 0, "out/run.tlog", fast=False),
+    ),
+    "hotswarm explore ... --mavlink udp:127.0.0.1 --realtime": (
+        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink udp:127.0.0.1 --realtime", 0,
+                "udp", fast=False),
+    ),
+    "hotswarm mavlink demo --out out/demo": (
+        Example("hotswarm mavlink demo --out out/demo", 0, "-> out/demo/demo.tlog; 3 .plan files in out/demo/plans",
+                fast=True),
+    ),
+    "hotswarm mavlink inspect out/demo/demo.tlog": (
+        Example("hotswarm mavlink inspect out/demo/demo.tlog", 0, "system 1 component 1: 244 msgs over 22.0 s, seq continuous",
+                fast=True, setup=("hotswarm mavlink demo --out out/demo",)),
+    ),
+    "hotswarm check [--n 4 --f 1 --views 2 --byzantine STRATEGY --byzantine-replica R --twins R --leaders 0,1,2":
+        Synopsis(("check",)),
+    "hotswarm check --byzantine silent --views 4 --liveness": (
+        Example("hotswarm check --byzantine silent --views 4 --liveness", 3, "liveness inconclusive", fast=True),
+    ),
+    "hotswarm check --byzantine silent --views 5 --liveness": (
+        Example("hotswarm check --byzantine silent --views 5 --liveness", 0, "all checked properties hold (safety and liveness)",
+                fast=True),
+    ),
+    "hotswarm fuzz [--seed S] [--budget SECONDS | --runs N] [--rules REF] [--strategy NAME ...]": Synopsis(("fuzz",)),
+    "hotswarm fuzz --seed 1 --runs 50 --mutant quorum-2f --campaign walk": (
+        Example("hotswarm fuzz --seed 1 --runs 50 --mutant quorum-2f --campaign walk", 1, "schedule of 57 events shrunk to 4",
+                fast=True),
+    ),
+    "hotswarm twins --n 4 --twins 1 --partitions 2 --views V --count": tuple(
+        Example(f"hotswarm twins --n 4 --twins 1 --partitions 2 --views {views} --count", 0, classes, fast=True)
+        for views, classes in ((1, "15"), (2, "510"), (4, "1502936"))
+    ),
+    "hotswarm twins --views V --count --no-symmetry": (
+        Example("hotswarm twins --views 2 --count --no-symmetry", 0, str(64**2), fast=True),
+    ),
+    "hotswarm twins --views 4 --shard 0/8": (
+        Example("hotswarm twins --views 4 --shard 0/8", 0, "unsafe 0, not live 0", fast=False),
+    ),
+    "hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check": (
+        Example("hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check", 1, "scenarios 3101", fast=False),
+    ),
+    "hotswarm twins --views 8 --sample 10000 --seed 7 --mutant twin-votes-per-node --jobs 2": (
+        Example("hotswarm twins --views 8 --sample 10000 --seed 7 --mutant twin-votes-per-node --jobs 2", 1, "VIOLATION",
+                fast=False),
+    ),
+    "hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check": (
+        Example("hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check", 1,
+                "VIOLATION Agreement", fast=False),
+    ),
+    "hotswarm trials": (Example("hotswarm trials", 0, "seed 0", fast=False),),
+    "hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7": (
+        Example("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "seed 0",
+                fast=False),
+    ),
+    "hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png": (
+        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png", 0, "done in 38 rounds",
+                fast=True),
+    ),
+    "hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0": (
+        Example("hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0", 0, "seed 0", fast=False),
+    ),
+}
+
+
+# --- the README, read ---------------------------------------------------------------------------------------------
+
+def code_blocks(text: str) -> list[list[str]]:
+    """The lines of every fenced code block."""
+    blocks, current = [], None
+    for line in text.splitlines():
+        if line.startswith("```"):
+            if current is None:
+                current = []
+            else:
+                blocks.append(current)
+                current = None
+        elif current is not None:
+            current.append(line)
+    return blocks
+
+
+def strip_comment(line: str) -> tuple[str, str]:
+    """A shell line split into its command (whitespace normalised) and its trailing `# comment`."""
+    marker = re.search(r"\s#", line)
+    command, comment = (line[:marker.start()], line[marker.end():]) if marker else (line, "")
+    return " ".join(command.split()), comment.strip()
+
+
+def readme_command_lines(text: str) -> list[tuple[str, str, list[str]]]:
+    """(command, comment, block) for every `hotswarm` command in a code block.
+
+    In a block holding a transcript (`$ ` lines), only the `$ ` lines are commands, the rest is their output.
+    A `&&` chain counts each `hotswarm` command in it.
+    """
+    found = []
+    for block in code_blocks(text):
+        transcript = any(line.startswith("$ ") for line in block)
+        for line in block:
+            if transcript:
+                if not line.startswith("$ "):
+                    continue
+                line = line[2:]
+            command, comment = strip_comment(line)
+            for segment in command.split("&&"):
+                segment = segment.strip()
+                if segment == "hotswarm" or segment.startswith("hotswarm "):
+                    found.append((segment, comment, block))
+    return found
+
+
+def synopsis_text(line: str, block: list[str]) -> str:
+    """A synopsis line with the indented lines that continue it."""
+    start = next(i for i, candidate in enumerate(block) if " ".join(candidate.split()).startswith(line))
+    lines = [block[start]]
+    for candidate in block[start + 1:]:
+        if not candidate.startswith(" "):
+            break
+        lines.append(candidate)
+    return "\n".join(lines)
+
+
+def transcript_output(text: str, command: str) -> list[str]:
+    """The output lines a README transcript shows after `$ COMMAND`."""
+    for block in code_blocks(text):
+        for i, line in enumerate(block):
+            if line.startswith("$ ") and strip_comment(line[2:])[0] == command:
+                rest = block[i + 1:]
+                end = next((j for j, later in enumerate(rest) if later.startswith("$ ")), len(rest))
+                return rest[:end]
+    return []
+
+
+def output_line_pattern(line: str) -> re.Pattern[str]:
+    """A transcript line as a pattern: `...` elides anything, and decimal figures (timings) may differ."""
+    pattern = re.escape(line.strip())
+    pattern = pattern.replace(re.escape("..."), ".*")
+    pattern = re.sub(r"\d+\\\.\d+", r"\\d+\\.\\d+", pattern)
+    return re.compile(pattern)
+
+
+# --- running an example -------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Run:
+    exit_code: int | None  # None: killed at the timeout
+    output: str
+    seconds: float  # wall
+    cpu_seconds: float | None  # user + system of the command and the processes it waited for (Dask cluster processes excluded)
+
+
+def argv(command: str) -> list[str]:
+    """The command's argument vector, `hotswarm` being this interpreter's installed CLI."""
+    words = shlex.split(command)
+    if words[0] == "hotswarm":
+        return [sys.executable, "-m", "hotswarm.cli", *words[1:]]
+    return [str(Path(sys.executable).with_name(words[0])), *words[1:]]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def dask_cluster(workdir: Path) -> Iterator[str]:
+    """A scheduler and workers started as the README says, on a free local port; yields HOST:PORT."""
+    address = f"127.0.0.1:{free_port()}"
+    port = address.rsplit(":", 1)[1]
+    logs = (workdir / "dask.log").open("w")
+    processes = [subprocess.Popen(argv(f"dask scheduler --host 127.0.0.1 --port {port} --no-dashboard"),
+                                  cwd=workdir, stdout=logs, stderr=logs, start_new_session=True)]
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", int(port))) == 0:
+                    break
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the Dask scheduler did not listen on {address}: see {workdir / 'dask.log'}")
+            time.sleep(0.2)
+        processes.append(subprocess.Popen(argv(f"dask worker tcp://{address} --nworkers auto --nthreads 1 --no-dashboard"),
+                                          cwd=workdir, stdout=logs, stderr=logs, start_new_session=True))
+        yield address
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in reversed(processes):
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        logs.close()
+
+
+def run_example(example: Example, workdir: Path, timeout: float | None = None) -> Run:
+    """Run the example's setup, then the example, in workdir; its exit code, stdout+stderr and wall seconds."""
+    environment = {**os.environ, "COLUMNS": "120"}
+    for command in example.setup:
+        subprocess.run(argv(command), cwd=workdir, env=environment, capture_output=True, check=True, timeout=timeout)
+    with contextlib.ExitStack() as stack:
+        command = example.command
+        if CLUSTER in command:
+            command = command.replace(CLUSTER, stack.enter_context(dask_cluster(workdir)))
+        cpu_before, started = children_cpu_seconds(), time.perf_counter()
+        result = subprocess.run(argv(command), cwd=workdir, env=environment, capture_output=True, text=True, timeout=timeout)
+        seconds, cpu_seconds = time.perf_counter() - started, children_cpu_seconds() - cpu_before
+    return Run(result.returncode, result.stdout + result.stderr, seconds, cpu_seconds)
+
+
+def children_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def all_examples() -> list[tuple[str, Example]]:
+    return [(line, example) for line, entry in EXAMPLES.items() if isinstance(entry, tuple) for example in entry]
+
+
+def param(line: str, example: Example):
+    marks = [pytest.mark.xfail(strict=True, reason=example.xfail)] if example.xfail else []
+    return pytest.param(line, example, id=example.command, marks=marks)
+
+
+# --- the tests ----------------------------------------------------------------------------------------------------
+
+README_TEXT = README.read_text(encoding="utf-8")
+
+
+def test_every_readme_command_is_in_the_table_and_every_row_is_in_the_readme():
+    in_readme = [command for command, _, _ in readme_command_lines(README_TEXT)]
+    missing = [command for command in in_readme if command not in EXAMPLES]
+    assert not missing, f"README examples with no row in EXAMPLES (add command, exit code, output, fast): {missing}"
+    stale = [line for line in EXAMPLES if line not in in_readme]
+    assert not stale, f"rows whose example is no longer in the README: {stale}"
+
+
+def test_every_readme_example_states_its_wall_time_and_the_documented_exit_code():
+    for command, comment, _ in readme_command_lines(README_TEXT):
+        entry = EXAMPLES.get(command)
+        if isinstance(entry, Synopsis) or entry is None:
+            continue
+        assert WALL_TIME.search(comment), f"README example without its wall time (`# ~N s`): {command}"
+        documented = DOCUMENTED_EXIT.search(comment)
+        if documented:
+            assert {example.exit_code for example in entry} == {int(documented.group(1))}, command
+
+
+@pytest.mark.parametrize("line", [line for line, entry in EXAMPLES.items() if isinstance(entry, Synopsis)])
+def test_a_synopsis_names_only_flags_its_command_has(line, capsys):
+    from hotswarm.cli import main
+
+    entry = EXAMPLES[line]
+    block = next(block for command, _, block in readme_command_lines(README_TEXT) if command == line)
+    flags = set(re.findall(r"--[a-z][a-z0-9-]*", synopsis_text(line, block)))
+    with pytest.raises(SystemExit) as stop:
+        main([*entry.subcommand, "--help"])
+    assert stop.value.code == 0
+    usage = capsys.readouterr().out
+    unknown = sorted(flag for flag in flags if not re.search(re.escape(flag) + r"\b", usage))
+    assert not unknown, f"`hotswarm {' '.join(entry.subcommand)}` has no {unknown}"
+
+
+@pytest.mark.parametrize(("line", "example"), [param(line, example) for line, example in all_examples() if example.fast])
+def test_a_fast_readme_example_ends_as_documented(line, example, tmp_path):
+    corpus_before = sorted(ROOT.joinpath("corpus").rglob("*"))
+    run = run_example(example, tmp_path, timeout=300)
+    assert sorted(ROOT.joinpath("corpus").rglob("*")) == corpus_before, "the example wrote into the repository's corpus/"
+    assert run.exit_code == example.exit_code, run.output[-3000:]
+    assert example.output in run.output, run.output[-3000:]
+    for shown in transcript_output(README_TEXT, line):
+        assert any(output_line_pattern(shown).search(actual) for actual in run.output.splitlines()), (
+            f"the README shows {shown!r}; the run printed:\n{run.output[-3000:]}")
+
