@@ -5,7 +5,8 @@ ones (and, with --all, the fast ones too, to print every example's wall time). E
 so nothing lands in the repository. The load average before and after each run is printed beside it: the machine may
 be shared, and wall time on a loaded machine is an upper bound.
 
-Usage: python benchmarks/readme_examples.py [--all] [--only SUBSTRING ...] [--timeout SECONDS]
+Usage: python benchmarks/readme_examples.py [--all] [--only SUBSTRING ... [--exact]] [--timeout SECONDS]
+(--only runs the named examples, fast or slow.)
 Exit 0 when every example ran as documented (an expected failure, `xfail`, counts as ok when it still fails), else 1.
 """
 
@@ -26,6 +27,7 @@ TABLE = Path(__file__).resolve().parents[1] / "tests" / "test_readme_examples.py
 def load_table():
     spec = importlib.util.spec_from_file_location("readme_examples_table", TABLE)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the class is built
     spec.loader.exec_module(module)
     return module
 
@@ -34,13 +36,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--all", action="store_true", help="also the fast examples (the test runs them)")
     parser.add_argument("--only", nargs="+", default=(), metavar="SUBSTRING", help="only commands containing one of these")
+    parser.add_argument("--exact", action="store_true", help="--only names whole commands")
     parser.add_argument("--timeout", type=float, default=None, help="seconds per example (default: none)")
     args = parser.parse_args(argv)
 
     table = load_table()
     all_ok = True
     for line, example in table.all_examples():
-        if (example.fast and not args.all) or (args.only and not any(part in example.command for part in args.only)):
+        chosen = [part for part in args.only if (part == example.command if args.exact else part in example.command)]
+        if (example.fast and not args.all and not args.only) or (args.only and not chosen):
             continue
         load_before = os.getloadavg()[0]
         with tempfile.TemporaryDirectory(prefix="readme-example-") as workdir:

@@ -11,6 +11,7 @@ import os
 import re
 import resource
 import shlex
+import signal
 import socket
 import subprocess
 import sys
@@ -102,6 +103,9 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
     "hotswarm twins --views 4 --shard 0/8": (
         Example("hotswarm twins --views 4 --shard 0/8", 0, "unsafe 0, not live 0", fast=False),
     ),
+    "hotswarm twins --views 3 --shard 0/8": (
+        Example("hotswarm twins --views 3 --shard 0/8", 0, "scenarios 3250", fast=False),
+    ),
     "hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check": (
         Example("hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check", 1, "scenarios 3101", fast=False),
     ),
@@ -113,17 +117,29 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
         Example("hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check", 1,
                 "VIOLATION Agreement", fast=False),
     ),
-    "hotswarm trials": (Example("hotswarm trials", 0, "seed 0", fast=False),),
+    "hotswarm trials": (Example("hotswarm trials", 0, "180 trials in", fast=False),),
     "hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7": (
-        Example("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "seed 0",
+        Example("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "180 trials in",
                 fast=False),
+    ),
+    "hotswarm trials --trials 3 --out out/small": (
+        Example("hotswarm trials --trials 3 --out out/small", 0, "18 trials in", fast=False),
+    ),
+    "hotswarm trials --n 7 --byzantine 2 --grid 20x20 --trials 2 --exploration frontier --out out/n7-small": (
+        Example("hotswarm trials --n 7 --byzantine 2 --grid 20x20 --trials 2 --exploration frontier --out out/n7-small", 0,
+                "12 trials in", fast=False),
     ),
     "hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png": (
         Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png", 0, "done in 38 rounds",
                 fast=True),
     ),
+    "hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png": (
+        Example("hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png", 1,
+                "FAILED in 200 rounds", fast=True,
+                xfail="a trial that fails its goal exits 0, the README says 1 (issue 16: explore's exit code)"),
+    ),
     "hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0": (
-        Example("hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0", 0, "seed 0", fast=False),
+        Example("hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0", 0, "180 trials in", fast=False),
     ),
 }
 
@@ -261,7 +277,8 @@ def dask_cluster(workdir: Path) -> Iterator[str]:
 
 
 def run_example(example: Example, workdir: Path, timeout: float | None = None) -> Run:
-    """Run the example's setup, then the example, in workdir; its exit code, stdout+stderr and wall seconds."""
+    """Run the example's setup, then the example, in workdir: its exit code, output (stdout and stderr interleaved)
+    and seconds. Raises subprocess.TimeoutExpired after `timeout` seconds, the example's processes ended."""
     environment = {**os.environ, "COLUMNS": "120"}
     for command in example.setup:
         subprocess.run(argv(command), cwd=workdir, env=environment, capture_output=True, check=True, timeout=timeout)
@@ -270,9 +287,17 @@ def run_example(example: Example, workdir: Path, timeout: float | None = None) -
         if CLUSTER in command:
             command = command.replace(CLUSTER, stack.enter_context(dask_cluster(workdir)))
         cpu_before, started = children_cpu_seconds(), time.perf_counter()
-        result = subprocess.run(argv(command), cwd=workdir, env=environment, capture_output=True, text=True, timeout=timeout)
+        # Its own process group, so a timeout ends its pool workers too, not only the main process.
+        process = subprocess.Popen(argv(command), cwd=workdir, env=environment, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        try:
+            output, _ = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+            raise
         seconds, cpu_seconds = time.perf_counter() - started, children_cpu_seconds() - cpu_before
-    return Run(result.returncode, result.stdout + result.stderr, seconds, cpu_seconds)
+    return Run(process.returncode, output, seconds, cpu_seconds)
 
 
 def children_cpu_seconds() -> float:
