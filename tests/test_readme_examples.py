@@ -69,7 +69,11 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
     ),
     "hotswarm explore ... --mavlink udp:127.0.0.1 --realtime": (
         Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink udp:127.0.0.1 --realtime", 0,
-                "udp", fast=False),
+                "sent to 127.0.0.1 ports 14540..14543 and ground station 14550", fast=False),
+    ),
+    "hotswarm explore ... --mavlink udp:127.0.0.1 --speedup 20": (
+        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink udp:127.0.0.1 --speedup 20", 0,
+                "sent to 127.0.0.1 ports 14540..14543 and ground station 14550", fast=False),
     ),
     "hotswarm mavlink demo --out out/demo": (
         Example("hotswarm mavlink demo --out out/demo", 0, "-> out/demo/demo.tlog; 3 .plan files in out/demo/plans",
