@@ -41,6 +41,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     table = load_table()
+    # Baseline, measured in the same run: starting the CLI at all (interpreter and imports), which the load slows
+    # as much as it slows the examples; each example's wall time is also printed as a multiple of it.
+    with tempfile.TemporaryDirectory(prefix="readme-example-") as workdir:
+        baseline = table.run_example(table.Example("hotswarm --version", 0, "hotswarm", fast=True), Path(workdir))
+    print(json.dumps({
+        "benchmark": "readme-example-baseline", "command": "hotswarm --version", "exit_code": baseline.exit_code,
+        "wall_seconds": round(baseline.seconds, 2), "cpu_seconds": round(baseline.cpu_seconds, 2),
+        "load": round(os.getloadavg()[0], 2),
+    }), flush=True)
     all_ok = True
     for line, example in table.all_examples():
         chosen = [part for part in args.only if (part == example.command if args.exact else part in example.command)]
@@ -60,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             "benchmark": "readme-example", "command": example.command, "readme": line,
             "exit_code": run.exit_code, "expected": {"exit_code": example.exit_code, "output": example.output},
             "documented": documented, "xfail": example.xfail or None, "ok": ok, "fast": example.fast,
-            "wall_seconds": round(run.seconds, 2), "cpu_seconds": None if run.cpu_seconds is None else round(run.cpu_seconds, 2), "cpus": os.cpu_count(),
+            "wall_seconds": round(run.seconds, 2), "x_startup": round(run.seconds / baseline.seconds, 1), "cpu_seconds": None if run.cpu_seconds is None else round(run.cpu_seconds, 2), "cpus": os.cpu_count(),
             "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
             **({} if documented else {"output_tail": run.output[-1500:]}),
         }), flush=True)

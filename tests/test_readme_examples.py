@@ -57,6 +57,9 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
         Example("hotswarm spec --n 3 --f 1", 2, "n must be at least 3f+1 = 4 to tolerate f=1 Byzantine replicas", fast=True),
     ),
     "hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]": Synopsis(("audit",)),
+    "hotswarm audit --profile quick --out out/audit": (
+        Example("hotswarm audit --profile quick --out out/audit", 0, " passed, 0 failed", fast=False),
+    ),
     "hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
     "[--timeout SECONDS]": Synopsis(("mutation",)),
     "hotswarm trials ... --mavlink out/tlogs": (
@@ -368,3 +371,14 @@ def test_a_fast_readme_example_ends_as_documented(line, example, tmp_path):
         assert any(output_line_pattern(shown).search(actual) for actual in run.output.splitlines()), (
             f"the README shows {shown!r}; the run printed:\n{run.output[-3000:]}")
 
+
+
+def test_no_example_documents_a_violation_by_the_correct_protocol():
+    """A check of the unmutated rules ends in 0, or in 3 saying "inconclusive"; never in 1 (issue 14)."""
+    checks = ("check", "fuzz", "twins", "audit", "replay")
+    for _, example in all_examples():
+        words = shlex.split(example.command)
+        if words[0] != "hotswarm" or words[1] not in checks or {"--mutant", "--rules"} & set(words):
+            continue
+        assert example.exit_code in (0, 3), example.command
+        assert example.exit_code == 0 or "inconclusive" in example.output, example.command
