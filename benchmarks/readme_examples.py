@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                 run = table.run_example(example, Path(workdir), timeout=args.timeout)
             except subprocess.TimeoutExpired:
                 run = table.Run(exit_code=None, output="", seconds=args.timeout, cpu_seconds=None)
-        documented = run.exit_code == example.exit_code and example.output in run.output
+        documented = run.exit_code == example.exit_code and table.shows_output(example, run.output)
         # An xfail row documents the right behaviour the code does not have yet: ok while it still differs.
         ok = documented != bool(example.xfail)
         all_ok &= ok

@@ -1,7 +1,8 @@
 """Every `hotswarm` command in README.md's code blocks is listed here with its documented exit code and output; the fast ones run.
 
 The slow ones run in `benchmarks/readme_examples.py`, which reuses this table. An example added to the README
-without a row here fails `test_every_readme_command_is_in_the_table`, so none goes unchecked.
+without a row here fails `test_every_readme_command_is_in_the_table_and_every_row_is_in_the_readme`, so none goes
+unchecked.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class Example:
 
     command: str  # the README line with its placeholders (`...`, V, SCHEDULER) resolved as the README means them
     exit_code: int
-    output: str  # stdout and stderr together must contain it
+    output: str | tuple[str, ...]  # stdout and stderr together must contain it (each of them)
     fast: bool  # a few seconds on 2 cores: runs in this test; otherwise in benchmarks/readme_examples.py
     setup: tuple[str, ...] = ()  # run first in the same folder (an example that reads another one's output)
     xfail: str = ""  # the code disagrees with the README today: what is wrong (strict, so the fix must drop it)
@@ -124,7 +125,9 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
         Example("hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check", 1,
                 "VIOLATION Agreement", fast=False),
     ),
-    "hotswarm trials": (Example("hotswarm trials", 0, "180 trials in", fast=False),),
+    "hotswarm trials": (  # the means of open C, obstacles B and C in the README's table of the replication
+        Example("hotswarm trials", 0, ("180 trials in", " 760.3 ", " 211.6 ", " 614.3 "), fast=False),
+    ),
     "hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7": (
         Example("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "180 trials in",
                 fast=False),
@@ -312,6 +315,15 @@ def children_cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def snippets(example: Example) -> tuple[str, ...]:
+    return (example.output,) if isinstance(example.output, str) else example.output
+
+
+def shows_output(example: Example, output: str) -> bool:
+    """Whether the output contains what the README documents."""
+    return all(snippet in output for snippet in snippets(example))
+
+
 def all_examples() -> list[tuple[str, Example]]:
     return [(line, example) for line, entry in EXAMPLES.items() if isinstance(entry, tuple) for example in entry]
 
@@ -366,7 +378,7 @@ def test_a_fast_readme_example_ends_as_documented(line, example, tmp_path):
     run = run_example(example, tmp_path, timeout=300)
     assert sorted(ROOT.joinpath("corpus").rglob("*")) == corpus_before, "the example wrote into the repository's corpus/"
     assert run.exit_code == example.exit_code, run.output[-3000:]
-    assert example.output in run.output, run.output[-3000:]
+    assert shows_output(example, run.output), run.output[-3000:]
     for shown in transcript_output(README_TEXT, line):
         assert any(output_line_pattern(shown).search(actual) for actual in run.output.splitlines()), (
             f"the README shows {shown!r}; the run printed:\n{run.output[-3000:]}")
@@ -381,4 +393,4 @@ def test_no_example_documents_a_violation_by_the_correct_protocol():
         if words[0] != "hotswarm" or words[1] not in checks or {"--mutant", "--rules"} & set(words):
             continue
         assert example.exit_code in (0, 3), example.command
-        assert example.exit_code == 0 or "inconclusive" in example.output, example.command
+        assert example.exit_code == 0 or any("inconclusive" in snippet for snippet in snippets(example)), example.command
