@@ -52,106 +52,76 @@ class Synopsis:
 
 CLUSTER = "SCHEDULER:8786"  # the README's placeholder for a Dask scheduler's address; run_example starts one
 
-EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = {
-    "hotswarm demo": (Example("hotswarm demo", 0, "first commit: block of view 1 in view 4", fast=True),),
-    "hotswarm spec --n 3 --f 1": (
-        Example("hotswarm spec --n 3 --f 1", 2, "n must be at least 3f+1 = 4 to tolerate f=1 Byzantine replicas", fast=True),
-    ),
-    "hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]": Synopsis(("audit",)),
-    "hotswarm audit --profile quick --out out/audit": (
-        Example("hotswarm audit --profile quick --out out/audit", 0, " passed, 0 failed", fast=False),
-    ),
-    "hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
-    "[--timeout SECONDS]": Synopsis(("mutation",)),
-    "hotswarm trials ... --mavlink out/tlogs": (
-        Example("hotswarm trials --trials 1 --envs open --mavlink out/tlogs --out out/trials", 0,
-                "MAVLink", fast=False),
-    ),
-    "hotswarm explore ... --mavlink tlog:out/run.tlog --plan out/plans": (
-        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink tlog:out/run.tlog "
-                "--plan out/plans", 0, "out/run.tlog", fast=False),
-    ),
-    "hotswarm explore ... --mavlink udp:127.0.0.1 --realtime": (
-        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink udp:127.0.0.1 --realtime", 0,
-                "sent to 127.0.0.1 ports 14540..14543 and ground station 14550", fast=False),
-    ),
-    "hotswarm explore ... --mavlink udp:127.0.0.1 --speedup 20": (
-        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --mavlink udp:127.0.0.1 --speedup 20", 0,
-                "sent to 127.0.0.1 ports 14540..14543 and ground station 14550", fast=False),
-    ),
-    "hotswarm mavlink demo --out out/demo": (
-        Example("hotswarm mavlink demo --out out/demo", 0, "-> out/demo/demo.tlog; 3 .plan files in out/demo/plans",
-                fast=True),
-    ),
-    "hotswarm mavlink inspect out/demo/demo.tlog": (
-        Example("hotswarm mavlink inspect out/demo/demo.tlog", 0, "system 1 component 1: 244 msgs over 22.0 s, seq continuous",
-                fast=True, setup=("hotswarm mavlink demo --out out/demo",)),
-    ),
-    "hotswarm check [--n 4 --f 1 --views 2 --byzantine STRATEGY --byzantine-replica R --twins R --leaders 0,1,2":
-        Synopsis(("check",)),
-    "hotswarm check --byzantine silent --views 4 --liveness": (
-        Example("hotswarm check --byzantine silent --views 4 --liveness", 3, "liveness inconclusive", fast=True),
-    ),
-    "hotswarm check --byzantine silent --views 5 --liveness": (
-        Example("hotswarm check --byzantine silent --views 5 --liveness", 0, "all checked properties hold (safety and liveness)",
-                fast=True),
-    ),
-    "hotswarm fuzz [--seed S] [--budget SECONDS | --runs N] [--rules REF] [--strategy NAME ...]": Synopsis(("fuzz",)),
-    "hotswarm fuzz --seed 1 --runs 50 --mutant quorum-2f --campaign walk": (
-        Example("hotswarm fuzz --seed 1 --runs 50 --mutant quorum-2f --campaign walk", 1, "schedule of 57 events shrunk to 4",
-                fast=True),
-    ),
-    "hotswarm twins --n 4 --twins 1 --partitions 2 --views V --count": tuple(
+TRIAL_3 = "--seed 0 --env obstacles --situation B --trial 3"  # the trial the README's `explore ...` means
+MAVLINK_UDP = "sent to 127.0.0.1 ports 14540..14543 and ground station 14550"
+
+
+def verbatim(command: str, exit_code: int, output: str | tuple[str, ...], **options) -> tuple[str, tuple[Example, ...]]:
+    """A row for a README line that runs as written."""
+    return command, (Example(command, exit_code, output, **options),)
+
+
+def resolved(line: str, *examples: Example) -> tuple[str, tuple[Example, ...]]:
+    """A row for a README line with placeholders, run as the examples that resolve them."""
+    return line, examples
+
+
+def synopsis(line: str, *subcommand: str) -> tuple[str, Synopsis]:
+    return line, Synopsis(subcommand)
+
+
+EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = dict([
+    verbatim("hotswarm demo", 0, "first commit: block of view 1 in view 4", fast=True),
+    verbatim("hotswarm spec --n 3 --f 1", 2, "n must be at least 3f+1 = 4 to tolerate f=1 Byzantine replicas", fast=True),
+    synopsis("hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]", "audit"),
+    verbatim("hotswarm audit --profile quick --out out/audit", 0, " passed, 0 failed", fast=False),
+    synopsis("hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
+             "[--timeout SECONDS]", "mutation"),
+    resolved("hotswarm trials ... --mavlink out/tlogs",
+             Example("hotswarm trials --trials 1 --envs open --mavlink out/tlogs --out out/trials", 0, "MAVLink", fast=False)),
+    resolved("hotswarm explore ... --mavlink tlog:out/run.tlog --plan out/plans",
+             Example(f"hotswarm explore {TRIAL_3} --mavlink tlog:out/run.tlog --plan out/plans", 0, "out/run.tlog", fast=False)),
+    resolved("hotswarm explore ... --mavlink udp:127.0.0.1 --realtime",
+             Example(f"hotswarm explore {TRIAL_3} --mavlink udp:127.0.0.1 --realtime", 0, MAVLINK_UDP, fast=False)),
+    resolved("hotswarm explore ... --mavlink udp:127.0.0.1 --speedup 20",
+             Example(f"hotswarm explore {TRIAL_3} --mavlink udp:127.0.0.1 --speedup 20", 0, MAVLINK_UDP, fast=False)),
+    verbatim("hotswarm mavlink demo --out out/demo", 0, "-> out/demo/demo.tlog; 3 .plan files in out/demo/plans", fast=True),
+    verbatim("hotswarm mavlink inspect out/demo/demo.tlog", 0, "system 1 component 1: 244 msgs over 22.0 s, seq continuous",
+             fast=True, setup=("hotswarm mavlink demo --out out/demo",)),
+    synopsis("hotswarm check [--n 4 --f 1 --views 2 --byzantine STRATEGY --byzantine-replica R --twins R --leaders 0,1,2",
+             "check"),
+    verbatim("hotswarm check --byzantine silent --views 4 --liveness", 3, "liveness inconclusive", fast=True),
+    verbatim("hotswarm check --byzantine silent --views 5 --liveness", 0, "all checked properties hold (safety and liveness)",
+             fast=True),
+    synopsis("hotswarm fuzz [--seed S] [--budget SECONDS | --runs N] [--rules REF] [--strategy NAME ...]", "fuzz"),
+    verbatim("hotswarm fuzz --seed 1 --runs 50 --mutant quorum-2f --campaign walk", 1, "schedule of 57 events shrunk to 4",
+             fast=True),
+    resolved("hotswarm twins --n 4 --twins 1 --partitions 2 --views V --count", *(
         Example(f"hotswarm twins --n 4 --twins 1 --partitions 2 --views {views} --count", 0, classes, fast=True)
-        for views, classes in ((1, "15"), (2, "510"), (4, "1502936"))
-    ),
-    "hotswarm twins --views V --count --no-symmetry": (
-        Example("hotswarm twins --views 2 --count --no-symmetry", 0, str(64**2), fast=True),
-    ),
-    "hotswarm twins --views 4 --shard 0/8": (
-        Example("hotswarm twins --views 4 --shard 0/8", 0, "unsafe 0, not live 0", fast=False),
-    ),
-    "hotswarm twins --views 3 --shard 0/8": (
-        Example("hotswarm twins --views 3 --shard 0/8", 0, "scenarios 3250", fast=False),
-    ),
-    "hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check": (
-        Example("hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check", 1, "scenarios 3101", fast=False),
-    ),
-    "hotswarm twins --views 8 --sample 10000 --seed 7 --mutant twin-votes-per-node --jobs 2": (
-        Example("hotswarm twins --views 8 --sample 10000 --seed 7 --mutant twin-votes-per-node --jobs 2", 1, "VIOLATION",
-                fast=False),
-    ),
-    "hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check": (
-        Example("hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check", 1,
-                "VIOLATION Agreement", fast=False),
-    ),
-    "hotswarm trials": (  # the means of open C, obstacles B and C in the README's table of the replication
-        Example("hotswarm trials", 0, ("180 trials in", " 760.3 ", " 211.6 ", " 614.3 "), fast=False),
-    ),
-    "hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7": (
-        Example("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "180 trials in",
-                fast=False),
-    ),
-    "hotswarm trials --trials 3 --out out/small": (
-        Example("hotswarm trials --trials 3 --out out/small", 0, "18 trials in", fast=False),
-    ),
-    "hotswarm trials --n 7 --byzantine 2 --grid 20x20 --trials 2 --exploration frontier --out out/n7-small": (
-        Example("hotswarm trials --n 7 --byzantine 2 --grid 20x20 --trials 2 --exploration frontier --out out/n7-small", 0,
-                "12 trials in", fast=False),
-    ),
-    "hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png": (
-        Example("hotswarm explore --seed 0 --env obstacles --situation B --trial 3 --out map.png", 0, "done in 38 rounds",
-                fast=True),
-    ),
-    "hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png": (
-        Example("hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png", 1,
-                "FAILED in 200 rounds", fast=True,
-                xfail="a trial that fails its goal exits 0, the README says 1 (issue 16: explore's exit code)"),
-    ),
-    "hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0": (
-        Example("hotswarm trials --dask tcp://SCHEDULER:8786 --seed 0", 0, "180 trials in", fast=False),
-    ),
-}
+        for views, classes in ((1, "15"), (2, "510"), (4, "1502936")))),
+    resolved("hotswarm twins --views V --count --no-symmetry",
+             Example("hotswarm twins --views 2 --count --no-symmetry", 0, str(64**2), fast=True)),
+    verbatim("hotswarm twins --views 4 --shard 0/8", 0, "unsafe 0, not live 0", fast=False),
+    verbatim("hotswarm twins --views 3 --shard 0/8", 0, "scenarios 3250", fast=False),
+    # The shrunk lengths of the Twins examples depend on the shrinker's wall-clock budget: the scenario counts do not.
+    verbatim("hotswarm twins --views 7 --restrict forks --mutant commit-no-consecutive-check", 1, "scenarios 3101", fast=False),
+    verbatim("hotswarm twins --views 8 --sample 10000 --seed 7 --mutant twin-votes-per-node --jobs 2", 1,
+             ("scenarios 6 ", "VIOLATION QuorumIntegrity"), fast=False),
+    verbatim("hotswarm twins --views 8 --sample 2000 --sampler forks --seed 0 --mutant commit-no-consecutive-check", 1,
+             ("scenarios 157 ", "VIOLATION Agreement"), fast=False),
+    # The means of open C, obstacles B and obstacles C in the README's table of the replication.
+    verbatim("hotswarm trials", 0, ("180 trials in", " 760.3 ", " 211.6 ", " 614.3 "), fast=False),
+    verbatim("hotswarm trials --trials 3 --out out/small", 0, "18 trials in", fast=False),
+    verbatim("hotswarm trials --n 7 --byzantine 2 --grid 40x40 --exploration frontier --out out/n7", 0, "180 trials in",
+             fast=False),
+    verbatim("hotswarm trials --n 7 --byzantine 2 --grid 20x20 --trials 2 --exploration frontier --out out/n7-small", 0,
+             "12 trials in", fast=False),
+    verbatim(f"hotswarm explore {TRIAL_3} --out map.png", 0, "done in 38 rounds", fast=True),
+    verbatim("hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png", 1,
+             "FAILED in 200 rounds", fast=True,
+             xfail="a trial that fails its goal exits 0, the README says 1 (issue 16: explore's exit code)"),
+    verbatim(f"hotswarm trials --dask tcp://{CLUSTER} --seed 0", 0, ("180 trials in", " 760.3 "), fast=False),
+])
 
 
 # --- the README, read ---------------------------------------------------------------------------------------------
