@@ -207,7 +207,7 @@ class Run:
     exit_code: int | None  # None: killed at the timeout
     output: str
     seconds: float  # wall
-    cpu_seconds: float | None  # user + system of the command and the processes it waited for (Dask cluster processes excluded)
+    cpu_seconds: float | None  # user + system of the command, its workers and a Dask cluster started for it
 
 
 def argv(command: str) -> list[str]:
@@ -262,11 +262,12 @@ def run_example(example: Example, workdir: Path, timeout: float | None = None) -
     environment = {**os.environ, "COLUMNS": "120"}
     for command in example.setup:
         subprocess.run(argv(command), cwd=workdir, env=environment, capture_output=True, check=True, timeout=timeout)
+    cpu_before = children_cpu_seconds()
     with contextlib.ExitStack() as stack:
         command = example.command
         if CLUSTER in command:
             command = command.replace(CLUSTER, stack.enter_context(dask_cluster(workdir)))
-        cpu_before, started = children_cpu_seconds(), time.perf_counter()
+        started = time.perf_counter()
         # Its own process group, so a timeout ends its pool workers too, not only the main process.
         process = subprocess.Popen(argv(command), cwd=workdir, env=environment, stdout=subprocess.PIPE,
                                    stderr=subprocess.STDOUT, text=True, start_new_session=True)
@@ -276,8 +277,8 @@ def run_example(example: Example, workdir: Path, timeout: float | None = None) -
             os.killpg(process.pid, signal.SIGKILL)
             process.communicate()
             raise
-        seconds, cpu_seconds = time.perf_counter() - started, children_cpu_seconds() - cpu_before
-    return Run(process.returncode, output, seconds, cpu_seconds)
+        seconds = time.perf_counter() - started
+    return Run(process.returncode, output, seconds, children_cpu_seconds() - cpu_before)
 
 
 def children_cpu_seconds() -> float:
