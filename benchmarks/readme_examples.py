@@ -52,8 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     }), flush=True)
     all_ok = True
     for line, example in table.all_examples():
-        chosen = [part for part in args.only if (part == example.command if args.exact else part in example.command)]
-        if (example.fast and not args.all and not args.only) or (args.only and not chosen):
+        named = any(part == example.command if args.exact else part in example.command for part in args.only)
+        if (example.fast and not args.all and not args.only) or (args.only and not named):
             continue
         load_before = os.getloadavg()[0]
         with tempfile.TemporaryDirectory(prefix="readme-example-") as workdir:
@@ -69,7 +69,8 @@ def main(argv: list[str] | None = None) -> int:
             "benchmark": "readme-example", "command": example.command, "readme": line,
             "exit_code": run.exit_code, "expected": {"exit_code": example.exit_code, "output": example.output},
             "documented": documented, "xfail": example.xfail or None, "ok": ok, "fast": example.fast,
-            "wall_seconds": round(run.seconds, 2), "x_startup": round(run.seconds / baseline.seconds, 1), "cpu_seconds": None if run.cpu_seconds is None else round(run.cpu_seconds, 2), "cpus": os.cpu_count(),
+            "wall_seconds": round(run.seconds, 2), "x_startup": round(run.seconds / baseline.seconds, 1),
+            "cpu_seconds": None if run.cpu_seconds is None else round(run.cpu_seconds, 2), "cpus": os.cpu_count(),
             "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2),
             **({} if documented else {"output_tail": run.output[-1500:]}),
         }), flush=True)
