@@ -38,7 +38,7 @@ from .fastcheck import Judge
 from .mutants import resolve_rules
 from .network import message_view, semantics
 from .scenario import Scenario, ScenarioError, Schedule, replay
-from .shrinking import shortest_schedule, simpler_scenarios
+from .shrinking import Candidate, shortest_schedule, simpler_scenarios
 from .strategies import STRATEGIES
 from .twins import TwinsSpace, execute
 
@@ -347,8 +347,8 @@ def _gst_reached(model: SystemModel, state: SystemState, gst: int) -> bool:
 class Shrunk:
     """A shrunk counterexample: `events` run on `plan` (the simplified plan: save them with
     `schedule_of(shrunk.plan, ...)`). For a liveness verdict `events` is the prefix the synchronous
-    continuation starts from (the replay regenerates the rest); `delta_debugged` is the length
-    before the breadth-first search, `simplified` the scenario simplifications made."""
+    continuation starts from (the replay regenerates the rest); `delta_debugged` is the size
+    (`replayed`) before the breadth-first search, `simplified` the scenario simplifications made."""
 
     events: list
     raw_length: int
@@ -357,14 +357,19 @@ class Shrunk:
     plan: Plan | None = None
     delta_debugged: int = 0
     simplified: tuple[str, ...] = ()
+    replayed: int = 0  # the events the replay executes: `events`, and for liveness the continuation
 
 
-def simpler_plans(plan: Plan) -> Iterator[tuple[str, Plan]]:
-    """`shrinking.simpler_scenarios` of the plan's scenario, then one adversarial view fewer."""
+def simpler_plans(plan: Plan, window: bool = False) -> Iterator[tuple[str, Plan]]:
+    """`shrinking.simpler_scenarios` of the plan's scenario, then one adversarial view fewer; with
+    `window` also one synchronous view fewer in the liveness window (only for a verdict that the
+    unmutated spec's commit on the same plan guards, else a short window "stalls" every spec)."""
     for description, scenario in simpler_scenarios(plan.scenario):
         yield description, replace(plan, scenario=scenario)
     if plan.adversarial_views > 0:
         yield f"adversarial views {plan.adversarial_views - 1}", replace(plan, adversarial_views=plan.adversarial_views - 1)
+    if window and plan.sync_views > 1:
+        yield f"sync views {plan.sync_views - 1}", replace(plan, sync_views=plan.sync_views - 1)
 
 
 def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000,
@@ -374,15 +379,19 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     liveness verdict is decided by the synchronous continuation):
 
     1. scenario: greedily take the first of `simpler_plans` under which the schedule keeps its
-       verdict and gets no longer, until none does (a rejected simplification is not retried);
+       verdict and gets no longer, until none does (a rejected simplification is retried only
+       once another one has changed the plan);
     2. events: delta debugging, removing chunks (halving their size down to single events);
     3. a breadth-first search over every enabled event of the simplified scenario's model
        (`shrinking.shortest_schedule`, at most `max_states` states and `max_judgements` liveness
        judgements) for a shorter schedule, the delta-debugged one as fallback.
 
-    A liveness schedule's length is its scripted prefix, not the continuation. A differential
-    (progress) verdict keeps only simplifications under which the unmutated spec still commits.
-    Deterministic: no clock decides which candidate wins, the budget only stops the search early."""
+    A schedule's size is what its replay executes: a liveness schedule is its scripted prefix,
+    the stem, and the synchronous continuation the replay regenerates from it, the loop; both
+    count (`Shrunk.replayed`), the prefix breaking ties. A liveness verdict keeps only
+    simplifications under which the unmutated spec still commits (and only then may the window
+    shrink). Deterministic: no clock decides which candidate wins, the budget only stops the
+    search early."""
     keys = [event_key(e) for e in events]
     start = time.monotonic()
     evaluations = 0
@@ -391,7 +400,7 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     # commits: without this guard an empty workload or an idle network "stalls" every spec.
     guarded = liveness and execute_plan(_reference(plan), script=keys).verdict != LIVENESS
 
-    def fails(plan: Plan, models: tuple[SystemModel, SystemModel], candidate: list) -> list | None:
+    def fails(plan: Plan, models: tuple[SystemModel, SystemModel], candidate: list) -> Candidate | None:
         nonlocal evaluations
         evaluations += 1
         result = execute_plan(plan, script=candidate, model=models[0])
@@ -400,25 +409,32 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         found = [event_key(e) for e in (result.prefix if liveness else result.events)]
         if guarded and execute_plan(_reference(plan), script=found, model=models[1]).verdict == LIVENESS:
             return None
-        return found
+        return Candidate(found, len(result.events))
 
     def models_of(plan: Plan) -> tuple[SystemModel, SystemModel]:
         return plan.scenario.model(), _reference(plan).scenario.model()
+
+    def judged_on(plan: Plan, models: tuple[SystemModel, SystemModel]) -> Callable[[list], Candidate | None]:
+        return lambda candidate: fails(plan, models, candidate)
 
     def spent() -> bool:
         return evaluations >= max_evaluations or time.monotonic() - start > budget_seconds
 
     simplified: list[str] = []
     rejected: set[str] = set()
-    best = fails(plan, models_of(plan), keys) or keys
+    best = fails(plan, models_of(plan), keys) or Candidate(keys, len(keys))
 
-    def simplify_scenario() -> bool:
+    def simplify_scenario(lookahead: bool) -> bool:
+        """One greedy pass over `simpler_plans`; with `lookahead`, a plan that keeps the verdict
+        but not the size is delta-debugged before it is judged (a new leader schedule or
+        workload renames every block, so the old script no longer applies as it is)."""
         nonlocal plan, best
         changed = False
         progress = True
+        rejected.clear()
         while progress and simplify:
             progress = False
-            for description, candidate in simpler_plans(plan):
+            for description, candidate in simpler_plans(plan, window=guarded or plan.progress):
                 if description in rejected:
                     continue
                 if spent():
@@ -428,45 +444,47 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                 except ScenarioError:
                     rejected.add(description)
                     continue
-                found = fails(candidate, models, best)
-                if found is not None and len(found) <= len(best) and not (plan.progress and not guarded and _reference_stalls(candidate)):
+                found = fails(candidate, models, best.keys)
+                if lookahead and found is not None and found.rank > best.rank:
+                    found = _delta_debug(found, judged_on(candidate, models), spent)
+                if found is not None and found.rank <= best.rank and not (plan.progress and not guarded and _reference_stalls(candidate)):
                     plan, best, progress, changed = candidate, found, True, True
                     simplified.append(description)
+                    rejected.clear()  # a simpler plan may admit what the previous one did not
                     break
                 rejected.add(description)
         return changed
 
-    simplify_scenario()
+    simplify_scenario(lookahead=False)
+    best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
+    while simplify_scenario(lookahead=True) and not spent():
+        best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
     models = models_of(plan)
-    best = _delta_debug(best, lambda candidate: fails(plan, models, candidate), spent)
-    if simplify_scenario():
-        models = models_of(plan)
-        best = _delta_debug(best, lambda candidate: fails(plan, models, candidate), spent)
-    delta_debugged = len(best)
+    delta_debugged = best.size
     model = models[0]
     if max_states and not spent():
         search = shortest_schedule(
-            model, _events_of(plan, model, best, liveness), verdict, lambda candidate: fails(plan, models, candidate),
+            model, _events_of(plan, model, best.keys, liveness), verdict, judged_on(plan, models),
             lambda state: _live(model, state, plan.adversarial_views, plan.progress), liveness=liveness,
-            max_states=max_states, max_judgements=max_judgements, deadline=start + budget_seconds, any_event=True)
+            size=best.size, max_states=max_states, max_judgements=max_judgements, deadline=start + budget_seconds,
+            any_event=True)
         if search.schedule is not None:
             best = search.schedule
-    return Shrunk(_events_of(plan, model, best, liveness), len(keys), evaluations, time.monotonic() - start,
-                  plan, delta_debugged, tuple(simplified))
+    return Shrunk(_events_of(plan, model, best.keys, liveness), len(keys), evaluations, time.monotonic() - start,
+                  plan, delta_debugged, tuple(simplified), best.size)
 
 
-def _delta_debug(keys: list, fails: Callable[[list], list | None], spent: Callable[[], bool]) -> list:
-    """Remove chunks of `keys` (halving their size down to single events) while `fails` confirms
-    a shorter schedule."""
-    best = keys
-    chunk = max(1, len(best) // 2)
+def _delta_debug(best: Candidate, fails: Callable[[list], Candidate | None], spent: Callable[[], bool]) -> Candidate:
+    """Remove chunks of `best.keys` (halving their size down to single events) while `fails`
+    confirms a smaller schedule."""
+    chunk = max(1, len(best.keys) // 2)
     while chunk >= 1:
         i = 0
-        while i < len(best):
+        while i < len(best.keys):
             if spent():
                 return best
-            found = fails(best[:i] + best[i + chunk:])
-            if found is not None and len(found) < len(best):
+            found = fails(best.keys[:i] + best.keys[i + chunk:])
+            if found is not None and found.rank < best.rank:
                 best = found
             else:
                 i += chunk

@@ -28,6 +28,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Hashable, Iterator, Sequence
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 from hotstuff_spec import SAFETY, Deliver, Drop, FireTimeout, SystemModel, SystemState, violations
 from hotstuff_spec.safety_rules import byzantine_quorum
@@ -61,6 +62,9 @@ def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
         gst = params.get("gst")
         if isinstance(gst, int) and gst > 1:
             yield f"gst={gst - 1}", faults(gst=gst - 1)
+    earlier = _one_view_earlier(scenario)
+    if earlier is not None:
+        yield "view 1 dropped", earlier
     nodes = list(scenario.nodes)
     for index, node in enumerate(nodes):
         if index >= scenario.n and not (adversary or {}).get("params", {}).get("timers"):
@@ -75,6 +79,25 @@ def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
             yield f"node {index} default {key}", replace(scenario, nodes=tuple(nodes[:index] + [simpler] + nodes[index + 1:]))
     if scenario.workload:
         yield f"workload of {len(scenario.workload) - 1}", replace(scenario, workload=scenario.workload[:-1])
+
+
+def _one_view_earlier(scenario: Scenario) -> Scenario | None:
+    """The scenario with its first view cut: view v + 1's leader, partition and timers become view
+    v's, GST one view earlier. None when view 1 has nothing to cut (round-robin leaders and no
+    per-view adversary: dropping it would only rename the replicas)."""
+    if not scenario.leaders:
+        return None
+    adversary = scenario.adversary
+    if adversary:
+        params = dict(adversary.get("params") or {})
+        if params.get("partitions"):
+            params["partitions"] = list(params["partitions"])[1:]
+        if params.get("timers") is not None:
+            params["timers"] = [[node, view - 1] for node, view in params["timers"] if view > 1]
+        if isinstance(params.get("gst"), int) and params["gst"] > 1:
+            params["gst"] -= 1
+        adversary = {**adversary, "params": params}
+    return replace(scenario, leaders=tuple(scenario.leaders[1:]), adversary=adversary)
 
 
 def _without_node(scenario: Scenario, index: int) -> Scenario:
@@ -130,6 +153,19 @@ class _SafetyCheck:
                 or (qc is not old.qc_high and qc.view > 0 and len(set(qc.voters)) < self.quorum))
 
 
+class Candidate(NamedTuple):
+    """A schedule the caller's re-execution confirmed: its event keys and its size, the events its
+    replay executes (a safety schedule's own; a liveness prefix's plus the continuation)."""
+
+    keys: list
+    size: int
+
+    @property
+    def rank(self) -> tuple[int, int]:
+        """Smaller is better: fewer events replayed, then a shorter script."""
+        return self.size, len(self.keys)
+
+
 @dataclass
 class Search:
     """What `shortest_schedule` found: the schedule (None: nothing shorter than the input), the
@@ -137,24 +173,25 @@ class Search:
     could reach below its bound (so no shorter schedule over these events exists) or a budget
     stopped it first."""
 
-    schedule: list | None
+    schedule: Candidate | None
     states: int
     judgements: int
     complete: bool
 
 
-def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], list | None],
-                      live: Callable[[SystemState], bool], liveness: bool, max_states: int = 20000,
+def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], Candidate | None],
+                      live: Callable[[SystemState], bool], liveness: bool, size: int | None = None, max_states: int = 20000,
                       max_judgements: int = 400, deadline: float | None = None, any_event: bool = False) -> Search:
-    """The shortest event list, from the model's initial state over events whose `content_key`
-    some event of `schedule` has (over every enabled event with `any_event`), that `judge` (the
-    caller's re-execution: the schedule it would keep when the verdict is `verdict`, else None)
-    confirms and that is shorter than `schedule`, as `Search.schedule`; None when there is none or
-    the budgets ran out first.
+    """The smallest schedule, from the model's initial state over events whose `content_key` some
+    event of `schedule` has (over every enabled event with `any_event`), that `judge` (the caller's
+    re-execution: the Candidate it would keep when the verdict is `verdict`, else None) confirms
+    and that ranks before `schedule` (of `size` events replayed, by default its length), as
+    `Search.schedule`; None when there is none or the budgets ran out first.
 
     `live(state)`: the run would be judged live there (such states are not expanded). `liveness`:
-    the verdict is a liveness one, judged at every state (at most `max_judgements` times);
-    otherwise the goal is a step whose first violated safety property is `verdict`."""
+    the verdict is a liveness one, judged at every state (at most `max_judgements` times; a prefix
+    of depth d replays at least d events, so the search stops at the best size); otherwise the
+    goal is a step whose first violated safety property is `verdict`."""
     check = _SafetyCheck(model)
     allowed = set()
     state = model.initial_state()
@@ -172,8 +209,8 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
             events.append(event)
         return events[::-1]
 
-    best: list | None = None
-    bound = len(schedule)  # a result must be shorter than this
+    best: Candidate | None = None
+    rank = (len(schedule) if size is None else size, len(schedule))  # a result must rank before this
     judgements = 0
 
     def stopped() -> Search:
@@ -181,19 +218,19 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
 
     frontier = [initial] if not live(initial) else []
     depth = 0
-    while frontier and depth < bound:
+    while frontier and depth < rank[0]:
         if liveness:
             for state in frontier:
                 if judgements >= max_judgements or (deadline is not None and time.monotonic() > deadline):
                     return stopped()
                 judgements += 1
                 found = judge([event_key(e) for e in path_to(state)])
-                if found is not None and len(found) < bound:
-                    best, bound = found, len(found)
-                    if depth >= bound:
+                if found is not None and found.rank < rank:
+                    best, rank = found, found.rank
+                    if depth >= rank[0]:
                         return Search(best, len(parents), judgements, True)
-        if depth + 1 >= bound:
-            break  # the next level's schedules are no shorter than the bound
+        if depth + 1 >= rank[0]:
+            break  # the next level's schedules are no smaller than the bound
         following = []
         for state in frontier:
             if deadline is not None and time.monotonic() > deadline:
@@ -208,7 +245,7 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
                 if broken is not None:
                     if not liveness and broken == verdict:
                         found = judge([event_key(e) for e in path_to(state) + [event]])
-                        if found is not None and len(found) < bound:
+                        if found is not None and found.rank < rank:
                             return Search(found, len(parents), judgements, True)  # breadth-first: the shortest
                     continue  # a violating state is where a run ends
                 parents[after] = (state, event)
@@ -219,3 +256,4 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
         frontier = following
         depth += 1
     return Search(best, len(parents), judgements, True)
+

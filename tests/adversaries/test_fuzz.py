@@ -36,8 +36,8 @@ def test_campaign_is_independent_of_batching():
     ("quorum-2f", 0, "QuorumIntegrity", 57, 4),
     ("vote-twice", 27, "VoteOncePerView", 28, 19),
     ("twin-votes-per-node", 2, "QuorumIntegrity", 16, 6),
-    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 0),
-    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 0),
+    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 46),
+    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 7),
     ("commit-two-chain", 170, "Agreement", 39, 26),
 ])
 def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
@@ -47,7 +47,7 @@ def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
     assert (v["index"], v["property"], v["length"]) == (index, prop, raw)
     plan, result = run_one("walk", mutant, 1, index)
     small = shrink(plan, result.events, result.verdict, budget_seconds=1000, max_evaluations=3000)
-    assert len(small.events) == shrunk
+    assert small.replayed == shrunk  # what the replay executes: a liveness schedule's prefix and continuation
     schedule = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"})
     again = Schedule.from_json_text(json.dumps(schedule.to_json())) if hasattr(Schedule, "from_json_text") else schedule
     assert shows_violation(again)[0]

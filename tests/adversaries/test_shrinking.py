@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from adversaries import fuzz
 from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
 from adversaries.fuzz import _live as live_at
-from adversaries.shrinking import content_key, shortest_schedule, simpler_scenarios
+from adversaries.scenario import Scenario
+from adversaries.shrinking import Candidate, content_key, shortest_schedule, simpler_scenarios
+from hotstuff_spec.safety_rules import Rules
 from hotstuff_spec.system import event_key
+from hotstuff_spec.types import extends
+from hotswarm.cli import main
+from hotswarm.exits import EXIT_VIOLATION
 
 
 def _search(plan, schedule, verdict, **budgets):
@@ -14,11 +21,11 @@ def _search(plan, schedule, verdict, **budgets):
 
     def judge(keys):
         result = execute_plan(plan, script=keys, model=model)
-        return [event_key(e) for e in result.events] if result.verdict == verdict else None
+        return Candidate([event_key(e) for e in result.events], len(result.events)) if result.verdict == verdict else None
 
     found = shortest_schedule(model, schedule, verdict, judge, lambda state: live_at(model, state, plan.adversarial_views),
                               liveness=verdict == LIVENESS, **budgets).schedule
-    return model, (None if found is None else execute_plan(plan, script=found, model=model).events)
+    return model, (None if found is None else execute_plan(plan, script=found.keys, model=model).events)
 
 
 def _content_keys(model, events):
@@ -91,8 +98,55 @@ def test_the_shrunk_safety_counterexample_runs_on_the_simplified_scenario_and_is
 def test_a_liveness_schedule_is_the_prefix_and_the_replay_regenerates_the_continuation():
     plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
     small = shrink(plan, result.events, result.verdict)
-    assert len(small.events) == 0  # the silent leader of view 1 is enough: the continuation stalls
+    # no prefix: the partition and drops of view 1 starve the leader of view 2 of votes, and the
+    # mutant's timeouts never leave view 1; 7 events in all (14 before the window shrank)
+    assert (len(small.events), small.replayed) == (0, 7)
     ok, how = shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))
-    assert ok and how == "replay ends in EveryHonestCommits after 0 of 0 recorded events and 14 of the synchronous continuation"
+    assert ok and how == "replay ends in EveryHonestCommits after 0 of 0 recorded events and 7 of the synchronous continuation"
     # the unmutated spec commits on the simplified plan: the verdict is the mutant's, not the scenario's
     assert execute_plan(fuzz._reference(small.plan), script=[]).verdict == "ok"
+
+
+def test_the_liveness_window_shrinks_only_while_the_unmutated_spec_still_commits_in_it():
+    plan, result = run_one("rotation", "lock-one-chain", 1, 19)
+    small = shrink(plan, result.events, result.verdict)
+    keys = [event_key(e) for e in small.events]
+    assert small.plan.sync_views < plan.sync_views and f"sync views {small.plan.sync_views}" in small.simplified
+    assert small.replayed == len(execute_plan(small.plan, script=keys).events) < len(result.events)
+    # a differential (rotation) verdict: the unmutated spec's own run on the plan commits in the window
+    assert execute_plan(fuzz._reference(small.plan)).verdict == "ok"
+    assert execute_plan(fuzz._reference(replace(small.plan, sync_views=small.plan.sync_views - 1))).verdict == LIVENESS
+
+
+def test_a_view_dropped_shifts_the_leaders_partitions_timers_and_gst():
+    scenario = Scenario.make(4, twins=(0,), leaders=(1, 0, 2), adversary={"name": "faulty", "params": {
+        "partitions": [[0, 0, 1, 1, 1], None, [0, 1, 0, 1, 1]], "timers": [[0, 1], [2, 2], [3, 3]], "gst": 4}})
+    earlier = dict(simpler_scenarios(scenario))["view 1 dropped"]
+    assert earlier.leaders == (0, 2)
+    assert earlier.adversary["params"] == {"partitions": [None, [0, 1, 0, 1, 1]], "timers": [[2, 1], [3, 2]], "gst": 3}
+    assert "view 1 dropped" not in dict(simpler_scenarios(Scenario.make(4)))  # round-robin: nothing to drop
+
+
+def test_a_saved_shrunk_liveness_schedule_reproduces_under_hotswarm_replay(tmp_path, capsys):
+    plan, result = run_one("walk", "never-update-qc-high", 1, 0)
+    small = shrink(plan, result.events, result.verdict)
+    path = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
+    assert main(["replay", str(path)]) == EXIT_VIOLATION
+    assert "EveryHonestCommits" in capsys.readouterr().out
+
+
+def lock_loose_by_one_view(block, qc, locked):
+    """A Rules rewrite not in the corpus: vote past the lock for a QC one view older than it."""
+    return extends(block, locked) or qc.view >= locked.view - 1
+
+
+LOOSE_LOCK = Rules(safe_node=lock_loose_by_one_view)
+
+
+def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus():
+    """benchmarks/shrinking.py --rules tests.adversaries.test_shrinking:LOOSE_LOCK: walk run 284."""
+    plan, result = run_one("walk", "tests.adversaries.test_shrinking:LOOSE_LOCK", 1, 284)
+    assert (result.verdict, len(result.events)) == ("Agreement", 86)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=60)
+    assert small.replayed == len(small.events) <= 61
+    assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
