@@ -1,9 +1,13 @@
-"""Shrinking helpers: one-step scenario simplifications and a bounded breadth-first search for the shortest violating run.
+"""Shrinking helpers: one-step scenario simplifications and a bounded breadth-first search for the smallest violating run.
 
 `simpler_scenarios` lists the ways a failing scenario can be made simpler (no network adversary, or
-fewer of its faults; honest or silent nodes instead of Byzantine ones, fewer strategy parameters; no
-twin; fewer workload commands; an earlier GST), for the fuzz shrinker to try greedily, each judged by
-the fuzz's own re-execution.
+fewer of its faults; its first view dropped; honest or silent nodes instead of Byzantine ones,
+fewer strategy parameters; no twin; fewer workload commands; an earlier GST), for the fuzz
+shrinker to try greedily, each judged by the fuzz's own re-execution.
+
+A schedule's size is what its replay executes (`Candidate.size`): a safety schedule's events; a
+liveness schedule's scripted prefix (the stem) plus the synchronous continuation the replay
+regenerates from it (the loop). Candidates rank by size, then by the length of the script.
 
 `shortest_schedule` searches the states reachable from the model's initial state breadth-first,
 over every enabled event (`any_event`) or only over the events of a given schedule, matched by a
@@ -14,8 +18,8 @@ Breadth-first order makes the first violating sequence found the shortest one wi
 Safety: the goal is a step whose first violated property is the schedule's (a state that violates
 another property, or where the run would already have been judged live, is not expanded).
 Liveness: the verdict is the fuzz's own (the synchronous continuation stalls), so every BFS state is
-judged by the caller's `judge` on its path, in order of depth, and the shortest result is kept; the
-search stops once the depth reaches it.
+judged by the caller's `judge` on its path, in order of depth, and the smallest result is kept; the
+search stops once the depth reaches its size (a prefix of depth d replays at least d events).
 
 Deterministic: states and events are visited in the model's own order; the budgets (states, liveness
 judgements, seconds) only stop the search early, and the best schedule found so far is returned (or
