@@ -15,6 +15,10 @@ from hotstuff_spec.types import extends
 from hotswarm.cli import main
 from hotswarm.exits import EXIT_VIOLATION
 
+# The wall-clock budget only stops a shrink early; the pinned figures are the evaluation-bounded
+# result, so a loaded machine must not stop it first.
+UNHURRIED = 1000.0
+
 
 def _search(plan, schedule, verdict, **budgets):
     model = plan.scenario.model()
@@ -38,7 +42,7 @@ def _content_keys(model, events):
 
 def test_search_over_a_raw_schedule_is_as_short_as_delta_debugging_and_uses_only_its_events():
     plan, result = run_one("walk", "twin-votes-per-node", 1, 2)
-    delta_debugged = shrink(plan, result.events, result.verdict, max_states=0, max_judgements=0)
+    delta_debugged = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED, max_states=0, max_judgements=0)
     model, found = _search(plan, result.events, result.verdict)
     assert (len(result.events), len(delta_debugged.events), len(found)) == (16, 6, 6)
     assert _content_keys(model, found) <= _content_keys(model, result.events)
@@ -59,7 +63,7 @@ def test_search_returns_nothing_when_its_state_budget_is_spent_first():
 def test_liveness_is_judged_by_the_synchronous_continuation():
     plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
     assert result.verdict == LIVENESS
-    small = shrink(plan, result.events, result.verdict)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     assert len(small.events) <= len(result.events)
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
 
@@ -89,7 +93,7 @@ def test_simpler_scenarios_heal_faults_calm_byzantine_nodes_and_trim_the_workloa
 
 def test_the_shrunk_safety_counterexample_runs_on_the_simplified_scenario_and_is_bfs_short():
     plan, result = run_one("walk", "quorum-2f", 1, 0)
-    small = shrink(plan, result.events, result.verdict)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     assert (len(result.events), small.delta_debugged, len(small.events)) == (57, 12, 4)
     assert small.plan.scenario.adversary is None and "node 2 honest" in small.simplified
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
@@ -97,7 +101,7 @@ def test_the_shrunk_safety_counterexample_runs_on_the_simplified_scenario_and_is
 
 def test_a_liveness_schedule_is_the_prefix_and_the_replay_regenerates_the_continuation():
     plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
-    small = shrink(plan, result.events, result.verdict)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     # no prefix: the partition and drops of view 1 starve the leader of view 2 of votes, and the
     # mutant's timeouts never leave view 1; 7 events in all (14 before the window shrank)
     assert (len(small.events), small.replayed) == (0, 7)
@@ -109,7 +113,7 @@ def test_a_liveness_schedule_is_the_prefix_and_the_replay_regenerates_the_contin
 
 def test_the_liveness_window_shrinks_only_while_the_unmutated_spec_still_commits_in_it():
     plan, result = run_one("rotation", "lock-one-chain", 1, 19)
-    small = shrink(plan, result.events, result.verdict)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     keys = [event_key(e) for e in small.events]
     assert small.plan.sync_views < plan.sync_views and f"sync views {small.plan.sync_views}" in small.simplified
     assert small.replayed == len(execute_plan(small.plan, script=keys).events) < len(result.events)
@@ -129,7 +133,7 @@ def test_a_view_dropped_shifts_the_leaders_partitions_timers_and_gst():
 
 def test_a_saved_shrunk_liveness_schedule_reproduces_under_hotswarm_replay(tmp_path, capsys):
     plan, result = run_one("walk", "never-update-qc-high", 1, 0)
-    small = shrink(plan, result.events, result.verdict)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     path = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
     assert main(["replay", str(path)]) == EXIT_VIOLATION
     assert "EveryHonestCommits" in capsys.readouterr().out
@@ -147,6 +151,6 @@ def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus():
     """benchmarks/shrinking.py --rules tests.adversaries.test_shrinking:LOOSE_LOCK: walk run 284."""
     plan, result = run_one("walk", "tests.adversaries.test_shrinking:LOOSE_LOCK", 1, 284)
     assert (result.verdict, len(result.events)) == ("Agreement", 86)
-    small = shrink(plan, result.events, result.verdict, budget_seconds=60)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
     assert small.replayed == len(small.events) <= 61
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
