@@ -81,7 +81,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--mutant", action="append", default=None, help="only these mutants (repeatable)")
-    parser.add_argument("--budget", type=float, default=60.0, help="seconds per shrink (default 60)")
+    parser.add_argument("--budget", type=float, default=1000.0,
+                        help="wall-clock seconds per shrink (default 1000: the evaluation budget binds, not the load)")
     parser.add_argument("--no-twins", action="store_true", help="skip the Twins path")
     parser.add_argument("--rules", help="rules outside the corpus (package.module:ATTR, imported from the working directory)")
     parser.add_argument("--bfs-shortest", type=int, default=None, help="with --rules: its BFS-shortest, for the ratio")
