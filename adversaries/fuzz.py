@@ -382,7 +382,9 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
        verdict and gets no longer, until none does (a rejected simplification is retried only
        once another one has changed the plan);
     2. events: delta debugging, removing chunks (halving their size down to single events);
-    3. a breadth-first search over every enabled event of the simplified scenario's model
+    3. if a simplification was made: delta debugging on the original scenario too, the smaller
+       schedule kept (a greedy simplification can lead delta debugging astray);
+    4. a breadth-first search over every enabled event of the simplified scenario's model
        (`shrinking.shortest_schedule`, at most `max_states` states and `max_judgements` liveness
        judgements) for a shorter schedule, the delta-debugged one as fallback.
 
@@ -423,6 +425,7 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     simplified: list[str] = []
     rejected: set[str] = set()
     best = fails(plan, models_of(plan), keys) or Candidate(keys, len(keys))
+    original, raw = plan, best
 
     def simplify_scenario(lookahead: bool) -> bool:
         """One greedy pass over `simpler_plans`; with `lookahead`, a plan that keeps the verdict
@@ -459,6 +462,12 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
     while simplify_scenario(lookahead=True) and not spent():
         best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
+    if simplified and not spent():
+        # a greedy simplification can lead delta debugging astray: keep the original scenario's
+        # delta-debugged schedule when it is smaller
+        unsimplified = _delta_debug(raw, judged_on(original, models_of(original)), spent)
+        if unsimplified.rank < best.rank:
+            plan, best, simplified = original, unsimplified, []
     models = models_of(plan)
     delta_debugged = best.size
     model = models[0]

@@ -152,5 +152,5 @@ def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus():
     plan, result = run_one("walk", "tests.adversaries.test_shrinking:LOOSE_LOCK", 1, 284)
     assert (result.verdict, len(result.events)) == ("Agreement", 86)
     small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
-    assert small.replayed == len(small.events) <= 61
+    assert small.replayed == len(small.events) == 58  # the CLI's shrinker before this change: 61
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
