@@ -20,6 +20,7 @@ import numpy as np
 from infrastructure.executors import make_executor
 from infrastructure.json_files import write_json
 
+from .columns import COLUMN_LEGEND
 from .trial import TrialResult, TrialSpec, derive_seed, run_trial
 
 RESULTS_FORMAT = "hotswarm-swarm-trials/1"
@@ -85,7 +86,8 @@ def summarize(results: Sequence[TrialResult]) -> list[dict]:
     return rows
 
 
-def format_table(summary: Sequence[dict]) -> str:
+def format_table(summary: Sequence[dict], legend: bool = False) -> str:
+    """The summary as a fixed-width table; with `legend`, followed by what each column means."""
     header = (f"{'env':<10} {'sit':<3} {'trials':>6} {'mean':>8} {'median':>7} {'p10':>7} {'p90':>7} {'fail':>6} "
               f"{'ratio':>6} {'false':>5} {'lat':>5} {'msgs/ag':>8} {'kB/ag':>8}")
     lines = [header, "-" * len(header)]
@@ -96,6 +98,8 @@ def format_table(summary: Sequence[dict]) -> str:
             f"{row['p10']:>7.1f} {row['p90']:>7.1f} {row['failure_rate']:>6.0%} {row['ratio_to_lower_bound']:>6.2f} "
             f"{row['false_completions']:>5} {latency:>5} {row['messages_per_agent']:>8.0f} {row['bytes_per_agent'] / 1000:>8.1f}"
         )
+    if legend:
+        lines += ["", COLUMN_LEGEND]
     return "\n".join(lines)
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import random
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -228,13 +229,16 @@ class Trial:
         self.rejections_seen = 0
         self.disconnected_rounds = 0
 
-    def run(self) -> TrialResult:
+    def run(self, on_round: Callable[[int, int], None] | None = None) -> TrialResult:
+        """Run to the goal or the failure bound; `on_round(round, bound)` is told of each round (progress)."""
         spec, world = self.spec, self.world
         bound = spec.max_rounds if spec.max_rounds is not None else world.worst_case_rounds()
         done_round = None
         false_completions = 0
         round_ = 0
         for round_ in range(1, bound + 1):
+            if on_round is not None:
+                on_round(round_, bound)
             component = self.radio.components([world.cell(p) for p in self.positions])
             if len(set(component)) > 1:
                 self.disconnected_rounds += 1

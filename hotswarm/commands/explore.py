@@ -1,4 +1,4 @@
-"""`hotswarm explore`: one seeded trial, its figures, and a PNG of the map and every trajectory."""
+"""`hotswarm explore`: one seeded trial, its figures, and a PNG of the map and every trajectory; exit 1 if it misses its goal."""
 
 from __future__ import annotations
 
@@ -7,19 +7,28 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..outputs import OUTPUT_ROOT, add_force_argument, refuse_to_overwrite
+from ..progress import Meter, add_progress_arguments, progress_wanted
 from .mavlink import add_mavlink_arguments
-from .trials import add_swarm_arguments, base_spec, emit_mavlink
+from .trials import add_swarm_arguments, base_spec, emit_mavlink, swarm_name_parts
 
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
         "explore", help="run one swarm trial and draw its map (obstacles, marks, target, trajectories)",
-        description="Trial INDEX of `hotswarm trials --seed S` for the chosen environment, run alone and drawn.")
+        description="Trial INDEX of `hotswarm trials --seed S` for the chosen environment, run alone and drawn.",
+        epilog="Exit 0 when the swarm reaches its goal, 1 when it fails it (still searching at the failure bound, or a "
+               "false target confirmed) or a consensus property is violated, 2 on bad input.")
     parser.add_argument("--env", default="obstacles", help="open or obstacles (default obstacles)")
     parser.add_argument("--situation", default="A", help="A, B or C (default A)")
     parser.add_argument("--trial", type=int, default=0, metavar="INDEX", help="trial index within the seed's campaign (default 0)")
-    parser.add_argument("--out", default=None, metavar="PNG", help="map image (default explore-<env>-<situation>-seed<S>.png)")
-    parser.add_argument("--schedules", default=".", metavar="DIR", help="where a violation's schedule is saved (default .)")
+    parser.add_argument("--out", default=None, metavar="PNG",
+                        help=f"map image (default {OUTPUT_ROOT}/explore-<env>-<situation>-seed<S>-trial<INDEX>.png, plus "
+                             "every other flag given away from its default, e.g. ...-trial0-n7-grid40x40.png)")
+    parser.add_argument("--schedules", default=str(OUTPUT_ROOT), metavar="DIR",
+                        help=f"where a violation's schedule is saved (default {OUTPUT_ROOT})")
+    add_force_argument(parser)
+    add_progress_arguments(parser)
     add_swarm_arguments(parser)
     add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
@@ -45,9 +54,18 @@ def handle(args: argparse.Namespace) -> int:
         world = spec.validate().world()
     except (WorldError, TrialError) as error:
         raise UsageError(str(error)) from None
+    out = Path(args.out) if args.out else OUTPUT_ROOT / (
+        "-".join([f"explore-{spec.environment}-{spec.situation}-seed{args.seed}-trial{args.trial}", *swarm_name_parts(args)]) + ".png")
+    refuse_to_overwrite(out, args.force)
     print(f"seed {args.seed}: trial {args.trial}, environment {spec.environment}, situation {spec.situation}, "
           f"n={spec.n}, k={spec.k}, grid {world.width}x{world.height}, start {world.start}, target {world.target}")
-    result = Trial(spec, world).run()
+    meter = Meter(progress_wanted(args), "rounds of the failure bound (the goal usually comes sooner)")
+
+    def on_round(round_: int, bound: int) -> None:
+        meter.total = bound
+        meter.update(round_)
+
+    result = Trial(spec, world).run(on_round=on_round)
     outcome = "done" if result.success else "FAILED" if result.failed_at_bound else "not done"
     print(f"{outcome} in {result.rounds} rounds (lower bound {result.lower_bound}, ratio {result.ratio:.2f}, "
           f"failure bound {result.bound}); Byzantine agents {result.byzantine_agents}; false completions {result.false_completions}")
@@ -57,10 +75,10 @@ def handle(args: argparse.Namespace) -> int:
     for round_, vehicle, kind, text in result.events:
         if kind != "target_sighted" or vehicle is not None:
             print(f"  round {round_:>4}  {kind:<25} {text}")
-    out = Path(args.out) if args.out else Path(f"explore-{spec.environment}-{spec.situation}-seed{args.seed}.png")
+    out.parent.mkdir(parents=True, exist_ok=True)
     map_plot(result, world, out)
     print(f"map: {out}")
     if result.violation:
         print(f"VIOLATION of {result.violation}: schedule {Path(args.schedules) / result.schedule if result.schedule else '-'}")
     emit_mavlink(args, [result.to_flight()], [f"{spec.environment}-{spec.situation}-seed{args.seed}"])
-    return EXIT_VIOLATION if result.violation else EXIT_OK
+    return EXIT_VIOLATION if result.violation or not result.success else EXIT_OK

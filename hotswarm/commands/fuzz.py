@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
+import tempfile
 import time
+from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..outputs import add_corpus_arguments, add_force_argument, output_folder, publish
+from ..progress import Meter, add_progress_arguments, progress_wanted
 from .common import executor_of, input_errors_as_usage, write_json
 
 
@@ -26,11 +29,12 @@ def register(subparsers) -> None:
                         help="Byzantine strategy a walk may draw (repeatable; 'none' and 'twin' included by default)")
     parser.add_argument("--campaign", default="walk,byzzfuzz,twins,rotation",
                         help="comma-separated kinds: walk, byzzfuzz, twins, rotation (default all)")
-    add_executor_arguments(parser, jobs=1)
-    parser.add_argument("--out", default=os.path.join("corpus", "fuzz"), metavar="DIR", help="where counterexamples are saved (default corpus/fuzz)")
+    add_executor_arguments(parser)
+    add_corpus_arguments(parser, "fuzz")
+    add_force_argument(parser)
     parser.add_argument("--shrink-budget", type=float, default=30.0, metavar="SECONDS", help="time allowed for shrinking (default 30 s)")
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_progress_arguments(parser)
     parser.set_defaults(handler=handle)
 
 
@@ -65,13 +69,10 @@ def handle(args: argparse.Namespace) -> int:
     budget = args.budget if args.runs is None and args.budget is not None else (60.0 if args.runs is None else None)
     limit = f"{args.runs} runs" if args.runs is not None else f"budget {budget:g} s"
     print(f"hotswarm fuzz: seed {seed}, rules {args.rules}, campaigns {','.join(campaigns)}, {limit}")
-    last = [0.0]
+    meter = Meter(progress_wanted(args), "runs", total=args.runs)
 
-    def progress(report) -> None:
-        if args.quiet or time.monotonic() - last[0] < 2.0:
-            return
-        last[0] = time.monotonic()
-        print(f"  ... {report.runs} runs, {report.runs_per_second:.1f} runs/s", file=sys.stderr, flush=True)
+    def progress(report) -> None:  # a share of --runs, or of the time budget
+        meter.update(report.runs, fraction=None if budget is None else (time.monotonic() - meter.start) / budget)
 
     with executor:
         report = campaign(campaigns, args.rules, seed, runs=args.runs, budget=budget, strategies=strategies,
@@ -87,13 +88,16 @@ def handle(args: argparse.Namespace) -> int:
         v = report.violation
         verdict = v["property"]  # what the campaign's run showed; the re-run reproduces it
         name = f"{args.rules}-{verdict}-{v['campaign']}-s{seed}-r{v['index']}.json"
-        path, shrunk = save_campaign_counterexample(v, args.rules, seed, os.path.join(args.out, name), "hotswarm fuzz",
-                                                    strategies, shrink_budget=args.shrink_budget)
+        folder = output_folder(args, "fuzz")
+        with tempfile.TemporaryDirectory(prefix=".hotswarm-fuzz-") as scratch:
+            saved, shrunk = save_campaign_counterexample(v, args.rules, seed, os.path.join(scratch, name), "hotswarm fuzz",
+                                                         strategies, shrink_budget=args.shrink_budget)
+            path, note = publish(Path(saved), folder / name, args.force)
         print(f"VIOLATION {verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")
         continuation = " plus the synchronous continuation the replay regenerates" if verdict == LIVENESS else ""
         print(f"schedule of {shrunk.raw_length} events shrunk to {len(shrunk.events)}{continuation} "
-              f"({shrunk.evaluations} replays, {shrunk.seconds:.1f} s): {path}")
+              f"({shrunk.evaluations} replays, {shrunk.seconds:.1f} s): {path}{note}")
         print(f"replay with: hotswarm replay {path}")
         summary["violation"] = {"property": verdict, "reason": v["reason"], "campaign": v["campaign"], "run": v["index"],
                                 "label": v["label"], "raw_length": shrunk.raw_length, "shrunk_length": len(shrunk.events),

@@ -10,10 +10,16 @@ from pathlib import Path
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..outputs import OUTPUT_ROOT, add_force_argument, refuse_to_overwrite, varied
+from ..progress import add_progress_arguments, progress_wanted
 from .common import executor_of, input_errors_as_usage, integers
 from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
+# The swarm flags that change a run, and their short labels in default output names.
+SWARM_NAME_LABELS = {"n": "n", "byzantine": "k", "grid": "grid", "density": "density", "map": "map", "start": "start",
+                     "target": "target", "radio_range": "radio", "strategy": "", "rules": "", "lies": "lies",
+                     "lie_rate": "lierate", "exploration": "", "vouched_by": "vouched", "max_rounds": "max"}
 
 
 def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
@@ -47,6 +53,12 @@ def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
                         help="before that fallback, prefer cells fewer than V distinct agents stood on (f+1: distrust lone 'nothing here'); default 1 = off")
     parser.add_argument("--max-rounds", type=int, default=None, metavar="R",
                         help="failure bound in rounds (default: 2 x the cells reachable from the start)")
+    parser.set_defaults(swarm_defaults={dest: parser.get_default(dest) for dest in SWARM_NAME_LABELS})
+
+
+def swarm_name_parts(args: argparse.Namespace) -> list[str]:
+    """The swarm flags given away from their defaults, as parts of a default output name."""
+    return varied(args, args.swarm_defaults, SWARM_NAME_LABELS)
 
 
 def emit_mavlink(args: argparse.Namespace, flights: list, names: list[str]) -> None:
@@ -125,16 +137,23 @@ def _names(text: str, known: tuple[str, ...], flag: str) -> list[str]:
 
 
 def register(subparsers) -> None:
+    from swarm.columns import COLUMN_LEGEND
+
     parser = subparsers.add_parser(
         "trials", help="run the swarm experiment (environments x situations x trials), write results and the box plot",
         description="Situations: A no Byzantine agent; B k Byzantine agents with consensus (hotstuff_spec); "
-                    "C k Byzantine agents without consensus. Writes results.json, results.csv, summary.txt and rounds.png.")
+                    "C k Byzantine agents without consensus. Writes results.json, results.csv, summary.txt and rounds.png.",
+        epilog=COLUMN_LEGEND, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trials", type=int, default=30, help="trials per environment and situation (default 30)")
     parser.add_argument("--envs", default="open,obstacles", help="environments, comma-separated (default open,obstacles)")
     parser.add_argument("--situations", default="A,B,C", help="situations, comma-separated (default A,B,C)")
     add_executor_arguments(parser)
-    parser.add_argument("--out", default="swarm-trials", metavar="DIR", help="output directory (default swarm-trials)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--out", default=None, metavar="DIR",
+                        help=f"output directory (default {OUTPUT_ROOT}/trials-seed<S>, plus every other flag given "
+                             "away from its default, e.g. trials-seed0-n7-grid40x40)")
+    add_force_argument(parser)
+    add_progress_arguments(parser, "no progress bar on stderr")
+    parser.add_argument("--no-progress", dest="quiet", action="store_true", help="deprecated alias of --quiet")
     add_swarm_arguments(parser)
     add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
@@ -150,9 +169,13 @@ def handle(args: argparse.Namespace) -> int:
     environments = _names(args.envs, ENVIRONMENTS, "--envs")
     situations = _names(args.situations, SITUATIONS, "--situations")
     base = base_spec(args)
-    out = Path(args.out)
+    out = Path(args.out) if args.out else OUTPUT_ROOT / "-".join(
+        [f"trials-seed{args.seed}", *swarm_name_parts(args),
+         *varied(args, {"trials": 30, "envs": "open,obstacles", "situations": "A,B,C"},
+                 {"trials": "trials", "envs": "", "situations": "sit"})])
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
+    refuse_to_overwrite(out, args.force)
     print(f"seed {args.seed}: {args.trials} trials x {len(environments)} environments x {len(situations)} situations, "
           f"n={base.n}, k={_replace(base, situation='B').k}, grid {base.width}x{base.height}", flush=True)
     parameters = {
@@ -166,17 +189,18 @@ def handle(args: argparse.Namespace) -> int:
     with executor, OutputDirectory(out) as directory:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.
         specs = trial_specs(_replace(base, schedule_dir=str(directory / "violations")), args.trials, environments, situations, args.seed)
-        results = run_trials(specs, progress=not args.no_progress, executor=executor)
+        results = run_trials(specs, progress=progress_wanted(args), executor=executor)
         summary = summarize(results)
         write_results(directory, results, summary, parameters)
         table = format_table(summary)
-        (directory / "summary.txt").write_text(table + "\n")
+        (directory / "summary.txt").write_text(format_table(summary, legend=True) + "\n")
         box_plot(results, directory / "rounds.png",
                  title=f"n={base.n}, k={parameters['k']}, {parameters['grid']}, {args.trials} trials, seed {args.seed}")
         flights = [r.to_flight() for r in results]
         names = [f"{r.environment}-{r.situation}-{r.index:03d}" for r in results]
     elapsed = time.perf_counter() - started
     print(table)
+    print("(the columns are explained in summary.txt and `hotswarm trials --help`)")
     print(f"{len(results)} trials in {elapsed:.1f} s; wrote {out}/results.json, results.csv, summary.txt, rounds.png")
     violations = [r for r in results if r.violation]
     for r in violations:

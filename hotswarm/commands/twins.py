@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
-import os
-import sys
+import tempfile
 import time
+from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..outputs import add_corpus_arguments, add_force_argument, output_folder, publish
+from ..progress import Meter, add_progress_arguments, progress_wanted
 from .common import executor_of, input_errors_as_usage, integers, write_json
 
 
@@ -43,10 +44,11 @@ def register(subparsers) -> None:
                         help="rules: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
-    parser.add_argument("--out", default=os.path.join("corpus", "twins"), metavar="DIR", help="where a counterexample is saved (default corpus/twins)")
+    add_corpus_arguments(parser, "twins")
+    add_force_argument(parser)
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    add_executor_arguments(parser, jobs=1)
+    add_progress_arguments(parser)
+    add_executor_arguments(parser)
     parser.set_defaults(handler=handle)
 
 
@@ -55,6 +57,18 @@ def _shard(text: str) -> tuple[int, int]:
     if k < 1 or not 0 <= i < k:
         raise UsageError(f"--shard I/K needs 0 <= I < K, got {text!r}")
     return i, k
+
+
+def scenario_in_words(space, scenario: tuple[int, ...]) -> str:
+    """'view 1: leader 0, partition {0 1 2} {3 0'}; view 2: ...', a twin named by its replica and a prime."""
+    def name(node: int) -> str:
+        return str(node) if node < space.n else f"{node - space.n}'"
+
+    views = []
+    for number, view in enumerate(space.describe(scenario), 1):
+        blocks = " ".join("{" + " ".join(map(name, block)) + "}" for block in view["partition"])
+        views.append(f"view {number}: leader {view['leader']}, partition {blocks}")
+    return "; ".join(views)
 
 
 def handle(args: argparse.Namespace) -> int:
@@ -98,11 +112,14 @@ def _run(args, space, shard) -> int:
         source = space.scenarios(args.views, symmetry, shard)
         total = space.count_classes(args.views) if symmetry else space.count_raw(args.views)
         what = f"{'classes' if symmetry else 'raw scenarios'} of {total}, shard {shard[0]}/{shard[1]}"
+    planned = args.sample if args.sample is not None else space.shard_size(args.views, shard, symmetry)
+    if args.limit is not None:
+        planned = min(planned, args.limit)
     restricted = "" if space.restrict == "all" else f" ({space.restrict} views only)"
     print(f"hotswarm twins: n={space.n}, twins={space.twins}, partitions<={space.partitions}, views={args.views}{restricted}, "
           f"rules {args.rules}: {what}")
-    start = time.monotonic()
-    last = start
+    meter = Meter(progress_wanted(args), "scenarios", total=planned)
+    start = meter.start
     runs = steps = unsafe = not_live = 0
     first = None
     first_live = None
@@ -124,10 +141,9 @@ def _run(args, space, shard) -> int:
             elif not result.live:
                 not_live += 1
                 first_live = first_live or result
-            if not args.quiet and time.monotonic() - last > 2.0:
-                last = time.monotonic()
-                print(f"  ... {runs} scenarios, {runs / (last - start):.0f}/s, {unsafe} unsafe, {not_live} not live",
-                      file=sys.stderr, flush=True)
+            spent = None if args.budget is None else (time.monotonic() - start) / args.budget
+            meter.update(runs, fraction=None if spent is None else max(spent, runs / planned),
+                         extra=f"{unsafe} unsafe, {not_live} not live")
     seconds = time.monotonic() - start
     rate = runs / seconds if seconds > 0 else 0.0
     print(f"scenarios {runs} in {seconds:.2f} s: {rate:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
@@ -140,13 +156,17 @@ def _run(args, space, shard) -> int:
     shown = first or first_live
     if shown is not None:
         status = EXIT_VIOLATION
-        saved = save_counterexample(space, shown.scenario, args.rules, args.sync_views, args.out)
+        with tempfile.TemporaryDirectory(prefix=".hotswarm-twins-") as scratch:
+            saved = save_counterexample(space, shown.scenario, args.rules, args.sync_views, scratch)
+            if saved is not None:
+                path, note = publish(Path(saved[0]), output_folder(args, "twins") / Path(saved[0]).name, args.force)
+                saved = (path, *saved[1:])
         kind = shown.safety or "EveryHonestCommits"
         print(f"VIOLATION {kind}: {shown.reason or 'an honest replica committed nothing after the scenario'}")
-        print(f"scenario: {json.dumps(space.describe(shown.scenario))}")
+        print(f"scenario: {scenario_in_words(space, shown.scenario)}")
         if saved is not None:
             path, raw, shrunk = saved
-            print(f"schedule of {raw} events shrunk to {shrunk}: {path}")
+            print(f"schedule of {raw} events shrunk to {shrunk}: {path}{note}")
             print(f"replay with: hotswarm replay {path}")
         summary["violation"] = {"property": kind, "reason": shown.reason, "scenario": list(shown.scenario),
                                 "views": space.describe(shown.scenario),
