@@ -540,7 +540,7 @@ def run_batch(task: FuzzTask) -> dict:
 
 
 def schedule_of(plan: Plan, events: list, verdict: str, origin: dict) -> Schedule:
-    expect = {"property": verdict, "step": len(events) - 1}
+    expect = {"property": verdict, "step": len(events)}  # 1-based, as replay prints it: the last event violates
     if verdict == LIVENESS:
         expect["liveness"] = {"after_view": plan.adversarial_views, "sync_views": plan.sync_views, "progress": plan.progress}
     return Schedule.from_trace(plan.scenario, events, expect, origin=origin)
@@ -659,7 +659,7 @@ def shows_violation(schedule: Schedule) -> tuple[bool, str]:
     if wanted != LIVENESS or "liveness" not in expect:
         result = replay(schedule)
         got = result.violated
-        step = result.trace.violation[2] if result.trace.violation else None
+        step = result.trace.violation[2] + 1 if result.trace.violation else None  # 1-based, as saved
         ok = got == wanted and (expect.get("step") is None or step == expect["step"])
         return ok, f"replay shows {got} at step {step}, expected {wanted} at step {expect.get('step')}"
     bounds = expect["liveness"]

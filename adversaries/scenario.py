@@ -5,7 +5,8 @@ leaders, network semantics, network adversary, workload). A schedule is a scenar
 of events applied, each identified by its deterministic event key (block ids are content hashes,
 so keys are stable across processes). Replaying re-executes the spec and re-checks the properties.
 
-`expect` is {"property": NAME, "step": INDEX} for a safety violation. Bounded-liveness counterexamples
+`expect` is {"property": NAME, "step": STEP} for a safety violation, STEP counted from 1 (the event
+after which the property fails, as `hotswarm replay` prints it). Bounded-liveness counterexamples
 from the fuzzers and Twins add {"liveness": {"after_view": A, "sync_views": S, "progress": bool}}: the
 events end once every honest replica has passed S views after GST (the first honest view > A) or the
 run is stuck, and some honest replica (with "progress": every honest replica) has committed no block
@@ -14,6 +15,7 @@ of a view after A. `adversaries.fuzz.shows_violation(schedule)` checks either ki
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -130,8 +132,9 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def describe_event(event: SystemEvent) -> str:
-    """One line for people: 'deliver Proposal v3 from 2 to 0', 'timeout at 1', ..."""
+def describe_event(event: SystemEvent, name: Callable[[int], object] = str) -> str:
+    """One line for people: 'deliver Proposal v3 from node 2 to node 0', 'timeout at node 1', ...;
+    `name` turns a node index into the name people know it by (a twin as 0', say)."""
     kind = type(event).__name__
     envelope = getattr(event, "envelope", None)
     if envelope is not None:
@@ -139,13 +142,13 @@ def describe_event(event: SystemEvent) -> str:
         view = message_view(message)
         view = "?" if view is None else view
         verb = "deliver" if kind == "Deliver" else "drop"
-        return f"{verb} {type(message).__name__} v{view} from node {envelope.src} to node {envelope.dst}"
+        return f"{verb} {type(message).__name__} v{view} from node {name(envelope.src)} to node {name(envelope.dst)}"
     if kind == "FireTimeout":
-        return f"timeout at node {event.node}"
+        return f"timeout at node {name(event.node)}"
     if kind == "ClientSubmit":
         return f"client submits {event.command!r}"
     if kind == "Act":
-        return f"node {event.node} acts: {event.choice!r}"
+        return f"node {name(event.node)} acts: {event.choice!r}"
     return kind
 
 
@@ -159,7 +162,7 @@ class Schedule:
 
     scenario: Scenario
     events: list[list]  # jsonable event keys
-    expect: dict | None = None  # {"property": NAME, "step": INDEX}
+    expect: dict | None = None  # {"property": NAME, "step": STEP}, STEP 1-based
     lasso_start: int | None = None
     origin: dict = field(default_factory=dict)  # who found it: {"tool": ..., "seed": ...}
     notes: list[str] = field(default_factory=list)  # describe_event lines, for people

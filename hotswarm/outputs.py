@@ -27,6 +27,8 @@ def publish(saved: Path, target: Path, force: bool) -> tuple[Path, str]:
     seeded run again) is simply replaced; a different one is kept unless --force, and the new file
     goes to the first free `NAME-2.json`, `NAME-3.json`, ... Returns the path and a note for the user."""
     note = ""
+    if target.is_dir():
+        raise UsageError(f"{target} is a directory: give --out a file name")
     if target.exists() and not force and target.read_bytes() != saved.read_bytes():
         free = next(candidate for index in range(2, 10_000)
                     if not (candidate := target.with_name(f"{target.stem}-{index}{target.suffix}")).exists())
@@ -43,7 +45,10 @@ def varied(args: argparse.Namespace, defaults: dict[str, object], labels: dict[s
     parts = []
     for dest, label in labels.items():
         value = getattr(args, dest, None)
-        if value is None or value == defaults.get(dest):
+        if value is None or value is False or value == defaults.get(dest):
+            continue
+        if value is True:
+            parts.append(label)
             continue
         if isinstance(value, (list, tuple)):
             value = ".".join(map(str, value))

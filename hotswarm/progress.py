@@ -39,7 +39,7 @@ def duration(seconds: float) -> str:
 
 
 class Meter:
-    """Periodic progress lines on stderr, at most one per `every` seconds.
+    """Periodic progress lines on stderr: the first update, then at most one per `every` seconds.
 
     With a `total` (or a `fraction` passed to update, e.g. the share of a time budget spent):
     "  37% 1,234/3,336 scenarios, 12/s, ETA 2m55s"; without one: "  1,234 runs, 12/s".
@@ -50,13 +50,14 @@ class Meter:
         self.enabled, self.unit, self.total, self.every = enabled, unit, total, every
         self.stream = sys.stderr if stream is None else stream
         self.clock = clock
-        self.start = self.last = clock()
+        self.start = clock()
+        self.last = float("-inf")  # the first update is shown at once: an early ETA
 
-    def update(self, done: int, fraction: float | None = None, extra: str = "", force: bool = False) -> None:
+    def update(self, done: int, fraction: float | None = None, extra: str = "") -> None:
         if not self.enabled:
             return
         now = self.clock()
-        if not force and now - self.last < self.every:
+        if now - self.last < self.every:
             return
         self.last = now
         self.stream.write(self.line(done, now - self.start, fraction, extra) + "\n")

@@ -250,7 +250,7 @@ def no_window_reason(system, adversary_state) -> str:
 def schedule_of(scenario: Scenario, violation: Violation) -> Schedule:
     trace = violation.trace
     lasso = trace.lasso_start
-    expect = {"property": violation.property.name, "step": len(trace) - 1 if lasso is None else None,
+    expect = {"property": violation.property.name, "step": len(trace) if lasso is None else None,  # 1-based
               "reason": violation.reason}
     return Schedule.from_trace(scenario, list(trace.actions), expect, lasso_start=lasso,
                                origin={"tool": "model_check", "search": "bfs"})

@@ -41,7 +41,7 @@ def prove_quorum_intersection() -> ProofResult:
     verdict = solver.check()
     proven = verdict == z3.unsat
     return ProofResult("QuorumIntersection(n >= 3f+1)", proven, time.perf_counter() - started,
-                       "any two quorums of n-f replicas share at least f+1, so an honest replica" if proven
+                       "any two quorums of n-f replicas share at least f+1 replicas, so they always share an honest one" if proven
                        else f"counterexample: {solver.model()}")
 
 

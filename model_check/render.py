@@ -24,12 +24,15 @@ def _message_label(message: object) -> str:
     return kind
 
 
+def node_name(model: SystemModel, node: int) -> str:
+    """A node as people name it everywhere: its replica id, primed for a twin (node 4 of n=4 twinning 0 is `0'`)."""
+    identity = model.identities[node]
+    return f"{identity}'" if model.nodes_of(identity).index(node) > 0 else str(identity)
+
+
 def _node_names(model: SystemModel) -> list[str]:
-    names = []
-    for node, (identity, behaviour) in enumerate(zip(model.identities, model.behaviours)):
-        twin = "'" if model.nodes_of(identity).index(node) > 0 else ""
-        names.append(f"{identity}{twin}" + ("" if behaviour.honest else f"({behaviour.name})"))
-    return names
+    return [node_name(model, node) + ("" if behaviour.honest else f"({behaviour.name})")
+            for node, behaviour in enumerate(model.behaviours)]
 
 
 def _rows(model: SystemModel, trace: Trace):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from adversaries.gst import COMMITS_IN_WINDOW
@@ -10,6 +11,7 @@ from hotstuff_spec.properties import ALL_PROPERTIES, EVERY_HONEST_COMMITS, viola
 from hotstuff_spec.system import SystemModel
 
 from .engine import Trace
+from .render import node_name
 
 
 @dataclass
@@ -37,7 +39,7 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
             state = model.apply(state, event)[0]
             states.append(state)
     trace = Trace(states, list(run.events), schedule.lasso_start)
-    lines = [describe_event(e) for e in run.events]
+    lines = [describe_event(e, functools.partial(node_name, model)) for e in run.events]
     expected = (schedule.expect or {}).get("property")
     violated = None
     step = None
@@ -75,6 +77,10 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
         else:
             summary = f"the lasso does not show a liveness violation (closed={closed}, never committed={never})"
     matches = None if expected is None else expected == violated
+    expected_step = (schedule.expect or {}).get("step")
+    if matches and step is not None and expected_step is not None and expected_step != step:
+        matches = False  # the saved step counts from 1, as `step` does: they must agree
+        expected = f"{expected} at step {expected_step}"
     if expected is not None:
         summary += f" (expected {expected}: {'reproduced' if matches else 'NOT reproduced'})"
     return ReplayVerdict(violated, summary, model, trace, lines, matches, step)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from model_check.audit import PROFILES, AuditInputError, run_audit
+from model_check.audit import MEASURED_SECONDS, PROFILES, AuditInputError, run_audit
 from model_check.audit_reports import (
     behavioural_diff,
     json_report,
@@ -18,6 +18,7 @@ from model_check.audit_reports import (
 )
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..progress import Meter, add_progress_arguments, progress_wanted
 from ..reports import write_atomically
 
 
@@ -32,7 +33,7 @@ def register(subparsers) -> None:
     parser.add_argument("--json", metavar="FILE", help="write every figure as JSON (the input of a later --baseline)")
     parser.add_argument("--baseline", metavar="FILE", help="a previous audit's JSON: fail if reachable behaviour changed")
     parser.add_argument("--accept-changes", action="store_true", help="report behaviour changes against --baseline without failing")
-    parser.add_argument("--quiet", action="store_true", help="print the table of checks at the end, not row by row as they finish")
+    add_progress_arguments(parser, "print the table of checks at the end, not row by row as they finish, and no progress on stderr")
     parser.add_argument("--fail-fast", action="store_true",
                         help="stop at the first failed check and exit 1 (checks run cheapest first; what `hotswarm mutation` uses)")
     parser.set_defaults(handler=handle)
@@ -50,13 +51,23 @@ def _load_baseline(path: str) -> dict:
 def handle(args: argparse.Namespace) -> int:
     baseline = _load_baseline(args.baseline) if args.baseline else None
 
+    meter = Meter(progress_wanted(args), "checks")
+    expected = MEASURED_SECONDS.get(args.profile, {})  # per unit of checks: the share of the run each one takes
+    finished: set[str] = set()
+    checks = 0
+
     def progress(outcome) -> None:  # each check is printed once: as it finishes, or (--quiet) in the final table
-        print(terminal_row(outcome), flush=True)
+        nonlocal checks
+        if not args.quiet:
+            print(terminal_row(outcome), flush=True)
+        checks += 1
+        finished.update(unit for unit in expected if outcome.key.startswith(unit) or outcome.group == unit)
+        meter.update(checks, fraction=sum(expected[unit] for unit in finished) / (sum(expected.values()) or 1))
 
     if not args.quiet:
         print(terminal_header(), flush=True)
     try:
-        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, None if args.quiet else progress,
+        outcomes, summary = run_audit(args.profile, args.rules, Path(args.out), args.seed, progress,
                                       fail_fast=args.fail_fast)
     except AuditInputError as error:
         raise UsageError(str(error)) from None

@@ -5,12 +5,16 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+import tempfile
 from pathlib import Path
 
 from infrastructure.executors import add_executor_arguments
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
+from ..outputs import OUTPUT_ROOT, add_force_argument, publish, varied
+from ..progress import add_progress_arguments, progress_wanted
 from .common import executor_of, input_errors_as_usage, integers, write_json
+from .render import chart_legend
 
 NETWORKS = ("reliable", "lossy", "duplicating", "reordering", "fifo")
 
@@ -19,7 +23,8 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser("check", help="model-check safety (and liveness) of the spec or a mutant within bounds")
     parser.add_argument("--n", type=int, default=None, help="replicas (default 4, or the mutant's corpus scenario)")
     parser.add_argument("--f", type=int, default=None, help="Byzantine replicas tolerated (default (n-1)//3)")
-    parser.add_argument("--views", type=int, default=None, help="view bound: states past it are not expanded (default 2)")
+    parser.add_argument("--views", type=int, default=None,
+                        help=f"view bound: states past it are not expanded (default 2; a first commit needs {FIRST_COMMIT_VIEWS})")
     parser.add_argument("--byzantine", metavar="STRATEGY", help="behaviour of one faulty replica (see the adversaries registry)")
     parser.add_argument("--byzantine-replica", type=int, default=None, metavar="R", help="which replica is Byzantine (default n-1)")
     parser.add_argument("--twins", type=int, action="append", default=None, metavar="R", help="add a twin node for replica R (repeatable)")
@@ -40,14 +45,22 @@ def register(subparsers) -> None:
                         help="state-space reduction: symmetry (twin pairs), por (dead deliveries first; safety only), "
                              "all (both); default none")
     parser.add_argument("--strategy", choices=("bfs", "dfs"), default="bfs", help="search order (bfs gives shortest counterexamples)")
-    parser.add_argument("--out", metavar="FILE", help="where to write the counterexample schedule (default counterexample-RULES.json)")
+    parser.add_argument("--out", metavar="FILE",
+                        help=f"where to write the counterexample schedule (default {OUTPUT_ROOT}/check/counterexample-RULES.json, "
+                             "plus every scenario flag given, e.g. counterexample-hotstuff-views3-byzantinesilent.json)")
+    add_force_argument(parser)
     parser.add_argument("--svg", metavar="FILE", help="also draw the counterexample as an SVG message-sequence chart")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_executor_arguments(parser, jobs=1)  # --dask: partition the BFS across a Dask cluster's workers
+    add_progress_arguments(parser)
+    add_executor_arguments(parser)  # --dask: partition the BFS across a Dask cluster's workers
     parser.set_defaults(handler=handle)
 
 
+FIRST_COMMIT_VIEWS = 3  # the smallest --views at which `hotswarm check` finds a commit (a three-chain)
+# The scenario flags, by dest, and their labels in the default counterexample name.
+SCENARIO_NAME_LABELS = {"n": "n", "f": "f", "views": "views", "byzantine": "byzantine", "byzantine_replica": "replica",
+                        "twins": "twins", "leaders": "leaders", "network": "", "timeouts": "timeouts", "max_in_flight": "inflight",
+                        "liveness": "liveness", "gst": "gst"}
 INCOMPLETE = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --depth bound were not expanded",
               "memory": "the --max-memory limit was reached; raise it or tighten the bounds"}
 
@@ -115,6 +128,68 @@ def scenario_and_bounds(args: argparse.Namespace):
     return scenario, bounds, args.liveness, None
 
 
+def bounds_in_words(bounds) -> str:
+    """'views up to 2, any number of messages in flight', plus the depth, state and Byzantine limits when set."""
+    parts = [f"views up to {bounds.max_view}",
+             "any number of messages in flight" if bounds.max_in_flight is None else f"at most {bounds.max_in_flight} messages in flight"]
+    if bounds.max_depth is not None:
+        parts.append(f"depth up to {bounds.max_depth}")
+    if bounds.max_states is not None:
+        parts.append(f"at most {bounds.max_states:,} states")
+    if bounds.byzantine_budget is not None:
+        parts.append(f"at most {bounds.byzantine_budget} faulty identities")
+    return ", ".join(parts)
+
+
+def scenario_in_words(scenario) -> str:
+    """'n=4, f=1, 5 nodes (replicas 0..3 and 3', the twin of replica 3), 3 Byzantine (silent), network reliable, reordering, timers fire when idle'."""
+    from hotstuff_spec.system import NetworkSemantics
+
+    nodes = scenario.nodes
+    identities = [node.identity for node in nodes] if nodes else list(range(scenario.n))
+    twins = [f"{identity}'" for index, identity in enumerate(identities) if identity in identities[:index]]
+    parts = [f"n={scenario.n}", f"f={scenario.f}",
+             f"{len(identities)} nodes (replicas 0..{scenario.n - 1}" + (f" and twin{'s' if len(twins) > 1 else ''} {', '.join(twins)}" if twins else "") + ")"]
+    faulty = [f"{node.identity} {node.strategy}" for node in nodes if node.strategy != "honest"]
+    if faulty:
+        parts.append("Byzantine " + ", ".join(faulty))
+    if scenario.leaders:
+        parts.append("leaders of views 1.. " + ",".join(map(str, scenario.leaders)) + " then round-robin")
+    network = NetworkSemantics(**{k: v for k, v in scenario.network.items() if k in NetworkSemantics.__dataclass_fields__})
+    kinds = ["lossy" if network.lossy else "reliable", "fifo" if network.ordered else "reordering"]
+    if network.duplicating:
+        kinds.append("duplicating")
+    timers = {"when_idle": "timers fire when nothing is deliverable", "always": "timers may fire at any step",
+              "never": "timers never fire"}.get(network.timeouts, f"timeouts {network.timeouts}")
+    parts.append(f"network {', '.join(kinds)}, {timers}")
+    adversary = scenario.adversary or {}
+    if adversary.get("name") == "gst":
+        parts.append(f"liveness after GST at step {adversary.get('params', {}).get('gst', 0)}")
+    elif adversary:
+        parts.append(f"network adversary {adversary['name']}")
+    return ", ".join(parts)
+
+
+def counterexample_path(args: argparse.Namespace, rules: str) -> Path:
+    """--out, or hotswarm-out/check/counterexample-RULES[-FLAGS].json naming every scenario flag given."""
+    if args.out:
+        return Path(args.out)
+    parts = [f"counterexample-{rules}".replace(":", "_"), *varied(args, {}, SCENARIO_NAME_LABELS)]
+    return OUTPUT_ROOT / "check" / ("-".join(parts) + ".json")
+
+
+def no_witness_reason(result, bounds) -> str:
+    """Why a witness was not found: which bound stopped the runs before it, and what to raise."""
+    if not result.complete:
+        return f"the search stopped early ({INCOMPLETE.get(result.stopped, 'a bound was hit')})"
+    if result.boundary_states:
+        which = f"--views {bounds.max_view}" + ("" if bounds.max_in_flight is None else f" or --max-in-flight {bounds.max_in_flight}")
+        # Chained HotStuff commits a block once three consecutive views certify it: --views 3 at least.
+        return (f"{result.boundary_states:,} states reached the bound ({which}) and were not expanded; "
+                f"raise --views to {max(bounds.max_view + 1, FIRST_COMMIT_VIEWS)}")
+    return "no run within the bounds reaches one"
+
+
 def handle(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -141,17 +216,19 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None
     with input_errors_as_usage(), cluster or contextlib.nullcontext():
-        report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=args.quiet,
+        report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=not progress_wanted(args),
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
                                 cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)
     summary = report.to_json()
     result = report.result
-    print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}, bounds {bounds.to_json()}")
+    print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
+    print(f"bounds: {bounds_in_words(bounds)}")
     print(f"{result.distinct_states:,} distinct states, {result.transitions:,} transitions, {result.boundary_states:,} at the bound, "
           f"depth {result.max_depth}, {result.seconds:.2f} s ({summary['states_per_second'] or 0:,} states/s)"
           + ("" if result.complete else f"  [INCOMPLETE: {INCOMPLETE.get(result.stopped, 'depth or state bound hit')}]"))
     for name, trace in result.witnesses.items():
-        print(f"witness {name}: " + ("none within the bounds" if trace is None else f"found in {len(trace)} steps"))
+        print(f"witness {name}: " + (f"none within the bounds: {no_witness_reason(result, bounds)}" if trace is None
+                                     else f"found in {len(trace)} steps"))
     for kind, count in result.pruned.items():
         what = ("successors replaced by their twin-swapped representative" if kind == "symmetric"
                 else "events deferred behind a dead delivery (partial-order reduction)")
@@ -168,14 +245,15 @@ def handle(args: argparse.Namespace) -> int:
             print("all checked properties hold" + (" (safety and liveness)" if liveness else ""))
     else:
         violation = report.violation
-        out = Path(args.out or f"counterexample-{scenario.rules}.json")
-        with input_errors_as_usage():  # an --out that cannot be written
-            report.schedule.save(out)
+        with input_errors_as_usage(), tempfile.TemporaryDirectory(prefix=".hotswarm-check-") as scratch:
+            saved = report.schedule.save(Path(scratch) / "counterexample.json")  # ScenarioError: an --out that cannot be written
+            out, note = publish(saved, counterexample_path(args, scenario.rules), args.force)
         lasso = violation.trace.lasso_start
         shape = f"lasso: stem {lasso}, cycle {len(violation.trace) - lasso}" if lasso is not None else f"{len(violation.trace)} steps"
         print(f"VIOLATED {violation.property.name}: {violation.reason}")
-        print(f"counterexample ({shape}) written to {out}; re-run it with `hotswarm replay {out}`")
+        print(f"counterexample ({shape}) written to {out}{note}; re-run it with `hotswarm replay {out}`")
         print(sequence_chart(report.scenario.model(), violation.trace))
+        print(chart_legend(report.scenario.model()))
         if args.svg:
             write_svg(report.scenario.model(), violation.trace, args.svg, title=f"{scenario.rules}: {violation.property.name}")
         status = EXIT_VIOLATION

@@ -7,10 +7,12 @@ import json
 import sys
 from pathlib import Path
 
+from infrastructure.executors import default_jobs
 from model_check.audit import PROFILES
 from model_check.mutation import SPEC_MODULES, MutationInputError, MutationRunError
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ..progress import add_progress_arguments, progress_wanted
 
 
 def register(subparsers) -> None:
@@ -20,7 +22,8 @@ def register(subparsers) -> None:
                         help=f"spec files to mutate, relative to the repository (default safety_rules.py; all four: {' '.join(SPEC_MODULES)})")
     parser.add_argument("--sample", type=int, help="run only N mutants, drawn with --seed (default: all)")
     parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
-    parser.add_argument("--jobs", type=int, default=2, help="parallel workers, each in its own copy of the repository (default 2)")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help=f"worker processes, each in its own copy of the repository (default: one per core, {default_jobs()} here)")
     parser.add_argument("--out", default="mutation-out", help="directory for the session, log and report.json (default mutation-out)")
     parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
     parser.add_argument("--skip-clean-check", action="store_true",
@@ -28,6 +31,7 @@ def register(subparsers) -> None:
     parser.add_argument("--retally", action="store_true",
                         help="run nothing: recount the finished run in --out with the current docs/mutation-equivalent.toml")
     parser.add_argument("--json", action="store_true", help="print the report as JSON instead of a table")
+    add_progress_arguments(parser, "no progress messages on stderr")
     parser.set_defaults(handler=handle)
 
 
@@ -39,8 +43,10 @@ def handle(args: argparse.Namespace) -> int:
     from model_check.mutation import retally, run_mutation
 
     try:
-        report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, args.jobs, Path(args.out), args.timeout,
-                              progress=lambda message: print(message, file=sys.stderr), check_clean=not args.skip_clean_check)
+        jobs = default_jobs() if args.jobs is None else args.jobs
+        say = (lambda message: print(message, file=sys.stderr, flush=True)) if progress_wanted(args) else None
+        report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, jobs, Path(args.out), args.timeout,
+                              progress=say, check_clean=not args.skip_clean_check)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
     except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did

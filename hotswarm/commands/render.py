@@ -35,3 +35,18 @@ def commit_table(model: SystemModel, trace: Trace) -> str:
 def print_violation(trace: Trace) -> None:
     prop, reason, index = trace.violation
     print(f"violation of {prop.name} at step {index + 1}: {reason}", file=sys.stderr)
+
+
+def chart_legend(model: SystemModel) -> str:
+    """What the columns and marks of model_check.render's terminal chart mean, for this model's nodes."""
+    from model_check.render import node_name
+
+    twins = [node_name(model, node) for node in range(len(model.identities)) if node_name(model, node).endswith("'")]
+    columns = "columns: one lifeline per node, headed by its replica id"
+    if twins:
+        columns += "; " + ", ".join(f"{twin} is the twin of replica {twin[:-1]}" for twin in twins) + " (a second node with its identity)"
+    if any(not behaviour.honest for behaviour in model.behaviours):
+        columns += "; (NAME) marks a Byzantine node and its strategy"
+    return (f"{columns}\n"
+            "marks: o sender, > receiver, x a dropped message, [kind] a step at one node (a timeout, a delivery "
+            "to itself, an act); [...] after the label: what it changed (commits, locks)")

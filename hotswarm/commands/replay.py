@@ -6,6 +6,7 @@ import argparse
 from dataclasses import replace
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from .render import chart_legend
 
 
 def register(subparsers) -> None:
@@ -40,6 +41,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.chart or args.svg:
         if args.chart:
             print(sequence_chart(verdict.model, verdict.trace))
+            print(chart_legend(verdict.model))
         if args.svg:
             write_svg(verdict.model, verdict.trace, args.svg, title=f"{args.file}: {verdict.property or 'no violation'}")
     print(verdict.summary)

@@ -58,7 +58,7 @@ def test_shrunk_schedule_survives_a_json_round_trip(tmp_path):
     small = shrink(plan, result.events, result.verdict)
     path = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
     loaded = Schedule.load(path)
-    assert loaded.expect == {"property": "QuorumIntegrity", "step": 3}
+    assert loaded.expect == {"property": "QuorumIntegrity", "step": 4}  # 1-based since issue 16
     assert shows_violation(loaded) == (True, "replay shows QuorumIntegrity at step 3, expected QuorumIntegrity at step 3")
 
 

@@ -67,7 +67,7 @@ def test_a_mutant_is_caught_live_and_its_schedule_replays(tmp_path):
     result = run_trial(spec)
     assert (result.violation, result.success, result.rounds) == ("QuorumIntegrity", False, 1)
     schedule = Schedule.load(tmp_path / result.schedule)
-    assert schedule.expect == {"property": "QuorumIntegrity", "step": 7}
+    assert schedule.expect == {"property": "QuorumIntegrity", "step": 8}  # 1-based since issue 16
     assert replay(schedule).violated == "QuorumIntegrity"
 
 
