@@ -176,5 +176,5 @@ class ConsensusEngine:
         """The run as a replayable schedule: the scenario (its workload = the commands submitted,
         in order) and every event applied."""
         scenario = replace(self.scenario, workload=tuple(self.workload))
-        expect = None if self.violation is None else {"property": self.violation[0], "step": self.violation[2]}
+        expect = None if self.violation is None else {"property": self.violation[0], "step": self.violation[2] + 1}  # 1-based
         return Schedule.from_trace(scenario, self.events, expect, origin=dict(origin or {}))

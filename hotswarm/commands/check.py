@@ -142,7 +142,8 @@ def bounds_in_words(bounds) -> str:
 
 
 def scenario_in_words(scenario) -> str:
-    """'n=4, f=1, 5 nodes (replicas 0..3 and 3', the twin of replica 3), 3 Byzantine (silent), network reliable, reordering, timers fire when idle'."""
+    """'n=4, f=1, 5 nodes (replicas 0..3 and twin 3'), Byzantine: 2 (silent), network reliable, reordering,
+    timers fire when nothing is deliverable', and leaders or a network adversary when the scenario has them."""
     from hotstuff_spec.system import NetworkSemantics
 
     nodes = scenario.nodes
@@ -150,9 +151,9 @@ def scenario_in_words(scenario) -> str:
     twins = [f"{identity}'" for index, identity in enumerate(identities) if identity in identities[:index]]
     parts = [f"n={scenario.n}", f"f={scenario.f}",
              f"{len(identities)} nodes (replicas 0..{scenario.n - 1}" + (f" and twin{'s' if len(twins) > 1 else ''} {', '.join(twins)}" if twins else "") + ")"]
-    faulty = [f"{node.identity} {node.strategy}" for node in nodes if node.strategy != "honest"]
+    faulty = [f"{node.identity} ({node.strategy})" for node in nodes if node.strategy != "honest"]
     if faulty:
-        parts.append("Byzantine " + ", ".join(faulty))
+        parts.append("Byzantine: " + ", ".join(faulty))
     if scenario.leaders:
         parts.append("leaders of views 1.. " + ",".join(map(str, scenario.leaders)) + " then round-robin")
     network = NetworkSemantics(**{k: v for k, v in scenario.network.items() if k in NetworkSemantics.__dataclass_fields__})

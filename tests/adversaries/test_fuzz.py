@@ -59,7 +59,7 @@ def test_shrunk_schedule_survives_a_json_round_trip(tmp_path):
     path = schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}).save(tmp_path / "s.json")
     loaded = Schedule.load(path)
     assert loaded.expect == {"property": "QuorumIntegrity", "step": 4}  # 1-based since issue 16
-    assert shows_violation(loaded) == (True, "replay shows QuorumIntegrity at step 3, expected QuorumIntegrity at step 3")
+    assert shows_violation(loaded) == (True, "replay shows QuorumIntegrity at step 4, expected QuorumIntegrity at step 4")
 
 
 def _hidden_qc_attack(rules: str, split: list[int], me: int = 0, round_robin: bool = True):
