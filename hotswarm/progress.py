@@ -42,7 +42,8 @@ class Meter:
     """Periodic progress lines on stderr: the first update, then at most one per `every` seconds.
 
     With a `total` (or a `fraction` passed to update, e.g. the share of a time budget spent):
-    "  37% 1,234/3,336 scenarios, 12/s, ETA 2m55s"; without one: "  1,234 runs, 12/s".
+    " 37.0% 1,234/3,336 scenarios, 12.0/s, ETA 2m55s" (the ETA once `every` seconds have passed);
+    without one: "  1,234 runs, 12.0/s".
     """
 
     def __init__(self, enabled: bool, unit: str, total: int | None = None, every: float = 2.0,
@@ -51,7 +52,7 @@ class Meter:
         self.stream = sys.stderr if stream is None else stream
         self.clock = clock
         self.start = clock()
-        self.last = float("-inf")  # the first update is shown at once: an early ETA
+        self.last = float("-inf")  # the first update is shown at once
 
     def update(self, done: int, fraction: float | None = None, extra: str = "") -> None:
         if not self.enabled:
@@ -72,6 +73,7 @@ class Meter:
             text = f"  {count} {self.unit}, {rate}"
         else:
             fraction = min(max(fraction, 0.0), 1.0)
-            eta = duration(elapsed * (1 - fraction) / fraction) if fraction > 0 else "?"
-            text = f"  {fraction:>4.0%} {count} {self.unit}, {rate}, ETA {eta}"
+            text = f"  {fraction:>5.1%} {count} {self.unit}, {rate}"
+            if fraction > 0 and elapsed >= self.every:  # sooner, start-up costs would dominate the estimate
+                text += f", ETA {duration(elapsed * (1 - fraction) / fraction)}"
         return text + (f", {extra}" if extra else "")

@@ -91,12 +91,12 @@ def test_the_meter_shows_a_percentage_and_an_eta_when_the_total_is_known():
     meter = Meter(True, "scenarios", total=400, every=2.0, stream=stream, clock=lambda: now[0])
     now[0] = 10.0
     meter.update(100)
-    now[0] = 11.0
-    meter.update(110)  # within `every` of the last line: not shown
     now[0] = 20.0
     meter.update(200, extra="0 unsafe")
-    assert stream.getvalue().splitlines() == ["   25% 100/400 scenarios, 10.0/s, ETA 30s",
-                                              "   50% 200/400 scenarios, 10.0/s, ETA 20s, 0 unsafe"]
+    now[0] = 20.5
+    meter.update(205)  # a second after the last line: not shown
+    assert stream.getvalue().splitlines() == ["  25.0% 100/400 scenarios, 10.0/s, ETA 30s",
+                                              "  50.0% 200/400 scenarios, 10.0/s, ETA 20s, 0 unsafe"]
 
 
 def test_the_meter_shows_a_rate_without_a_total_and_a_budget_share_with_one():
@@ -106,7 +106,7 @@ def test_the_meter_shows_a_rate_without_a_total_and_a_budget_share_with_one():
     meter.update(8)
     now[0] = 45.0
     meter.update(90, fraction=45.0 / 60.0)  # 45 s of a 60 s budget
-    assert stream.getvalue().splitlines() == ["  8 runs, 2.0/s", "   75% 90 runs, 2.0/s, ETA 15s"]
+    assert stream.getvalue().splitlines() == ["  8 runs, 2.0/s", "  75.0% 90 runs, 2.0/s, ETA 15s"]
     assert (duration(59.4), duration(185), duration(7260)) == ("59s", "3m05s", "2h01m")
 
 
@@ -117,7 +117,7 @@ def test_the_meter_shows_a_rate_without_a_total_and_a_budget_share_with_one():
 def test_progress_is_on_for_a_terminal_and_quiet_silences_it(argv, monkeypatch, capsys):
     as_terminal(monkeypatch)
     assert main(argv) == 0
-    assert "ETA" in capsys.readouterr().err
+    assert re.search(r"\d+\.\d% \d+/3 ", capsys.readouterr().err)  # the share of the known total
     assert main([*argv, "--quiet"]) == 0
     assert capsys.readouterr().err == ""
 
@@ -127,7 +127,7 @@ def test_progress_is_off_off_a_terminal_unless_asked(capsys):
     assert main(argv) == 0
     assert capsys.readouterr().err == ""
     assert main([*argv, "--progress"]) == 0
-    assert "ETA" in capsys.readouterr().err
+    assert "1/3 scenarios" in capsys.readouterr().err
 
 
 def test_trials_keeps_no_progress_as_an_alias_of_quiet(monkeypatch, tmp_path, capsys):
