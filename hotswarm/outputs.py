@@ -11,8 +11,11 @@ from .exits import UsageError
 OUTPUT_ROOT = Path("hotswarm-out")
 
 
-def add_force_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--force", action="store_true", help="overwrite outputs that already exist (default: refuse)")
+def add_force_argument(parser: argparse.ArgumentParser, published: bool = False) -> None:
+    """--force; `published`: the command saves through `publish` (keeps both) rather than refusing up front."""
+    text = ("overwrite an existing counterexample file that differs (default: keep it, save the new one as NAME-2.json)"
+            if published else "overwrite an existing output (default: refuse, exit 2, before running)")
+    parser.add_argument("--force", action="store_true", help=text)
 
 
 def refuse_to_overwrite(path: Path, force: bool, flag: str = "--out") -> Path:

@@ -48,7 +48,7 @@ def register(subparsers) -> None:
     parser.add_argument("--out", metavar="FILE",
                         help=f"where to write the counterexample schedule (default {OUTPUT_ROOT}/check/counterexample-RULES.json, "
                              "plus every scenario flag given, e.g. counterexample-hotstuff-views3-byzantinesilent.json)")
-    add_force_argument(parser)
+    add_force_argument(parser, published=True)
     parser.add_argument("--svg", metavar="FILE", help="also draw the counterexample as an SVG message-sequence chart")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON")
     add_progress_arguments(parser)

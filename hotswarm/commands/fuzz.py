@@ -31,7 +31,7 @@ def register(subparsers) -> None:
                         help="comma-separated kinds: walk, byzzfuzz, twins, rotation (default all)")
     add_executor_arguments(parser)
     add_corpus_arguments(parser, "fuzz")
-    add_force_argument(parser)
+    add_force_argument(parser, published=True)
     parser.add_argument("--shrink-budget", type=float, default=30.0, metavar="SECONDS", help="time allowed for shrinking (default 30 s)")
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
     add_progress_arguments(parser)

@@ -45,7 +45,7 @@ def register(subparsers) -> None:
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
     add_corpus_arguments(parser, "twins")
-    add_force_argument(parser)
+    add_force_argument(parser, published=True)
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
     add_progress_arguments(parser)
     add_executor_arguments(parser)
