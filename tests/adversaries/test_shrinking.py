@@ -36,7 +36,7 @@ def test_search_over_a_raw_schedule_is_as_short_as_delta_debugging_and_uses_only
     assert (len(result.events), len(delta_debugged.events), len(found)) == (16, 6, 6)
     assert _content_keys(model, found) <= _content_keys(model, result.events)
     assert shows_violation(schedule_of(plan, found, result.verdict, {"tool": "test"})) == \
-        (True, "replay shows QuorumIntegrity at step 5, expected QuorumIntegrity at step 5")
+        (True, "replay shows QuorumIntegrity at step 6, expected QuorumIntegrity at step 6")  # 1-based: its 6th, last event
 
 
 def test_search_is_deterministic():
