@@ -179,15 +179,17 @@ def counterexample_path(args: argparse.Namespace, rules: str) -> Path:
     return OUTPUT_ROOT / "check" / ("-".join(parts) + ".json")
 
 
-def no_witness_reason(result, bounds) -> str:
+def no_witness_reason(result, bounds, scenario) -> str:
     """Why a witness was not found: which bound stopped the runs before it, and what to raise."""
     if not result.complete:
         return f"the search stopped early ({INCOMPLETE.get(result.stopped, 'a bound was hit')})"
     if result.boundary_states:
         which = f"--views {bounds.max_view}" + ("" if bounds.max_in_flight is None else f" or --max-in-flight {bounds.max_in_flight}")
         # Chained HotStuff commits a block once three consecutive views certify it: --views 3 at least.
-        return (f"{result.boundary_states:,} states reached the bound ({which}) and were not expanded; "
-                f"raise --views to {max(bounds.max_view + 1, FIRST_COMMIT_VIEWS)}")
+        hint = f"raise --views to {max(bounds.max_view + 1, FIRST_COMMIT_VIEWS)}"
+        if scenario.network.get("timeouts", "when_idle") != "never":  # timer interleavings dominate the larger space
+            hint += " (with --timeouts never as well, that search stays small)"
+        return f"{result.boundary_states:,} states reached the bound ({which}) and were not expanded; {hint}"
     return "no run within the bounds reaches one"
 
 
@@ -228,7 +230,7 @@ def handle(args: argparse.Namespace) -> int:
           f"depth {result.max_depth}, {result.seconds:.2f} s ({summary['states_per_second'] or 0:,} states/s)"
           + ("" if result.complete else f"  [INCOMPLETE: {INCOMPLETE.get(result.stopped, 'depth or state bound hit')}]"))
     for name, trace in result.witnesses.items():
-        print(f"witness {name}: " + (f"none within the bounds: {no_witness_reason(result, bounds)}" if trace is None
+        print(f"witness {name}: " + (f"none within the bounds: {no_witness_reason(result, bounds, scenario)}" if trace is None
                                      else f"found in {len(trace)} steps"))
     for kind, count in result.pruned.items():
         what = ("successors replaced by their twin-swapped representative" if kind == "symmetric"
