@@ -6,6 +6,7 @@ from adversaries.scenario import Schedule
 from hotstuff_spec.properties import AGREEMENT, EVERY_HONEST_COMMITS, violations
 from hotstuff_spec.replica import ReplicaState
 
+from .render import node_name
 from .replaying import ReplayVerdict, replay_schedule
 
 
@@ -61,8 +62,9 @@ def _conflict(verdict: ReplayVerdict) -> str:
             for position, (mine, theirs) in enumerate(zip(logs[a], logs[b])):
                 if mine != theirs:
                     return (f"Agreement fails at step {verdict.step}: at position {position + 1} of the committed logs, "
-                            f"honest replica {a} committed {_block(mine)} at step {_first_step_with(verdict, a, position, mine)} "
-                            f"and honest replica {b} committed {_block(theirs)} at step "
+                            f"honest replica {node_name(verdict.model, a)} committed {_block(mine)} at step "
+                            f"{_first_step_with(verdict, a, position, mine)} "
+                            f"and honest replica {node_name(verdict.model, b)} committed {_block(theirs)} at step "
                             f"{_first_step_with(verdict, b, position, theirs)}.")
     return verdict.summary
 
@@ -89,12 +91,12 @@ def _stall(schedule: Schedule, verdict: ReplayVerdict) -> str:
 
 
 def _stalled(verdict: ReplayVerdict, node: int, lasso_start: int | None) -> str:
-    states = verdict.trace.states
+    states, name = verdict.trace.states, node_name(verdict.model, node)  # a twin is 0', as in the chart
     log = states[-1].nodes[node].committed
     end_view = states[-1].nodes[node].view
     if not log:
         since = lasso_start if lasso_start is not None else 0
-        return f"honest replica {node} never committed (stalled from view {states[since].nodes[node].view}, still in view {end_view})"
+        return f"honest replica {name} never committed (stalled from view {states[since].nodes[node].view}, still in view {end_view})"
     last_step = next(step for step, state in enumerate(states) if len(state.nodes[node].committed) == len(log))
-    return (f"honest replica {node} stalled from view {states[last_step].nodes[node].view} (still in view {end_view}): "
+    return (f"honest replica {name} stalled from view {states[last_step].nodes[node].view} (still in view {end_view}): "
             f"its last commit was {_block(log[-1])} at position {len(log)}, at step {last_step}")
