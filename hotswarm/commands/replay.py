@@ -11,6 +11,7 @@ from infrastructure.figures import figure_path
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from ._figures import add_figure_arguments
 from .common import input_errors_as_usage
+from .render import chart_legend
 
 
 def register(subparsers) -> None:
@@ -49,6 +50,7 @@ def handle(args: argparse.Namespace) -> int:
             print(f"  {index:>4}  {line}")
     if args.chart:
         print(sequence_chart(verdict.model, verdict.trace, violated=verdict.property, step=verdict.step))
+        print(chart_legend(verdict.model))
     for figure in figures:
         chart_figure(verdict.model, verdict.trace, figure, title=f"{Path(args.file).name}: {verdict.property or 'no violation'}",
                      violated=verdict.property, step=verdict.step, dpi=args.dpi)
