@@ -48,5 +48,6 @@ def chart_legend(model: SystemModel) -> str:
     if any(not behaviour.honest for behaviour in model.behaviours):
         columns += "; (NAME) marks a Byzantine node and its strategy"
     return (f"{columns}\n"
-            "marks: o sender, > receiver, x a dropped message, [kind] a step at one node (a timeout, a delivery "
-            "to itself, an act); [...] after the label: what it changed (commits, locks)")
+            "marks: o sender, > or < receiver, x a dropped message, o->self a message a node sent itself, ~timeout~ a "
+            "timer firing, [act] a Byzantine act; --- view v --- where the view changes (with its partition, if any); "
+            "[...] after the label: what the step changed (commits, locks); <== P violated marks the violating step")
