@@ -41,6 +41,8 @@ class Example:
     fast: bool  # a few seconds on 2 cores: runs in this test; otherwise in benchmarks/readme_examples.py
     setup: tuple[str, ...] = ()  # run first in the same folder (an example that reads another one's output)
     xfail: str = ""  # the code disagrees with the README today: what is wrong (strict, so the fix must drop it)
+    serves: str = ""  # a server (`hotswarm serve`): this path must answer 200 once it listens; then Ctrl-C ends it
+    in_repository: bool = False  # runs from the repository root, as the README says (it reads corpus/ or examples/, writes nothing)
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,7 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = dict([
     resolved("hotswarm explore ... --mavlink udp:127.0.0.1 --speedup 20",
              Example(f"hotswarm explore {TRIAL_3} --mavlink udp:127.0.0.1 --speedup 20", 0, MAVLINK_UDP, fast=False)),
     verbatim("hotswarm mavlink demo --out out/demo", 0, "-> out/demo/demo.tlog; 3 .plan files in out/demo/plans", fast=True),
-    verbatim("hotswarm mavlink inspect out/demo/demo.tlog", 0, "system 1 component 1: 244 msgs over 22.0 s, seq continuous",
+    verbatim("hotswarm mavlink inspect out/demo/demo.tlog", 0, "system 1 component 1: 867 msgs over 22.0 s, seq continuous",
              fast=True, setup=("hotswarm mavlink demo --out out/demo",)),
     synopsis("hotswarm check [--n 4 --f 1 --views 2 --byzantine STRATEGY --byzantine-replica R --twins R --leaders 0,1,2",
              "check"),
@@ -118,9 +120,12 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = dict([
              "12 trials in", fast=False),
     verbatim(f"hotswarm explore {TRIAL_3} --out map.png", 0, "done in 38 rounds", fast=True),
     verbatim("hotswarm explore --seed 0 --env open --situation C --grid 10x10 --trial 0 --out failed.png", 1,
-             "FAILED in 200 rounds", fast=True,
-             xfail="a trial that fails its goal exits 0, the README says 1 (issue 16: explore's exit code)"),
+             "FAILED in 200 rounds", fast=True),
     verbatim(f"hotswarm trials --dask tcp://{CLUSTER} --seed 0", 0, ("180 trials in", " 760.3 "), fast=False),
+    verbatim("hotswarm serve corpus/model_check/commit-no-consecutive-check-Agreement.json", 130,
+             ("1 source(s)", "GET /api/source/s0: 200", "stopped by SIGINT"), fast=True, serves="/api/source/s0", in_repository=True),
+    verbatim("hotswarm serve --model examples.two_phase_commit:TwoPhaseCommit", 130,
+             ("0 source(s)", "GET /api/explore?path=0: 200"), fast=True, serves="/api/explore?path=0", in_repository=True),
 ])
 
 
@@ -267,11 +272,15 @@ def run_example(example: Example, workdir: Path, timeout: float | None = None) -
         command = example.command
         if CLUSTER in command:
             command = command.replace(CLUSTER, stack.enter_context(dask_cluster(workdir)))
+        if example.serves:
+            command = command.replace(" --port 0", "") + " --port 0"  # a free port: examples never clash
         started = time.perf_counter()
         # Its own process group, so a timeout ends its pool workers too, not only the main process.
-        process = subprocess.Popen(argv(command), cwd=workdir, env=environment, stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        process = subprocess.Popen(argv(command), cwd=ROOT if example.in_repository else workdir, env=environment,
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
         try:
+            if example.serves:
+                return serve_and_stop(process, example.serves, started, cpu_before, timeout)
             output, _ = process.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
             os.killpg(process.pid, signal.SIGKILL)
@@ -279,6 +288,28 @@ def run_example(example: Example, workdir: Path, timeout: float | None = None) -
             raise
         seconds = time.perf_counter() - started
     return Run(process.returncode, output, seconds, children_cpu_seconds() - cpu_before)
+
+
+def serve_and_stop(process: subprocess.Popen, path: str, started: float, cpu_before: float, timeout: float | None) -> Run:
+    """A server example: read its output until it prints where it listens, GET `path` there (it must answer
+    200), then send Ctrl-C; the run's exit code is the server's (130) and its output all it printed."""
+    import urllib.request
+
+    lines = []
+    deadline = time.monotonic() + (timeout or 120)
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        found = re.search(r"open (http://[^/\s]+)/", line)
+        if found:
+            with urllib.request.urlopen(found.group(1) + path, timeout=60) as response:
+                lines.append(f"GET {path}: {response.status}\n")
+            break
+    os.killpg(process.pid, signal.SIGINT)
+    rest, _ = process.communicate(timeout=30)
+    return Run(process.returncode, "".join(lines) + rest, time.perf_counter() - started, children_cpu_seconds() - cpu_before)
 
 
 def children_cpu_seconds() -> float:

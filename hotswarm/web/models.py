@@ -28,8 +28,11 @@ def import_model(reference: str):
     value = getattr(module, attribute, None)
     if value is None:
         raise ModelReferenceError(f"--model {reference!r}: module {module_name!r} has no attribute {attribute!r}")
-    if not _is_model(value) and callable(value):
-        value = value()
+    if isinstance(value, type) or (not _is_model(value) and callable(value)):  # a class or factory: its zero-argument model
+        try:
+            value = value()
+        except TypeError as error:
+            raise ModelReferenceError(f"--model {reference!r}: {attribute}() cannot be called without arguments: {error}") from None
     if not _is_model(value):
         raise ModelReferenceError(f"--model {reference!r} is a {type(value).__name__}, not a model "
                                   "(initial_states, actions and next_state)")
