@@ -562,6 +562,8 @@ def distributed_check(
         violation_traces = _violation_traces(run, [item[3] for item in found])
         for (_, _, index, record), trace in zip(found, violation_traces):
             result.violations.append(Violation(properties[index], record[3], trace))
+        if stop_at_first and result.violations:  # as the engine: stopped at a violation, not exhausted
+            result.complete, result.stopped = False, result.stopped or "violation"
     finally:
         run.teardown()
         progress.close()

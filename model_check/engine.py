@@ -11,12 +11,17 @@ itself. A model offering `all_hold_on_step` offers `successor(state, action)` to
 The search is a `Search` object (visit, expand, run, report) with BFS or DFS as its `Strategy`;
 `check` is its one-call form.
 
-Fingerprints. By default the visited set holds the states themselves (exact: Python compares
-with `__eq__` on every hash collision, so two distinct states are never merged; the collision
-bound is zero). A model may instead return a 128-bit digest (e.g. `blake2b(encoding,
-digest_size=16)`) from `fingerprint`; with N distinct states the probability that any two
-collide is at most N(N-1)/2 / 2**128, below 1.5e-27 for N = 10**9. The engine treats whatever
-`fingerprint` returns as exact, so the choice, and its bound, belongs to the model.
+Fingerprints. `fingerprint="exact"` (the default) keeps the states themselves in the visited set
+(Python compares with `__eq__` on every hash collision, so two distinct states are never merged).
+A model may instead return a 128-bit digest (e.g. `blake2b(encoding, digest_size=16)`) from
+`fingerprint`; the engine treats whatever it returns as exact. `fingerprint="64"` keeps 64-bit
+fingerprints instead (model_check/fingerprints.py: BFS in a compact numpy store with parent links
+as array indices, model_check/fingerprint_search.py; DFS in a dict), and reports TLC's collision
+probability estimates in `CheckResult.collision_probability`.
+
+Deadlock. With `deadlock=True` an expanded state with no successor is a violation of DEADLOCK,
+unless the model's optional `is_terminal(state)` says the run may end there. A search that stops
+at its first violation is not complete (`stopped="violation"`).
 """
 
 from __future__ import annotations
@@ -71,6 +76,15 @@ class Property:
         return f"{self.name} does not hold"
 
 
+def _no_deadlock(state) -> bool:
+    return True
+
+
+DEADLOCK = Property("Deadlock", ALWAYS, _no_deadlock,
+                    explain=lambda state: "no action is enabled, and the model does not mark this state terminal (is_terminal)")
+FINGERPRINT_MODES = ("exact", "64")
+
+
 class Model(Protocol):
     def initial_states(self) -> Iterable[Hashable]: ...
 
@@ -115,7 +129,11 @@ class CheckResult:
     seconds: float = 0.0
     complete: bool = True
     pruned: dict[str, int] = field(default_factory=dict)
-    stopped: str | None = None  # why an incomplete search stopped: "max_states", "max_depth" or "memory"
+    stopped: str | None = None  # why an incomplete search stopped: "max_states", "max_depth", "memory" or "violation"
+    generated: int = 0  # states computed, duplicates included (TLC's "states generated"): initial states + transitions
+    queue: int = 0  # states left to expand when the search stopped
+    fingerprint: str = "exact"
+    collision_probability: dict | None = None  # fingerprint mode: TLC's estimates (model_check/fingerprints.py)
     graph: Any = None  # networkx.DiGraph over state ids, when recorded (liveness)
     outcomes: set = field(default_factory=set)  # observe(state) over visited states, when asked
 
@@ -157,7 +175,7 @@ class Progress:
         self.last = self.start
         self.shown = False
 
-    def update(self, states: int, queue: int, depth: int) -> None:
+    def update(self, states: int, queue: int, depth: int, generated: int | None = None) -> None:
         if self.quiet:
             return
         now = time.perf_counter()
@@ -173,6 +191,38 @@ class Progress:
         if self.shown:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressLines:
+    """TLC-style progress: every `interval` seconds a line on stderr with a timestamp, states
+    generated, distinct states, states left on the queue, depth and distinct states per second."""
+
+    def __init__(self, quiet: bool, interval: float = 3.0, stream=None, clock=time.perf_counter):
+        self.quiet, self.interval, self.clock = quiet, interval, clock
+        self.stream = stream if stream is not None else sys.stderr
+        self.start = self.last = clock()
+        self.lines = 0
+
+    def update(self, states: int, queue: int, depth: int, generated: int | None = None) -> None:
+        if self.quiet:
+            return
+        now = self.clock()
+        if now - self.last < self.interval:
+            return
+        self.last = now
+        self.stream.write(progress_line(generated, states, queue, depth, states / max(now - self.start, 1e-9)) + "\n")
+        self.stream.flush()
+        self.lines += 1
+
+    def close(self) -> None:
+        pass
+
+
+def progress_line(generated: int | None, distinct: int, queue: int, depth: int, rate: float, when: float | None = None) -> str:
+    """One progress or summary line: what TLC's progress reports say, on one line."""
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(when))
+    told = "" if generated is None else f"{generated:,} generated, "
+    return f"{stamp}  {told}{distinct:,} distinct, {queue:,} left on queue, depth {depth}, {rate:,.0f} distinct states/s"
 
 
 def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | None, state_id: int, canonical=None) -> Trace:
@@ -232,7 +282,8 @@ class Search:
                  reduction: Callable[[Hashable, list], list] | None = None,
                  canonical: Callable[[Hashable], Hashable] | None = None,
                  observe: Callable[[Hashable], Hashable] | None = None, max_memory_mb: float | None = None,
-                 visited: dict | None = None, frontier: deque | None = None):
+                 visited: dict | None = None, frontier: deque | None = None, deadlock: bool = False,
+                 fingerprint: str = "exact", progress=None):
         self.started = time.perf_counter()
         self.model, self.strategy = model, strategy
         self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
@@ -246,11 +297,14 @@ class Search:
         self.record_graph = record_graph
         self.within = getattr(model, "within_bounds", None)
         self.fingerprint = getattr(model, "fingerprint", None)
+        self.fingerprint_mode = fingerprint
+        self.deadlock, self.is_terminal = deadlock, getattr(model, "is_terminal", None)
+        self.generated_initial = 0
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         # all_hold_on_step(before, after, change) is told what the step changed, by the model's successor().
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
         self.result = CheckResult(witnesses={p.name: None for p in self.pending_witness})
-        self.progress = Progress(quiet)
+        self.progress = progress if progress is not None else Progress(quiet)
         self.ids: dict[Hashable, int] = {} if visited is None else visited
         self.parents: list[int] = []  # id -> parent id, -1 for an initial state
         self.actions_to: list = []  # id -> the action from its parent
@@ -321,8 +375,15 @@ class Search:
         """Visit the initial states; returns whether the search must stop."""
         canonical, ids = self.canonical, self.ids
         for state in self.model.initial_states():
+            self.generated_initial += 1
             if canonical is not None:
                 state = canonical(state)
+            if self.fingerprint_mode == "64" and self.generated_initial == 1:
+                from .fingerprints import state_fingerprinter
+
+                self.fingerprint = state_fingerprinter(self.fingerprint, state)
+                self._visiting = self._visiting[:2] + (self.fingerprint,) + self._visiting[3:]
+                self._expanding = self._expanding[:4] + (self.fingerprint,) + self._expanding[5:]
             if self.key_of(state) in ids:
                 continue
             if self.visit(state, None, None, 0)[1]:
@@ -377,6 +438,8 @@ class Search:
             if stop:
                 break
         self.transitions += transitions
+        if not transitions and self.deadlock and not stop and (self.is_terminal is None or not self.is_terminal(state)):
+            stop = self.violated(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))
         return stop
 
     @cyclic_gc_paused
@@ -401,13 +464,16 @@ class Search:
             stop = self.expand(state_id, state)
             expansions += 1
             if not expansions & 1023:
-                self.progress.update(len(depths), len(frontier), depth)
+                self.progress.update(len(depths), len(frontier), depth, self.generated_initial + self.transitions)
                 if self.max_memory_mb is not None and resident_memory_mb() > self.max_memory_mb:
                     result.complete, result.stopped = False, "memory"
                     break
         result.max_depth = deepest
         if frontier and not stop:
             result.complete = False
+        if stop:  # at a violation: whatever was left is unexplored
+            result.complete, result.stopped = False, result.stopped or "violation"
+        result.queue = len(frontier)
         return self.report()
 
     def report(self) -> CheckResult:
@@ -415,7 +481,13 @@ class Search:
         result = self.result
         self.progress.close()
         result.transitions = self.transitions
+        result.generated = self.generated_initial + self.transitions
         result.distinct_states = len(self.parents)
+        if self.fingerprint_mode == "64":
+            from .fingerprints import collision_report, store_of
+
+            report = collision_report(result.distinct_states, result.generated, store_of(self.ids))
+            result.fingerprint, result.collision_probability = report["fingerprint"], report["collision_probability"]
         result.seconds = time.perf_counter() - self.started
         if self.reduction is not None:
             result.pruned["actions"] = self.pruned_actions
@@ -440,6 +512,9 @@ def check(
     canonical: Callable[[Hashable], Hashable] | None = None,
     observe: Callable[[Hashable], Hashable] | None = None,
     max_memory_mb: float | None = None,
+    deadlock: bool = False,
+    fingerprint: str = "exact",
+    progress=None,
 ) -> CheckResult:
     """Explore every reachable state (within bounds), checking `always` properties on each state
     and each transition and looking for a witness of each `sometimes` property.
@@ -450,13 +525,25 @@ def check(
     to the representative of its symmetry class. Both are counted in `pruned`. `observe(state)`
     is collected over every visited state into `result.outcomes` (what reductions must preserve).
     `max_memory_mb` stops the search (incomplete, `stopped="memory"`) once the process's resident
-    memory passes it, rather than letting the machine run out.
+    memory passes it, rather than letting the machine run out. `deadlock` reports a state without
+    successors (unless `model.is_terminal(state)`) as a DEADLOCK violation. `fingerprint` is "exact"
+    or "64" (see the module docstring); `progress` replaces the default progress reporter.
     """
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
+    if fingerprint not in FINGERPRINT_MODES:
+        raise ValueError(f"fingerprint must be 'exact' or '64', got {fingerprint!r}")
+    if fingerprint == "64" and record_graph:
+        raise ValueError("fingerprint mode does not record the state graph (liveness): use fingerprint='exact'")
+    if fingerprint == "64" and strategy == "bfs":
+        from .fingerprint_search import FingerprintBFS
+
+        return FingerprintBFS(model, max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first, quiet=quiet,
+                              reduction=reduction, canonical=canonical, observe=observe, max_memory_mb=max_memory_mb,
+                              deadlock=deadlock, progress=progress).run()
     return Search(model, STRATEGIES[strategy], max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first,
                   record_graph=record_graph, quiet=quiet, reduction=reduction, canonical=canonical, observe=observe,
-                  max_memory_mb=max_memory_mb).run()
+                  max_memory_mb=max_memory_mb, deadlock=deadlock, fingerprint=fingerprint, progress=progress).run()
 
 
 def _graph(edges, count: int, expanded: list[bool], holds: list[frozenset]):

@@ -49,7 +49,8 @@ def register(subparsers) -> None:
 
 
 INCOMPLETE = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --depth bound were not expanded",
-              "memory": "the --max-memory limit was reached; raise it or tighten the bounds"}
+              "memory": "the --max-memory limit was reached; raise it or tighten the bounds",
+              "violation": "the search stopped at its first violation"}
 
 
 def memory_limit(requested: float | None) -> float | None:
