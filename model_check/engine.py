@@ -218,11 +218,11 @@ class ProgressLines:
         pass
 
 
-def progress_line(generated: int | None, distinct: int, queue: int, depth: int, rate: float, when: float | None = None) -> str:
-    """One progress or summary line: what TLC's progress reports say, on one line."""
-    stamp = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(when))
+def progress_line(generated: int | None, distinct: int, queue: int, depth: int, rate: float, lead: str = "") -> str:
+    """One progress or summary line (`lead` after the timestamp): what TLC's progress reports say, on one line."""
+    stamp = time.strftime("%Y-%m-%d %H:%M:%S")
     told = "" if generated is None else f"{generated:,} generated, "
-    return f"{stamp}  {told}{distinct:,} distinct, {queue:,} left on queue, depth {depth}, {rate:,.0f} distinct states/s"
+    return f"{stamp}  {lead}{told}{distinct:,} distinct, {queue:,} left on queue, depth {depth}, {rate:,.0f} distinct states/s"
 
 
 def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | None, state_id: int, canonical=None) -> Trace:

@@ -154,3 +154,30 @@ def store_of(fingerprints) -> FingerprintSet:
     values.sort()
     store.add(values)
     return store
+
+
+def holds_strings(value: object, depth: int = 4) -> bool:
+    """Whether a state holds str or bytes (looked for down to `depth` levels of containers and dataclasses)."""
+    if isinstance(value, (str, bytes)):
+        return True
+    if depth <= 0:
+        return False
+    if isinstance(value, (tuple, list, frozenset, set)):
+        return any(holds_strings(item, depth - 1) for item in value)
+    if isinstance(value, dict):
+        return any(holds_strings(k, depth - 1) or holds_strings(v, depth - 1) for k, v in value.items())
+    fields = getattr(value, "__dataclass_fields__", None)
+    if fields is not None:
+        return any(holds_strings(getattr(value, name), depth - 1) for name in fields)
+    return False
+
+
+def seed_dependent(model) -> bool:
+    """Whether this model's fingerprints vary with PYTHONHASHSEED: hash randomization is on and an
+    initial state (or its key from the model's `fingerprint`) holds strings."""
+    import sys
+
+    if not sys.flags.hash_randomization:
+        return False
+    key = getattr(model, "fingerprint", None)
+    return any(holds_strings(state if key is None else key(state)) for state in model.initial_states())

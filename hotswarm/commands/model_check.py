@@ -1,0 +1,141 @@
+"""`hotswarm model-check package.module:ATTR`: the generic engine on any model, with TLC-style progress and a readable trace."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
+from .check import memory_limit
+from .common import input_errors_as_usage, positive, write_json
+
+STOPPED = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --max-depth bound were not expanded",
+           "memory": "the --max-memory limit was reached; raise it, tighten the bounds or try --fingerprint 64",
+           "violation": "the search stopped at its first violation"}
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "model-check", help="model-check any model: package.module:ATTR (a Model, or a zero-argument callable returning one)",
+        description="Explore every reachable state of a model (initial_states(), actions(state), next_state(state, action), "
+                    "properties(); optional within_bounds, is_terminal, canonical, decode, decode_action), checking its "
+                    "always properties and deadlocks, as TLC does for a TLA+ spec.")
+    parser.add_argument("model", metavar="REF", help="package.module:ATTR or path/to/file.py:ATTR (modules beside you import)")
+    parser.add_argument("--strategy", choices=("bfs", "dfs"), default="bfs", help="search order (bfs, the default, gives shortest counterexamples)")
+    parser.add_argument("--fingerprint", choices=("exact", "64"), default="exact",
+                        help="exact (default): the visited set keeps states; 64: 64-bit fingerprints, about 15 bytes per "
+                             "state, with TLC's collision probability estimate printed")
+    parser.add_argument("--max-states", type=int, default=None, metavar="N", help="state bound (the result is then incomplete)")
+    parser.add_argument("--max-depth", type=int, default=None, metavar="N", help="depth bound (the result is then incomplete)")
+    parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
+                        help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
+    parser.add_argument("--no-deadlock", action="store_true",
+                        help="do not report states without successors (a model's is_terminal(state) marks the legitimate ones)")
+    parser.add_argument("--json", metavar="FILE", help="write the result as JSON (the keys of `hotswarm check --json`, and more)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    parser.add_argument("--progress-every", type=float, default=3.0, metavar="SECONDS", help="seconds between progress lines (default 3)")
+    parser.set_defaults(handler=handle)
+
+
+def result_json(reference: str, args: argparse.Namespace, result, checked_canonical: int | None) -> dict:
+    violation = result.violations[0] if result.violations else None
+    verdict = "violation" if violation is not None else "ok" if result.complete else "inconclusive"
+    return {
+        "result": verdict,
+        "property": None if violation is None else violation.property.name,
+        "reason": None if violation is None else violation.reason,
+        "distinct_states": result.distinct_states,
+        "transitions": result.transitions,
+        "boundary_states": result.boundary_states,
+        "max_depth": result.max_depth,
+        "complete": result.complete,
+        "stopped": result.stopped,
+        "seconds": round(result.seconds, 3),
+        "states_per_second": round(result.states_per_second) if result.seconds > 0 else None,
+        "trace_length": None if violation is None else len(violation.trace),
+        "lasso_start": None if violation is None else violation.trace.lasso_start,
+        "witnesses": {name: (None if trace is None else len(trace)) for name, trace in result.witnesses.items()},
+        "pruned": dict(result.pruned),
+        "bounds": {"max_states": args.max_states, "max_depth": args.max_depth, "max_memory_mb": args.max_memory},
+        "liveness": False,
+        "scenario": {"model": reference},
+        "generated": result.generated,
+        "left_on_queue": result.queue,
+        "strategy": args.strategy,
+        "deadlock_check": not args.no_deadlock,
+        "fingerprint": result.fingerprint,
+        "collision_probability": result.collision_probability,
+        "canonical_checked_on": checked_canonical,
+    }
+
+
+def collision_line(result) -> str:
+    if result.collision_probability is None:
+        return "fingerprints: exact (states are compared, so no two distinct states are merged)"
+    estimates = result.collision_probability
+    actual = estimates["actual_fingerprints"]
+    return ("fingerprint collision probability: calculated (optimistic) {:.2g}, based on the actual fingerprints {}".format(
+        estimates["optimistic"], "n/a" if actual is None else f"{actual:.2g}"))
+
+
+def handle(args: argparse.Namespace) -> int:
+    from model_check.engine import ProgressLines, check, progress_line
+    from model_check.fingerprints import seed_dependent
+    from model_check.trace_view import render_trace
+    from model_check.user_models import check_canonical, load_model
+
+    for name in ("max_states", "max_depth"):
+        if getattr(args, name) is not None:
+            positive("--" + name.replace("_", "-"), getattr(args, name))
+    if args.progress_every < 0:
+        raise UsageError(f"--progress-every must not be negative, got {args.progress_every:g}")
+    max_memory = memory_limit(args.max_memory)
+    with input_errors_as_usage():
+        model = load_model(args.model)
+        canonical = getattr(model, "canonical", None)
+        checked = check_canonical(model, canonical) if canonical is not None else None
+    eventual = [p.name for p in model.properties() if p.expectation == "eventually"]
+    print(f"model {args.model}: {_short(model)}")
+    print(f"strategy {args.strategy}, fingerprints {args.fingerprint}, deadlock check {'off' if args.no_deadlock else 'on'}"
+          + ("" if checked is None else f", canonical checked on {checked} states"))
+    if eventual:
+        print(f"not checked here (eventually properties need the liveness pass): {', '.join(eventual)}")
+    sys.stdout.flush()
+    progress = ProgressLines(args.quiet, interval=args.progress_every)
+    result = check(model, strategy=args.strategy, max_depth=args.max_depth, max_states=args.max_states, quiet=args.quiet,
+                   canonical=canonical, max_memory_mb=max_memory, deadlock=not args.no_deadlock, fingerprint=args.fingerprint,
+                   progress=progress)
+    decode, decode_action = getattr(model, "decode", None), getattr(model, "decode_action", None)
+    status = EXIT_OK
+    if result.violations:
+        violation = result.violations[0]
+        print(f"VIOLATED {violation.property.name}: {violation.reason}")
+        print(f"counterexample, {len(violation.trace)} steps:")
+        print(render_trace(violation.trace, decode, decode_action))
+        status = EXIT_VIOLATION
+    elif not result.complete:
+        print(f"no violation in the states explored; the search is INCOMPLETE ({STOPPED.get(result.stopped, 'a bound was hit')}), "
+              "so this is not a verdict")
+        status = EXIT_NO_VERDICT
+    else:
+        print("all checked properties hold" + ("" if args.no_deadlock else ", and no deadlock"))
+    for name, trace in result.witnesses.items():
+        print(f"witness {name}: " + ("none found" if trace is None else f"found in {len(trace)} steps"))
+    if result.pruned.get("symmetric"):
+        print(f"symmetry: {result.pruned['symmetric']:,} successors replaced by their canonical representative")
+    print(progress_line(result.generated, result.distinct_states, result.queue, result.max_depth, result.states_per_second,
+                        lead=f"finished in {result.seconds:.2f} s: {result.transitions:,} transitions, ")
+          + ("" if result.complete else "  [INCOMPLETE]"))
+    print(collision_line(result))
+    if result.fingerprint == "64" and seed_dependent(model):
+        print("note: these states hold strings, whose hash varies with PYTHONHASHSEED: the estimate (and, only through a "
+              "collision, the counts) can differ between runs; set PYTHONHASHSEED=0 for identical output")
+    if args.json:
+        write_json(args.json, result_json(args.model, args, result, checked))
+    sys.stdout.flush()
+    return status
+
+
+def _short(model) -> str:
+    text = repr(model)
+    return text if len(text) <= 120 else text[:117] + "..."
