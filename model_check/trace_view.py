@@ -65,3 +65,24 @@ def render_trace(trace: Trace, decode: Callable | None = None, decode_action: Ca
             lines.append("    <- the cycle starts here")
         previous = shown
     return "\n".join(lines)
+
+
+def concrete_trace(model, trace: Trace, canonical: Callable) -> Trace:
+    """A trace of a symmetry-reduced search (a path between representatives) as a path of the
+    model itself: from an initial state, at each step an action whose successor has the next
+    representative as its canonical form (one exists when `canonical` commutes with the
+    successors, which the command checks). The trace unchanged if some step has none."""
+    state = next((s for s in model.initial_states() if canonical(s) == trace.states[0]), None)
+    if state is None:
+        return trace
+    states, actions = [state], []
+    for target in trace.states[1:]:
+        wanted = canonical(target)
+        step = next(((action, after) for action in model.actions(state)
+                     if (after := model.next_state(state, action)) is not None and canonical(after) == wanted), None)
+        if step is None:
+            return trace
+        actions.append(step[0])
+        state = step[1]
+        states.append(state)
+    return Trace(states, actions, trace.lasso_start)

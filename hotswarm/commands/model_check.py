@@ -81,7 +81,7 @@ def collision_line(result) -> str:
 def handle(args: argparse.Namespace) -> int:
     from model_check.engine import ProgressLines, check, progress_line
     from model_check.fingerprints import seed_dependent
-    from model_check.trace_view import render_trace
+    from model_check.trace_view import concrete_trace, render_trace
     from model_check.user_models import check_canonical, load_model
 
     for name in ("max_states", "max_depth"):
@@ -109,9 +109,10 @@ def handle(args: argparse.Namespace) -> int:
     status = EXIT_OK
     if result.violations:
         violation = result.violations[0]
+        trace = violation.trace if canonical is None else concrete_trace(model, violation.trace, canonical)
         print(f"VIOLATED {violation.property.name}: {violation.reason}")
-        print(f"counterexample, {len(violation.trace)} steps:")
-        print(render_trace(violation.trace, decode, decode_action))
+        print(f"counterexample, {len(trace)} steps:")
+        print(render_trace(trace, decode, decode_action))
         status = EXIT_VIOLATION
     elif not result.complete:
         print(f"no violation in the states explored; the search is INCOMPLETE ({STOPPED.get(result.stopped, 'a bound was hit')}), "
