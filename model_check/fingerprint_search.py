@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from array import array
+from bisect import bisect_right
 from collections.abc import Callable, Hashable
 
 import numpy as np
@@ -210,6 +211,12 @@ class FingerprintBFS:
     def left_on_queue(self, expanded: int) -> int:
         return len(self.level_states) - expanded + len(self.next_states)
 
+    def stopped_in(self, starts: list[int]) -> int:
+        """How many of the chunk's states the one-at-a-time search had expanded when it stopped at
+        `stop_event`: up to the one whose step it is (for a deadlock, the last state without
+        successors at that position; else the state whose successor sits there)."""
+        return bisect_right(starts, self.stop_event[0])
+
     def expand_level(self, depth: int) -> bool:
         """Expand every state of the current level (depth `depth`); returns whether to stop."""
         model, canonical, hasher, model_key = self.model, self.canonical, self.hasher, self.model_key
@@ -226,11 +233,14 @@ class FingerprintBFS:
         change = None
         for chunk_start in range(0, len(states), CHUNK):
             cut = None
+            starts: list[int] = []  # per state of the chunk, the position of its first successor
             j = chunk_start
             for j in range(chunk_start, min(chunk_start + CHUNK, len(states))):
                 if max_states is not None and len(parents) + len(keys) >= max_states:
                     if self.settle(candidates, depth + 1, None):
+                        result.queue = self.left_on_queue(chunk_start + self.stopped_in(starts))
                         return True
+                    starts = [0] * len(starts)  # settled: the chunk's states before j have no candidates left
                     if len(parents) >= max_states:  # where the one-at-a-time search checks its bound
                         result.complete, result.stopped = False, "max_states"
                         result.queue = self.left_on_queue(j)
@@ -242,6 +252,7 @@ class FingerprintBFS:
                     self.pruned_actions += len(actions) - len(reduced)
                     actions = reduced
                 produced = len(keys)
+                starts.append(produced)
                 for index, action in enumerate(actions):
                     if successor is None:
                         after = next_state(state, action)
@@ -274,7 +285,7 @@ class FingerprintBFS:
                 if cut is not None and stop_at_first:
                     break
             if self.settle(candidates, depth + 1, cut if stop_at_first else None):
-                result.queue = self.left_on_queue(j + 1)
+                result.queue = self.left_on_queue(chunk_start + self.stopped_in(starts))
                 return True
             self.progress.update(len(parents), self.left_on_queue(j + 1), depth, self.generated_initial + self.transitions)
             if self.max_memory_mb is not None and resident_memory_mb() > self.max_memory_mb:
