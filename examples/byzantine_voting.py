@@ -2,9 +2,9 @@
 
 n nodes, the last f of them Byzantine, vote once for 0 or 1. An honest node broadcasts its vote;
 a Byzantine node may send either value to each honest node (equivocation). An honest node that
-has received a quorum (2f + 1) of votes for one value decides it. Agreement: no two honest
-nodes decide differently (two quorums share f + 1 nodes, one of them honest, who votes once).
-`quorum` lower than 2f + 1 breaks it.
+has received a quorum (more than (n + f) / 2: 2f + 1 when n = 3f + 1) of votes for one value
+decides it. Agreement: no two honest nodes decide differently (two quorums share more than f
+nodes, so an honest one, who votes once). A smaller `quorum` breaks it.
 
 A state is one int: per honest node 2 bits of vote (0 none, 1 + value), per (honest receiver,
 sender) 2 bits of what was received, per honest node 2 bits of decision. An action is an int
@@ -29,7 +29,7 @@ NAMES = {VOTE: "Vote", DELIVER: "Deliver", EQUIVOCATE: "Equivocate", DECIDE: "De
 class ByzantineVoting:
     n: int = 4
     f: int = 1
-    quorum: int | None = None  # default 2f + 1
+    quorum: int | None = None  # default (n + f) // 2 + 1
     offsets: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -45,7 +45,7 @@ class ByzantineVoting:
 
     @property
     def needed(self) -> int:
-        return 2 * self.f + 1 if self.quorum is None else self.quorum
+        return (self.n + self.f) // 2 + 1 if self.quorum is None else self.quorum
 
     def field(self, state: int, kind: str, key) -> int:
         return (state >> self.offsets[kind][key]) & 3
@@ -115,5 +115,5 @@ class ByzantineVoting:
 
 
 def broken() -> ByzantineVoting:
-    """A quorum of f + 1 instead of 2f + 1: two honest nodes can decide differently."""
+    """n = 4, f = 1 with a quorum of 2 instead of 3: two honest nodes can decide differently."""
     return ByzantineVoting(4, 1, quorum=2)

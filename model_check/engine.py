@@ -225,7 +225,7 @@ def progress_line(generated: int | None, distinct: int, queue: int, depth: int, 
     return f"{stamp}  {lead}{told}{distinct:,} distinct, {queue:,} left on queue, depth {depth}, {rate:,.0f} distinct states/s"
 
 
-def _reconstruct(model: Model, parents: tuple[list, list], states_by_id: list | None, state_id: int, canonical=None) -> Trace:
+def _reconstruct(model: Model, parents: tuple[list, list], states_by_id, state_id: int, canonical=None) -> Trace:
     """Follow parent pointers back to an initial state, then replay the actions forward (states
     are recomputed rather than stored, so the search keeps one pointer and one action per state).
     parents = (parent id per state, -1 for an initial state; the action that led to it)."""
@@ -309,8 +309,10 @@ class Search:
         self.parents: list[int] = []  # id -> parent id, -1 for an initial state
         self.actions_to: list = []  # id -> the action from its parent
         self.depths: list[int] = []
-        self.states_by_id: list = []  # id -> state, kept only for initial states (traces replay from them)
+        self.states_by_id: dict = {}  # id -> state, for the initial states (traces replay from them)
         self.edges: list[tuple[int, int, Hashable]] | None = [] if record_graph else None
+        # Kept for the state graph and DFS re-expansion only (BFS takes each state once, never twice):
+        self.keeps_flags = record_graph or strategy.revisits
         self.expanded = bytearray()  # id -> 1 once expanded
         self.expandable = bytearray()  # id -> 1 when within the model's bounds (boundary states are never expanded)
         self.frontier: deque = strategy.frontier() if frontier is None else frontier
@@ -318,10 +320,15 @@ class Search:
         # What visit and expand read on every call, as one tuple each (cheaper than an attribute each).
         self._visiting = (self.parents, self.ids, self.fingerprint, self.actions_to, self.depths, self.states_by_id,
                           self.expanded, observe, record_graph, self.all_hold_in, self.state_always, self.within,
-                          self.expandable, max_depth, self.frontier)
+                          self.expandable, max_depth, self.frontier, self.keeps_flags)
         successor = model.successor if self.all_hold_on_step is not None else None
         self._expanding = (model.actions, reduction, self.ids, canonical, self.fingerprint, self.all_hold_on_step,
                            self.transition_always, self.depths, successor, model.next_state, self.edges, strategy.revisits)
+        # The common case, states stored as they are and nothing but state properties: a loop with nothing else in it.
+        plain = (reduction is None and canonical is None and self.fingerprint is None and fingerprint == "exact"
+                 and not record_graph and not strategy.revisits and not self.transition_always)
+        if plain:
+            self.expand = self._expand_plain
 
     def key_of(self, state: Hashable) -> Hashable:
         return state if self.fingerprint is None else self.fingerprint(state)
@@ -337,15 +344,15 @@ class Search:
     def visit(self, state: Hashable, parent: int | None, action, depth: int) -> tuple[int, bool]:
         """Record a new state and check it; returns (its id, whether the search must stop)."""
         (parents, ids, fingerprint, actions_to, depths, states_by_id, expanded, observe, record_graph, all_hold_in,
-         state_always, within, expandable, max_depth, frontier) = self._visiting
+         state_always, within, expandable, max_depth, frontier, keeps_flags) = self._visiting
         result = self.result
         state_id = len(parents)
         ids[state if fingerprint is None else fingerprint(state)] = state_id
         parents.append(-1 if parent is None else parent)
         actions_to.append(action)
         depths.append(depth)
-        states_by_id.append(state if parent is None else None)
-        expanded.append(0)
+        if parent is None:
+            states_by_id[state_id] = state
         if observe is not None:
             result.outcomes.add(observe(state))
         if record_graph:
@@ -361,7 +368,9 @@ class Search:
                 result.witnesses[prop.name] = self.trace_to(state_id)
                 pending_witness.remove(prop)
         inside = within is None or within(state)
-        expandable.append(1 if inside else 0)
+        if keeps_flags:
+            expanded.append(0)
+            expandable.append(1 if inside else 0)
         if not inside:
             result.boundary_states += 1
         elif max_depth is not None and depth >= max_depth:
@@ -442,22 +451,40 @@ class Search:
             stop = self.violated(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))
         return stop
 
+    def _expand_plain(self, state_id: int, state: Hashable) -> bool:
+        """`expand` where nothing but state properties is checked, states stored as they are."""
+        ids, visit, next_state = self.ids, self.visit, self.model.next_state
+        depth = self.depths[state_id] + 1
+        stop = False
+        transitions = 0
+        for action in self.model.actions(state):
+            after = next_state(state, action)
+            if after is None:
+                continue
+            transitions += 1
+            if after not in ids and visit(after, state_id, action, depth)[1]:
+                stop = True
+                break
+        self.transitions += transitions
+        if not transitions and self.deadlock and not stop and (self.is_terminal is None or not self.is_terminal(state)):
+            stop = self.violated(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))
+        return stop
+
     @cyclic_gc_paused
     def run(self) -> CheckResult:
         """Search until the frontier is empty, a bound is hit, or a violation stops it."""
         result, frontier, expanded, depths, max_states = self.result, self.frontier, self.expanded, self.depths, self.max_states
         stop = self.start()
         take = frontier.popleft if self.strategy.take == "first" else frontier.pop
-        once = not self.strategy.revisits
+        keeps_flags = self.keeps_flags
         deepest = expansions = 0
         while frontier and not stop:
             if max_states is not None and len(depths) >= max_states:
                 result.complete, result.stopped = False, "max_states"
                 break
             state_id, state = take()
-            if expanded[state_id] and once:
-                continue
-            expanded[state_id] = 1
+            if keeps_flags:
+                expanded[state_id] = 1
             depth = depths[state_id]
             if depth > deepest:
                 deepest = depth

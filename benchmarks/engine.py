@@ -1,0 +1,179 @@
+"""The generic engine against a hand-written BFS over the same packed states with a Python set, and bytes per state.
+
+Run: python benchmarks/engine.py [--quick]. One JSON line per run. Per model:
+
+- speed: a hand-written BFS (a `set` of states, a `deque`, the model's own successor function
+  and invariant check, no parent links, so no traces), the engine in exact mode and in 64-bit
+  fingerprint mode, interleaved `--repeat` times in this process; each engine line carries
+  `speed_vs_hand`: the hand-written BFS's best CPU seconds over the engine's best (the goal: at
+  least 0.9);
+- memory: each of the three once more in a fresh child process (so nothing earlier is counted),
+  reporting the resident memory growth over the search (peak RSS, ru_maxrss, minus RSS before
+  it) per distinct state: everything included, the model's own tables and the frontier too. In
+  fingerprint mode the line also gives what the search keeps per state by construction (store
+  and parent links, `kept_bytes_per_state`).
+
+Models: examples/byzantine_voting.py (packed int states, what the issue's Byzantine voting
+model measured) and packed HotStuff (model_check/packed.py: tuples of ints and a frozenset).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import time
+from collections import deque
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# benchmarks/adversaries.py would shadow the adversaries package when this file runs as a script
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+sys.path.insert(0, str(ROOT))
+
+from model_check.engine import check, resident_memory_mb  # noqa: E402
+
+
+def models(quick: bool) -> dict:
+    """name -> a zero-argument builder (a child process builds its own)."""
+    from adversaries.scenario import Scenario
+    from examples.byzantine_voting import ByzantineVoting
+    from model_check.hotstuff import Bounds
+    from model_check.packed import PackedHotStuffModel
+
+    if quick:
+        return {"byzantine-voting-n3-f0": lambda: ByzantineVoting(3, 0),
+                "hotstuff-n4-lossy-views1": lambda: PackedHotStuffModel(
+                    Scenario.make(4, byzantine={3: "silent"}, network={"lossy": True}), Bounds(max_view=1))}
+    return {"byzantine-voting-n4-f1": lambda: ByzantineVoting(4, 1),
+            "hotstuff-n4-views2": lambda: PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2))}
+
+
+def hand_written_bfs(model) -> tuple[int, int]:
+    """The baseline: BFS with a Python set of states over the model's successor function, checking
+    the same always properties (through the model's shortcuts where it has them); stop_at_first is
+    not needed (both models hold). Returns (distinct states, transitions)."""
+    state_props = [p for p in model.properties() if p.expectation == "always" and p.over == "state"]
+    step_props = [p for p in model.properties() if p.expectation == "always" and p.over == "transition"]
+    all_hold_in = getattr(model, "all_hold_in", None)
+    all_hold_on_step = getattr(model, "all_hold_on_step", None) if step_props else None
+    successor = model.successor if all_hold_on_step is not None else None
+    within = getattr(model, "within_bounds", None)
+    actions, next_state = model.actions, model.next_state
+    seen = set(model.initial_states())
+    queue = deque(seen)
+    transitions = 0
+    change = None
+    while queue:
+        state = queue.popleft()
+        for action in actions(state):
+            if successor is None:
+                after = next_state(state, action)
+            else:
+                after, change = successor(state, action)
+            if after is None:
+                continue
+            transitions += 1
+            if step_props and not all_hold_on_step(state, after, change):
+                assert all(p.condition(state, after) for p in step_props)
+            if after not in seen:
+                seen.add(after)
+                if all_hold_in is None or not all_hold_in(after):
+                    assert all(p.condition(after) for p in state_props)
+                if within is None or within(after):
+                    queue.append(after)
+    return len(seen), transitions
+
+
+def search(model, how: str) -> tuple[int, int, object]:
+    if how == "hand":
+        states, transitions = hand_written_bfs(model)
+        return states, transitions, None
+    result = check(model, fingerprint="64" if how == "engine-64" else "exact", quiet=True)
+    assert result.ok and result.complete
+    return result.distinct_states, result.transitions, result
+
+
+def speed(name: str, build, repeat: int) -> list[dict]:
+    best: dict[str, float] = {}
+    figures: dict[str, tuple] = {}
+    for _ in range(repeat):
+        for how in ("hand", "engine-exact", "engine-64"):
+            model = build()
+            cpu = time.process_time()
+            states, transitions, result = search(model, how)
+            cpu = time.process_time() - cpu
+            best[how] = min(best.get(how, cpu), cpu)
+            figures[how] = (states, transitions, result)
+    assert len({(s, t) for s, t, _ in figures.values()}) == 1, figures  # the same states, all three
+    lines = []
+    for how in ("hand", "engine-exact", "engine-64"):
+        states, transitions, result = figures[how]
+        line = {"benchmark": "engine-speed", "model": name, "search": how, "distinct_states": states, "transitions": transitions,
+                "best_cpu_seconds": round(best[how], 3), "states_per_cpu_second": round(states / best[how]), "repeat": repeat}
+        if how != "hand":
+            line["baseline"] = "hand"
+            line["speed_vs_hand"] = round(best["hand"] / best[how], 3)
+        if result is not None and result.collision_probability:
+            line["collision_probability"] = result.collision_probability
+        lines.append(line)
+    return lines
+
+
+def child(name: str, how: str, quick: bool) -> dict:
+    """In a fresh process: build the model, then measure the search's memory growth."""
+    model = models(quick)[name]()
+    before_mb = resident_memory_mb()
+    cpu = time.process_time()
+    if how == "engine-64":
+        from model_check.fingerprint_search import FingerprintBFS
+
+        searcher = FingerprintBFS(model)
+        result = searcher.run()
+        states = result.distinct_states
+        kept = searcher.store.nbytes + sum(a.itemsize * len(a) for a in (searcher.parents, searcher.action_index))
+    else:
+        states, _, _ = search(model, how)
+        kept = None
+    cpu = time.process_time() - cpu
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    growth = (peak_mb - before_mb) * 2**20
+    line = {"benchmark": "engine-memory", "model": name, "search": how, "distinct_states": states,
+            "rss_growth_mb": round(growth / 2**20, 1), "bytes_per_state": round(growth / states, 1),
+            "measured": "peak RSS (ru_maxrss) minus RSS before the search, in a fresh process", "cpu_seconds": round(cpu, 2)}
+    if kept is not None:
+        line["kept_bytes_per_state"] = round(kept / states, 2)
+    return line
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="small models (seconds)")
+    parser.add_argument("--repeat", type=int, default=2, help="interleaved speed runs per search (best CPU time kept)")
+    parser.add_argument("--only", choices=("speed", "memory"), help="one half only")
+    parser.add_argument("--child", nargs=2, metavar=("MODEL", "SEARCH"), help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(child(*args.child, args.quick)))
+        return
+    built = models(args.quick)
+    for name, build in built.items():
+        if args.only != "memory":
+            for line in speed(name, build, args.repeat):
+                print(json.dumps(line), flush=True)
+        if args.only != "speed":
+            memory = {}
+            for how in ("hand", "engine-exact", "engine-64"):
+                command = [sys.executable, __file__, "--child", name, how] + (["--quick"] if args.quick else [])
+                memory[how] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+            for how, line in memory.items():
+                if how != "hand":
+                    line["baseline"] = "hand"
+                    line["memory_vs_hand"] = round(line["bytes_per_state"] / memory["hand"]["bytes_per_state"], 3)
+                print(json.dumps(line), flush=True)
+
+
+if __name__ == "__main__":
+    main()
