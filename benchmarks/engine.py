@@ -8,10 +8,10 @@ Run: python benchmarks/engine.py [--quick]. One JSON line per run. Per model:
   `speed_vs_hand`: the hand-written BFS's best CPU seconds over the engine's best (the goal: at
   least 0.9);
 - memory: each of the three once more in a fresh child process (so nothing earlier is counted),
-  reporting the resident memory growth over the search (peak RSS, ru_maxrss, minus RSS before
-  it) per distinct state: everything included, the model's own tables and the frontier too. In
-  fingerprint mode the line also gives what the search keeps per state by construction (store
-  and parent links, `kept_bytes_per_state`).
+  reporting the resident memory growth over the search (RSS after it minus RSS before it) per distinct state: everything included, the model's own tables and the frontier too, at
+  the search's end with its structures alive (`bytes_per_state`) and at its peak when the peak
+  came during the search (`peak_bytes_per_state`). In fingerprint mode the line also gives what
+  the search keeps per state by construction (store and parent links, `kept_bytes_per_state`).
 
 Models: examples/byzantine_voting.py (packed int states, what the issue's Byzantine voting
 model measured) and packed HotStuff (model_check/packed.py: tuples of ints and a frozenset).
@@ -51,10 +51,10 @@ def models(quick: bool) -> dict:
             "hotstuff-n4-views2": lambda: PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2))}
 
 
-def hand_written_bfs(model) -> tuple[int, int]:
+def hand_written_bfs(model, keep: bool = False):
     """The baseline: BFS with a Python set of states over the model's successor function, checking
     the same always properties (through the model's shortcuts where it has them); stop_at_first is
-    not needed (both models hold). Returns (distinct states, transitions)."""
+    not needed (both models hold). Returns (distinct states, transitions), or with `keep` the set."""
     state_props = [p for p in model.properties() if p.expectation == "always" and p.over == "state"]
     step_props = [p for p in model.properties() if p.expectation == "always" and p.over == "transition"]
     all_hold_in = getattr(model, "all_hold_in", None)
@@ -84,7 +84,7 @@ def hand_written_bfs(model) -> tuple[int, int]:
                     assert all(p.condition(after) for p in state_props)
                 if within is None or within(after):
                     queue.append(after)
-    return len(seen), transitions
+    return seen if keep else (len(seen), transitions)
 
 
 def search(model, how: str) -> tuple[int, int, object]:
@@ -123,26 +123,34 @@ def speed(name: str, build, repeat: int) -> list[dict]:
 
 
 def child(name: str, how: str, quick: bool) -> dict:
-    """In a fresh process: build the model, then measure the search's memory growth."""
-    model = models(quick)[name]()
-    before_mb = resident_memory_mb()
-    cpu = time.process_time()
-    if how == "engine-64":
-        from model_check.fingerprint_search import FingerprintBFS
+    """In a fresh process: build the model, then measure what the search adds to resident memory,
+    at its end with everything it keeps still alive, and at its peak where the peak came during it."""
+    from model_check.engine import Search
+    from model_check.fingerprint_search import FingerprintBFS  # numpy's import is not the search's memory
 
-        searcher = FingerprintBFS(model)
-        result = searcher.run()
-        states = result.distinct_states
-        kept = searcher.store.nbytes + sum(a.itemsize * len(a) for a in (searcher.parents, searcher.action_index))
+    model = models(quick)[name]()
+    peak_before_mb, before_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, resident_memory_mb()
+    cpu = time.process_time()
+    kept = None
+    if how == "hand":
+        seen = hand_written_bfs(model, keep=True)
+        states = len(seen)
+    elif how == "engine-exact":
+        searcher = Search(model)
+        states = searcher.run().distinct_states
     else:
-        states, _, _ = search(model, how)
-        kept = None
+        searcher = FingerprintBFS(model)
+        states = searcher.run().distinct_states
+        kept = searcher.store.nbytes + sum(a.itemsize * len(a) for a in (searcher.parents, searcher.action_index))
     cpu = time.process_time() - cpu
+    end_mb = resident_memory_mb()
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    growth = (peak_mb - before_mb) * 2**20
     line = {"benchmark": "engine-memory", "model": name, "search": how, "distinct_states": states,
-            "rss_growth_mb": round(growth / 2**20, 1), "bytes_per_state": round(growth / states, 1),
-            "measured": "peak RSS (ru_maxrss) minus RSS before the search, in a fresh process", "cpu_seconds": round(cpu, 2)}
+            "rss_growth_mb": round(end_mb - before_mb, 1), "bytes_per_state": round((end_mb - before_mb) * 2**20 / states, 1),
+            "measured": "resident memory (/proc/self/statm) at the end of the search, its structures alive, minus before it, "
+                        "in a fresh process",
+            "peak_bytes_per_state": round((peak_mb - before_mb) * 2**20 / states, 1) if peak_mb > peak_before_mb else None,
+            "cpu_seconds": round(cpu, 2)}
     if kept is not None:
         line["kept_bytes_per_state"] = round(kept / states, 2)
     return line

@@ -7,7 +7,8 @@ counts, verdicts and traces), with what it keeps per distinct state cut to
     4 bytes   the number of its parent (array 'I')
     2 bytes   which of its parent's actions led to it (array 'H'; 'I' once a state has more)
 
-and no depth (BFS goes level by level) and no state: a trace is rebuilt as TLC does, by following
+and no depth (BFS goes level by level) and no state but the frontier's (two levels at most; int
+states below 2**64 in an array of 8-byte words): a trace is rebuilt as TLC does, by following
 the parent numbers back to an initial state and re-executing the recorded actions forward.
 
 States are expanded in chunks of CHUNK; their successors are fingerprinted in Python, and
@@ -72,7 +73,8 @@ class FingerprintBFS:
         self.transitions = self.generated_initial = self.pruned_actions = self.pruned_symmetric = 0
         self.events: list[tuple] = []  # (position, order, Violation) of the chunk being settled
         self.stop_event: tuple[int, int] | None = None
-        self.next_states: list = []
+        self.int_states = False
+        self.next_states: list | array = []
         self.next_ids = array("I")
 
     # ------------------------------------------------------------------ traces
@@ -135,7 +137,12 @@ class FingerprintBFS:
             result.complete = False
             result.stopped = result.stopped or "max_depth"
         else:
-            self.next_states.append(state)
+            try:
+                self.next_states.append(state)
+            except (OverflowError, TypeError):  # not an int below 2**64 after all: a list from now on
+                self.next_states = list(self.next_states)
+                self.next_states.append(state)
+                self.int_states = False
             self.next_ids.append(state_id)
         return stop
 
@@ -147,6 +154,8 @@ class FingerprintBFS:
                 state = canonical(state)
             if index == 0:
                 self.hasher = hash_function(state if self.model_key is None else self.model_key(state))
+                self.int_states = type(state) is int
+                self.next_states = self.new_level()
             fingerprint = int(spread([self.key(state)])[0])
             if fingerprint in seen:
                 continue
@@ -208,6 +217,11 @@ class FingerprintBFS:
             self.transitions += generated
         return stop
 
+    def new_level(self):
+        """Where the next level's states go: int states in an array of 8-byte words (a Python int
+        takes 28 to 36 bytes and a list slot 8 more), other states in a list."""
+        return array("Q") if self.int_states else []
+
     def left_on_queue(self, expanded: int) -> int:
         return len(self.level_states) - expanded + len(self.next_states)
 
@@ -230,6 +244,9 @@ class FingerprintBFS:
         indices: list[int] = []
         candidates = (keys, after_states, parent_ids, indices)
         result, max_states, parents = self.result, self.max_states, self.parents
+        add_key, add_state, add_parent, add_index = keys.append, after_states.append, parent_ids.append, indices.append
+        # Nothing but the successor and its fingerprint to compute: the loop below, with nothing else in it.
+        plain = successor is None and not transition_always and canonical is None and model_key is None
         change = None
         for chunk_start in range(0, len(states), CHUNK):
             cut = None
@@ -253,32 +270,41 @@ class FingerprintBFS:
                     actions = reduced
                 produced = len(keys)
                 starts.append(produced)
-                for index, action in enumerate(actions):
-                    if successor is None:
+                if plain:
+                    for index, action in enumerate(actions):
                         after = next_state(state, action)
-                    else:
-                        after, change = successor(state, action)
-                    if after is None:
-                        continue
-                    if all_hold_on_step is None or not all_hold_on_step(state, after, change):
-                        for prop in transition_always:
-                            if not prop.condition(state, after):
-                                trace = self.trace_to(state_id)
-                                trace.states.append(after)
-                                trace.actions.append(action)
-                                events.append((len(keys), TRANSITION, Violation(prop, prop.reason(state, after), trace)))
-                                cut = cut or (len(keys), TRANSITION)
-                    if canonical is not None:
-                        representative = canonical(after)
-                        if representative is not after:
-                            self.pruned_symmetric += 1
-                        after = representative
-                    keys.append(hasher(after if model_key is None else model_key(after)))
-                    after_states.append(after)
-                    parent_ids.append(state_id)
-                    indices.append(index)
-                    if cut is not None and stop_at_first:
-                        break
+                        if after is not None:
+                            add_key(hasher(after))
+                            add_state(after)
+                            add_parent(state_id)
+                            add_index(index)
+                else:
+                    for index, action in enumerate(actions):
+                        if successor is None:
+                            after = next_state(state, action)
+                        else:
+                            after, change = successor(state, action)
+                        if after is None:
+                            continue
+                        if all_hold_on_step is None or not all_hold_on_step(state, after, change):
+                            for prop in transition_always:
+                                if not prop.condition(state, after):
+                                    trace = self.trace_to(state_id)
+                                    trace.states.append(after)
+                                    trace.actions.append(action)
+                                    events.append((len(keys), TRANSITION, Violation(prop, prop.reason(state, after), trace)))
+                                    cut = cut or (len(keys), TRANSITION)
+                        if canonical is not None:
+                            representative = canonical(after)
+                            if representative is not after:
+                                self.pruned_symmetric += 1
+                            after = representative
+                        keys.append(hasher(after if model_key is None else model_key(after)))
+                        after_states.append(after)
+                        parent_ids.append(state_id)
+                        indices.append(index)
+                        if cut is not None and stop_at_first:
+                            break
                 if deadlock and len(keys) == produced and (is_terminal is None or not is_terminal(state)):
                     events.append((len(keys), DEADLOCKED, Violation(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))))
                     cut = cut or (len(keys), DEADLOCKED)
@@ -301,7 +327,7 @@ class FingerprintBFS:
         depth = deepest = 0
         while self.next_states and not stop:
             self.level_states, self.level_ids = self.next_states, self.next_ids
-            self.next_states, self.next_ids = [], array("I")
+            self.next_states, self.next_ids = self.new_level(), array("I")
             if self.max_states is not None and len(self.parents) >= self.max_states:
                 result.complete, result.stopped = False, "max_states"
                 result.queue = len(self.level_states)

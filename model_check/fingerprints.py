@@ -37,14 +37,11 @@ MERGE_RATIO = 4
 
 def hash_function(sample: Hashable) -> Callable[[Hashable], int]:
     """The function that turns a visited-set key into a signed 64-bit int, chosen by the type of a
-    sample key (keys of one model have one type): ints modulo INT_MODULUS, anything else by `hash`."""
+    sample key (keys of one model have one type): ints modulo INT_MODULUS (`key % INT_MODULUS`, as
+    a bound builtin: no Python frame per call), anything else by `hash`."""
     if type(sample) is int:
-        return _int_key
+        return INT_MODULUS.__rmod__
     return hash
-
-
-def _int_key(key: int) -> int:
-    return key % INT_MODULUS
 
 
 def spread(signed: list[int]) -> np.ndarray:

@@ -170,3 +170,29 @@ def test_liveness_needs_exact_mode():
         check(TwoPhaseCommit(2), fingerprint="64", record_graph=True)
     with pytest.raises(ValueError, match="fingerprint must be"):
         check(TwoPhaseCommit(2), fingerprint="32")
+
+
+class Counter:
+    """States start + 0 .. start + 99, two steps each (+1, +2): ints, above 2**64 when start is."""
+
+    def __init__(self, start: int):
+        self.start = start
+
+    def initial_states(self):
+        return [self.start]
+
+    def actions(self, state):
+        return [1, 2]
+
+    def next_state(self, state, action):
+        return state + action if state + action < self.start + 100 else None
+
+    def properties(self):
+        return [Property.always("Below", lambda s: s < self.start + 100)]
+
+
+@pytest.mark.parametrize("start", [0, 2**64 - 50, 2**70], ids=["small", "crossing 2**64", "big"])
+def test_int_states_of_any_size(start):
+    # the frontier of int states is an array of 8-byte words until a state does not fit
+    assert outcome(check(Counter(start), fingerprint="64")) == outcome(check(Counter(start)))
+    assert check(Counter(start), fingerprint="64").distinct_states == 100
