@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(ROOT))
 
-from model_check.engine import check, resident_memory_mb  # noqa: E402
+from model_check.engine import check, resident_memory_mb, split_properties  # noqa: E402
 
 
 def models(quick: bool) -> dict:
@@ -55,8 +55,7 @@ def hand_written_bfs(model, keep: bool = False):
     """The baseline: BFS with a Python set of states over the model's successor function, checking
     the same always properties (through the model's shortcuts where it has them); stop_at_first is
     not needed (both models hold). Returns (distinct states, transitions), or with `keep` the set."""
-    state_props = [p for p in model.properties() if p.expectation == "always" and p.over == "state"]
-    step_props = [p for p in model.properties() if p.expectation == "always" and p.over == "transition"]
+    state_props, step_props, _ = split_properties(model.properties())
     all_hold_in = getattr(model, "all_hold_in", None)
     all_hold_on_step = getattr(model, "all_hold_on_step", None) if step_props else None
     successor = model.successor if all_hold_on_step is not None else None

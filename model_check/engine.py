@@ -85,6 +85,29 @@ DEADLOCK = Property("Deadlock", ALWAYS, _no_deadlock,
 FINGERPRINT_MODES = ("exact", "64")
 
 
+def split_properties(properties: Sequence[Property]) -> tuple[list, list, list]:
+    """(always state properties, always transition properties, sometimes properties)."""
+    return ([p for p in properties if p.expectation == ALWAYS and p.over == "state"],
+            [p for p in properties if p.expectation == ALWAYS and p.over == "transition"],
+            [p for p in properties if p.expectation == SOMETIMES])
+
+
+def close_counts(search) -> CheckResult:
+    """A finished search's result with its counts filled in (any search keeping `result`,
+    `progress`, `transitions`, `generated_initial`, `parents`, `started` and the pruning tallies)."""
+    result = search.result
+    search.progress.close()
+    result.transitions = search.transitions
+    result.generated = search.generated_initial + search.transitions
+    result.distinct_states = len(search.parents)
+    result.seconds = time.perf_counter() - search.started
+    if search.reduction is not None:
+        result.pruned["actions"] = search.pruned_actions
+    if search.canonical is not None:
+        result.pruned["symmetric"] = search.pruned_symmetric
+    return result
+
+
 class Model(Protocol):
     def initial_states(self) -> Iterable[Hashable]: ...
 
@@ -289,9 +312,7 @@ class Search:
         self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
         self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb
         properties = list(model.properties())
-        self.state_always = [p for p in properties if p.expectation == ALWAYS and p.over == "state"]
-        self.transition_always = [p for p in properties if p.expectation == ALWAYS and p.over == "transition"]
-        self.pending_witness = [p for p in properties if p.expectation == SOMETIMES]
+        self.state_always, self.transition_always, self.pending_witness = split_properties(properties)
         self.eventual = [p for p in properties if p.expectation == EVENTUALLY] if record_graph else []
         self.holds: list[frozenset] = []  # id -> names of the eventually properties true there (graph only)
         self.record_graph = record_graph
@@ -505,21 +526,12 @@ class Search:
 
     def report(self) -> CheckResult:
         """The result, with the counts and (when recorded) the state graph."""
-        result = self.result
-        self.progress.close()
-        result.transitions = self.transitions
-        result.generated = self.generated_initial + self.transitions
-        result.distinct_states = len(self.parents)
+        result = close_counts(self)
         if self.fingerprint_mode == "64":
             from .fingerprints import collision_report, store_of
 
             report = collision_report(result.distinct_states, result.generated, store_of(self.ids))
             result.fingerprint, result.collision_probability = report["fingerprint"], report["collision_probability"]
-        result.seconds = time.perf_counter() - self.started
-        if self.reduction is not None:
-            result.pruned["actions"] = self.pruned_actions
-        if self.canonical is not None:
-            result.pruned["symmetric"] = self.pruned_symmetric
         if self.edges is not None:
             result.graph = _graph(self.edges, len(self.parents), self.expanded, self.holds)
             result.graph.graph["parents"] = (self.parents, self.actions_to)

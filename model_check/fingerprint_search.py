@@ -31,7 +31,7 @@ import numpy as np
 
 from infrastructure.gc_pause import cyclic_gc_paused
 
-from .engine import ALWAYS, DEADLOCK, SOMETIMES, CheckResult, Progress, Trace, Violation, resident_memory_mb
+from .engine import DEADLOCK, CheckResult, Progress, Trace, Violation, close_counts, resident_memory_mb, split_properties
 from .fingerprints import FingerprintSet, collision_report, hash_function, spread
 
 CHUNK = 1024  # states expanded per batch of lookups (the engine checks memory every 1024 expansions too)
@@ -51,10 +51,7 @@ class FingerprintBFS:
         self.model = model
         self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
         self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb
-        properties = list(model.properties())
-        self.state_always = [p for p in properties if p.expectation == ALWAYS and p.over == "state"]
-        self.transition_always = [p for p in properties if p.expectation == ALWAYS and p.over == "transition"]
-        self.pending_witness = [p for p in properties if p.expectation == SOMETIMES]
+        self.state_always, self.transition_always, self.pending_witness = split_properties(list(model.properties()))
         self.within = getattr(model, "within_bounds", None)
         self.model_key = getattr(model, "fingerprint", None)
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
@@ -341,16 +338,7 @@ class FingerprintBFS:
         return self.report()
 
     def report(self) -> CheckResult:
-        result = self.result
-        self.progress.close()
-        result.transitions = self.transitions
-        result.generated = self.generated_initial + self.transitions
-        result.distinct_states = len(self.parents)
-        result.seconds = time.perf_counter() - self.started
-        if self.reduction is not None:
-            result.pruned["actions"] = self.pruned_actions
-        if self.canonical is not None:
-            result.pruned["symmetric"] = self.pruned_symmetric
+        result = close_counts(self)
         report = collision_report(result.distinct_states, result.generated, self.store)
         result.fingerprint, result.collision_probability = report["fingerprint"], report["collision_probability"]
         return result
