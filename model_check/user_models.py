@@ -58,6 +58,15 @@ def is_model(candidate: object) -> bool:
 
 def load_model(reference: str):
     """The model `reference` names: `package.module:ATTR` or `path/to/file.py:ATTR`."""
+    model = _resolve(reference)
+    for prop in model.properties():
+        if not all(hasattr(prop, name) for name in ("name", "expectation", "condition", "over")):
+            raise ModelError(f"{reference}: properties() must return model_check.engine.Property objects, "
+                             f"got a {type(prop).__name__}")
+    return model
+
+
+def _resolve(reference: str):
     module_name, colon, attribute = reference.rpartition(":")
     if not colon or not module_name or not attribute:
         raise ModelError(f"a model reference is package.module:ATTR, got {reference!r}")

@@ -149,3 +149,8 @@ def needs_arguments(size):
 
 def returns_a_string():
     return "not a model"
+
+
+class WrongProperties(Grid):
+    def properties(self):
+        return [lambda state: True]

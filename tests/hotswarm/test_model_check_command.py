@@ -128,6 +128,7 @@ def test_a_broken_canonical_is_a_one_line_error(capsys, attribute, complaint):
     ("MODELS:NOT_A_MODEL", "is a int, not a model"),
     ("MODELS:needs_arguments", "neither a model nor callable without arguments"),
     ("MODELS:returns_a_string", "returned a str, not a model"),
+    ("MODELS:WrongProperties", "properties() must return model_check.engine.Property objects, got a function"),
 ])
 def test_bad_references_are_one_line_errors(capsys, monkeypatch, reference, complaint):
     monkeypatch.chdir(ROOT)
