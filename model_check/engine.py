@@ -92,6 +92,14 @@ def split_properties(properties: Sequence[Property]) -> tuple[list, list, list]:
             [p for p in properties if p.expectation == SOMETIMES])
 
 
+def record_witnesses(search, state: Hashable, state_id: int) -> None:
+    """Record `state` (number `state_id`) as the witness of each of a search's pending `sometimes`
+    properties true there."""
+    for prop in [p for p in search.pending_witness if p.condition(state)]:
+        search.result.witnesses[prop.name] = search.trace_to(state_id)
+        search.pending_witness.remove(prop)
+
+
 def close_counts(search) -> CheckResult:
     """A finished search's result with its counts filled in (any search keeping `result`,
     `progress`, `transitions`, `generated_initial`, `parents`, `started` and the pruning tallies)."""
@@ -347,7 +355,7 @@ class Search:
                            self.transition_always, self.depths, successor, model.next_state, self.edges, strategy.revisits)
         # The common case, states stored as they are and nothing but state properties: a loop with nothing else in it.
         plain = (reduction is None and canonical is None and self.fingerprint is None and fingerprint == "exact"
-                 and not record_graph and not strategy.revisits and not self.transition_always)
+                 and not record_graph and not strategy.revisits and not self.transition_always and observe is None)
         if plain:
             self.expand = self._expand_plain
 
@@ -383,11 +391,8 @@ class Search:
             for prop in state_always:
                 if not prop.condition(state):
                     stop = self.violated(prop, prop.reason(state), self.trace_to(state_id)) or stop
-        pending_witness = self.pending_witness
-        if pending_witness:
-            for prop in [p for p in pending_witness if p.condition(state)]:
-                result.witnesses[prop.name] = self.trace_to(state_id)
-                pending_witness.remove(prop)
+        if self.pending_witness:
+            record_witnesses(self, state, state_id)
         inside = within is None or within(state)
         if keeps_flags:
             expanded.append(0)
@@ -473,9 +478,13 @@ class Search:
         return stop
 
     def _expand_plain(self, state_id: int, state: Hashable) -> bool:
-        """`expand` where nothing but state properties is checked, states stored as they are."""
-        ids, visit, next_state = self.ids, self.visit, self.model.next_state
-        depth = self.depths[state_id] + 1
+        """`expand` and `visit` in one, where nothing but state properties is checked on states
+        stored as they are (no reduction, symmetry, fingerprint, graph or observer): the hot loop
+        of most searches, without a call per new state."""
+        ids, parents, actions_to, depths, frontier = self.ids, self.parents, self.actions_to, self.depths, self.frontier
+        all_hold_in, state_always, within, max_depth = self.all_hold_in, self.state_always, self.within, self.max_depth
+        next_state, result = self.model.next_state, self.result
+        depth = depths[state_id] + 1
         stop = False
         transitions = 0
         for action in self.model.actions(state):
@@ -483,8 +492,27 @@ class Search:
             if after is None:
                 continue
             transitions += 1
-            if after not in ids and visit(after, state_id, action, depth)[1]:
-                stop = True
+            if after in ids:
+                continue
+            new_id = len(parents)
+            ids[after] = new_id
+            parents.append(state_id)
+            actions_to.append(action)
+            depths.append(depth)
+            if all_hold_in is None or not all_hold_in(after):
+                for prop in state_always:
+                    if not prop.condition(after):
+                        stop = self.violated(prop, prop.reason(after), self.trace_to(new_id)) or stop
+            if self.pending_witness:
+                record_witnesses(self, after, new_id)
+            if within is not None and not within(after):
+                result.boundary_states += 1
+            elif max_depth is not None and depth >= max_depth:
+                result.complete = False
+                result.stopped = result.stopped or "max_depth"
+            else:
+                frontier.append((new_id, after))
+            if stop:
                 break
         self.transitions += transitions
         if not transitions and self.deadlock and not stop and (self.is_terminal is None or not self.is_terminal(state)):

@@ -31,7 +31,17 @@ import numpy as np
 
 from infrastructure.gc_pause import cyclic_gc_paused
 
-from .engine import DEADLOCK, CheckResult, Progress, Trace, Violation, close_counts, resident_memory_mb, split_properties
+from .engine import (
+    DEADLOCK,
+    CheckResult,
+    Progress,
+    Trace,
+    Violation,
+    close_counts,
+    record_witnesses,
+    resident_memory_mb,
+    split_properties,
+)
 from .fingerprints import FingerprintSet, collision_report, hash_function, spread
 
 CHUNK = 1024  # states expanded per batch of lookups (the engine checks memory every 1024 expansions too)
@@ -125,9 +135,7 @@ class FingerprintBFS:
                     self.events.append((position, VISIT, Violation(prop, prop.reason(state), self.trace_to(state_id))))
                     stop = stop or self.stop_at_first
         if self.pending_witness:
-            for prop in [p for p in self.pending_witness if p.condition(state)]:
-                result.witnesses[prop.name] = self.trace_to(state_id)
-                self.pending_witness.remove(prop)
+            record_witnesses(self, state, state_id)
         if self.within is not None and not self.within(state):
             result.boundary_states += 1
         elif self.max_depth is not None and depth >= self.max_depth:
