@@ -14,7 +14,9 @@ Run: python benchmarks/engine.py [--quick]. One JSON line per run. Per model:
   the search keeps per state by construction (store and parent links, `kept_bytes_per_state`).
 
 Models: examples/byzantine_voting.py (packed int states, what the issue's Byzantine voting
-model measured) and packed HotStuff (model_check/packed.py: tuples of ints and a frozenset).
+model measured), packed HotStuff (model_check/packed.py: tuples of ints and a frozenset), and for
+memory only a synthetic `Odometer` of 16**5 int states that cost almost nothing to compute, so
+that the engine's own bytes per state show at a million states.
 """
 
 from __future__ import annotations
@@ -36,6 +38,26 @@ sys.path.insert(0, str(ROOT))
 from model_check.engine import check, resident_memory_mb, split_properties  # noqa: E402
 
 
+class Odometer:
+    """`digits` digits base `base` packed in an int, any digit below the top may go up by one:
+    base ** digits states at almost no cost each, so the engine's own memory per state shows."""
+
+    def __init__(self, digits: int, base: int = 16):
+        self.digits, self.base = digits, base
+
+    def initial_states(self):
+        return [0]
+
+    def actions(self, state):
+        return range(self.digits)
+
+    def next_state(self, state, digit):
+        return state + 16**digit if (state >> 4 * digit) & 15 < self.base - 1 else None
+
+    def properties(self):
+        return []
+
+
 def models(quick: bool) -> dict:
     """name -> a zero-argument builder (a child process builds its own)."""
     from adversaries.scenario import Scenario
@@ -48,7 +70,11 @@ def models(quick: bool) -> dict:
                 "hotstuff-n4-lossy-views1": lambda: PackedHotStuffModel(
                     Scenario.make(4, byzantine={3: "silent"}, network={"lossy": True}), Bounds(max_view=1))}
     return {"byzantine-voting-n4-f1": lambda: ByzantineVoting(4, 1),
-            "hotstuff-n4-views2": lambda: PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2))}
+            "hotstuff-n4-views2": lambda: PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2)),
+            "odometer-5-digits": lambda: Odometer(5)}
+
+
+MEMORY_ONLY = {"odometer-5-digits"}  # a synthetic model, for the engine's memory at a million states
 
 
 def hand_written_bfs(model, keep: bool = False):
@@ -167,7 +193,7 @@ def main() -> None:
         return
     built = models(args.quick)
     for name, build in built.items():
-        if args.only != "memory":
+        if args.only != "memory" and name not in MEMORY_ONLY:
             for line in speed(name, build, args.repeat):
                 print(json.dumps(line), flush=True)
         if args.only != "speed":
