@@ -150,8 +150,10 @@ def speed(name: str, build, repeat: int) -> list[dict]:
 def child(name: str, how: str, quick: bool) -> dict:
     """In a fresh process: build the model, then measure what the search adds to resident memory,
     at its end with everything it keeps still alive, and at its peak where the peak came during it."""
-    from model_check.engine import Search
-    from model_check.fingerprint_search import FingerprintBFS  # numpy's import is not the search's memory
+    from model_check.engine import (
+        FingerprintBFS,  # numpy's import is not the search's memory
+        Search,
+    )
 
     model = models(quick)[name]()
     peak_before_mb, before_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, resident_memory_mb()

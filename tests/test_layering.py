@@ -92,7 +92,9 @@ def test_no_library_package_imports_the_command_line():
 
 @pytest.mark.parametrize("module", ["model_check.engine", "model_check.liveness"])
 def test_the_generic_engine_imports_nothing_protocol_specific(module):
-    assert sorted(m for m in GRAPH.successors(module) if not m.startswith(("infrastructure", "model_check.engine"))) == []
+    # model_check/fingerprints.py is the store and hash of the engine's fingerprint mode, generic as it is
+    generic = ("infrastructure", "model_check.engine", "model_check.fingerprints")
+    assert sorted(m for m in GRAPH.successors(module) if not m.startswith(generic)) == []
 
 
 def test_there_are_no_import_cycles():

@@ -7,8 +7,7 @@ import pytest
 
 from adversaries.scenario import Scenario
 from examples.two_phase_commit import TwoPhaseCommit
-from model_check.engine import DEADLOCK, Property, check
-from model_check.fingerprint_search import FingerprintBFS
+from model_check.engine import DEADLOCK, FingerprintBFS, Property, check
 from model_check.fingerprints import (
     FingerprintSet,
     actual_collision_probability,
