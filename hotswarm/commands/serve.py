@@ -37,10 +37,10 @@ def _walk(args: argparse.Namespace):
     if args.model and (args.scenario or args.rules):
         raise UsageError("--model explores a model of its own: drop --scenario and --rules")
     if args.model:
-        from ..web.models import import_model
+        from model_check.user_models import load_model
 
         with input_errors_as_usage():
-            return Walk(import_model(args.model), args.model)
+            return Walk(load_model(args.model), args.model)
     with input_errors_as_usage():
         if args.scenario:
             data = read_json(args.scenario, "scenario", ScenarioError)

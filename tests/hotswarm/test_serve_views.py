@@ -133,7 +133,7 @@ def test_bad_command_lines_exit_2_with_one_line(tmp_path):
     missing = run(str(tmp_path / "nothing.json"))
     assert missing.returncode == 2 and "no such file" in missing.stderr
     model = run("--model", "no_such_module:MODEL")
-    assert model.returncode == 2 and "cannot import" in model.stderr
+    assert model.returncode == 2 and "no module named" in model.stderr
     (tmp_path / "notmodel.py").write_text("THING = 3\n")
     assert "not a model" in run("--model", "notmodel:THING").stderr
 
