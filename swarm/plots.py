@@ -14,9 +14,10 @@ from .mapping import UNMARKED
 from .trial import TrialResult
 from .world import World
 
-SITUATION_LABELS = {"A": "A: no Byzantine", "B": "B: Byzantine,\nconsensus", "C": "C: Byzantine,\nno consensus"}
+SITUATION_LABELS = {"A": "A: no Byzantine", "A-f": "A-f: B's regular\nagents alone", "B": "B: Byzantine,\nconsensus",
+                    "C": "C: Byzantine,\nno consensus"}
 # One fill per situation, the same in every panel; pale, so the median and the markers read on top.
-SITUATION_FILLS = {"A": "#cfe3f3", "B": "#d9ecd0", "C": "#f6d5cf"}
+SITUATION_FILLS = {"A": "#cfe3f3", "A-f": "#e4eef7", "B": "#d9ecd0", "C": "#f6d5cf"}
 MEDIAN, MEAN, OUTLIER, FAILED, BOUND = "#202020", "#1f5fa8", "#606060", "#c0151b", "#7a7a7a"
 
 # Map cell classes: the c-marks get a pale sequential colour map so that the agents' tracks, in
