@@ -392,9 +392,10 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     yield _timed("hostile-input", "malformed messages are rejected", body)
 
 
-def _seeded_walks(model, seed: int, walks: int, steps: int):
-    """(walk, state, enabled events, next state, outcome) for each step of `walks` seeded random
-    walks of `model`, each from its initial state, at most `steps` long."""
+def _seeded_walks(model, seed: int, walks: int, steps: int, choose=None):
+    """(walk, state, enabled events, next state, outcome, event) for each step of `walks` seeded
+    random walks of `model`, each from its initial state, at most `steps` long; `choose(rng, events)`
+    picks the event (default: uniformly)."""
     import random
 
     rng = random.Random(seed)
@@ -404,8 +405,9 @@ def _seeded_walks(model, seed: int, walks: int, steps: int):
             events = model.enabled_events(state)
             if not events:
                 break
-            after, outcome = model.apply(state, rng.choice(events))
-            yield walk, state, events, after, outcome
+            event = choose(rng, events) if choose else rng.choice(events)
+            after, outcome = model.apply(state, event)
+            yield walk, state, events, after, outcome, event
             state = after
 
 
@@ -437,7 +439,7 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
             if problem:
                 return False, f"initial state of replica {identity}: {problem}", {}, {"timers_agree": False}, None
         model = SystemModel(config, rules, workload=("a", "b"))
-        for walk, _, _, after, outcome in _seeded_walks(model, seed, walks, steps):
+        for walk, _, _, after, outcome, _ in _seeded_walks(model, seed, walks, steps):
             if outcome.node is not None:
                 problem = wrong_timer(outcome.effects, after.nodes[outcome.node].view)
                 if problem:
@@ -459,7 +461,6 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
     forward, and observing QC(v) enters view v + 1). And the
     default network drops nothing (no Drop event is ever enabled), and the same network built from
     strings made at run time enables the same events (values decide, not object identity)."""
-    import random
 
     from hotstuff_spec import Config, Deliver, Drop, FireTimeout, InvalidMessage, NetworkSemantics, Receive, SystemModel, Timeout
     from hotstuff_spec.replica import ReplicaState
@@ -481,31 +482,12 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
             except InvalidMessage:
                 return node, state.nodes[node]
 
-        def long_walk():
-            rng = random.Random(seed)
-            state = model.initial_state()
-            for _ in range(long_steps):
-                events = model.enabled_events(state)
-                if not events:
-                    return
-                deliveries = [e for e in events if isinstance(e, Deliver)]
-                event = rng.choice(deliveries if deliveries and rng.random() < 0.97 else events)
-                after, outcome = model.apply(state, event)
-                yield "long", state, events, after, outcome, event
-                state = after
+        def mostly_deliveries(rng, events):
+            deliveries = [e for e in events if isinstance(e, Deliver)]
+            return rng.choice(deliveries if deliveries and rng.random() < 0.97 else events)
 
-        def short_walks():
-            rng = random.Random(seed + 1)
-            for walk in range(walks):
-                state = model.initial_state()
-                for _ in range(steps):
-                    events = model.enabled_events(state)
-                    if not events:
-                        break
-                    event = rng.choice(events)
-                    after, outcome = model.apply(state, event)
-                    yield walk, state, events, after, outcome, event
-                    state = after
+        walked = [*_seeded_walks(model, seed + 1, walks, steps),
+                  *(("long", *step[1:]) for step in _seeded_walks(model, seed, 1 if long_steps else 0, long_steps, mostly_deliveries))]
 
         # the same network from strings made at run time (as a scenario file gives them), not literals:
         # the model must decide on their values, never on their identity
@@ -513,7 +495,7 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
                               network=NetworkSemantics(timeouts="".join(["when_", "idle"])))
         checked = 0
         most_signatures = 0
-        for walk, before, events, after, outcome, event in [*short_walks(), *long_walk()]:
+        for walk, before, events, after, outcome, event in walked:
             if walk != "long" and runtime.enabled_events(before) != events:
                 return False, (f"walk {walk}, step {checked + 1}: the network built from run-time strings enables other "
                                "events than the same network from literals"), {}, {"step_contract": False}, None
@@ -702,7 +684,7 @@ def fifo_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> It
     def body():
         model = SystemModel(Config(4, 1), rules, network=NetworkSemantics(ordered=True), workload=("a", "b"))
         deliveries = 0
-        for walk, state, events, _, _ in _seeded_walks(model, seed, walks, steps):
+        for walk, state, events, _, _, _ in _seeded_walks(model, seed, walks, steps):
             oldest: dict[tuple, int] = {}
             for envelope in state.in_flight:
                 channel = (envelope.src, envelope.dst)
