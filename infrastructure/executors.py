@@ -57,6 +57,8 @@ class _ProgressBar:
 
     def close(self) -> None:
         if self.bar is not None:
+            if self.bar.total is not None and self.bar.n >= self.bar.total:
+                self.bar.refresh()  # a fast map may finish between redraws: show it complete before the bar goes
             self.bar.close()
 
 

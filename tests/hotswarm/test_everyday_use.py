@@ -175,7 +175,7 @@ def test_a_twin_is_primed_in_the_replay_and_the_chart_is_explained(capsys):
     header = next(line for line in out.splitlines() if line.startswith("step "))
     assert header.split()[1:] == ["0", "1", "2", "3", "3'"]
     assert "columns: one lifeline per node, headed by its replica id; 3' is the twin of replica 3" in out
-    assert "marks: o sender, > receiver, x a dropped message" in out
+    assert "marks: o sender, > or < receiver, x a dropped message, o->self a message a node sent itself" in out
 
 
 def test_twins_prints_the_scenario_in_words_and_saves_under_hotswarm_out(tmp_path, monkeypatch, capsys):
