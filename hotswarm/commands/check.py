@@ -143,7 +143,6 @@ def print_stopped_search(stop: Stopped, scenario) -> None:
     if not isinstance(result, CheckResult):  # stopped before the search began, or in a Dask search
         print(f"STOPPED by {stop.name} before a count of the states explored was made; no verdict")
         return
-    print(f"rules {scenario.rules}: n={scenario.n}, f={scenario.f}, nodes {len(scenario.nodes) or scenario.n}")
     print(f"STOPPED by {stop.name} after {result.distinct_states:,} distinct states, {result.transitions:,} transitions, "
           f"{result.boundary_states:,} at the bound, depth {result.max_depth}, {result.seconds:.2f} s")
     for name, trace in result.witnesses.items():
@@ -246,14 +245,15 @@ def handle(args: argparse.Namespace) -> int:
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
     cluster = executor_of(args) if args.dask else None
+    # what is checked, first: the search may run long, and a stop prints its partial summary under these lines
+    print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
+    print(f"bounds: {bounds_in_words(bounds)}", flush=True)
     with on_stop(lambda stop: print_stopped_search(stop, scenario)), input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=not progress_wanted(args),
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
                                 cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)
     summary = report.to_json()
     result = report.result
-    print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
-    print(f"bounds: {bounds_in_words(bounds)}")
     print(f"{result.distinct_states:,} distinct states, {result.transitions:,} transitions, {result.boundary_states:,} at the bound, "
           f"depth {result.max_depth}, {result.seconds:.2f} s ({summary['states_per_second'] or 0:,} states/s)"
           + ("" if result.complete else f"  [INCOMPLETE: {INCOMPLETE.get(result.stopped, 'depth or state bound hit')}]"))

@@ -16,11 +16,12 @@ def test_every_unit_of_the_quick_and_ci_profiles_is_measured_and_runs_cheapest_f
         assert set(units) == set(MEASURED_SECONDS[name]), name
         costs = [MEASURED_SECONDS[name][unit] for unit in units]
         assert costs == sorted(costs), name
-    assert _units("quick")[:2] == ["hostile-input", "exhaustive/honest n=4 v<=1"]
+    assert _units("quick")[:4] == ["hostile-input", "boundaries", "memo", "exhaustive/honest n=4 v<=1"]
 
 
 def test_an_unmeasured_profile_keeps_its_listing_order():
-    assert _units("deep") == ["proofs", "decisions", "hostile-input", "timers", "fifo", *(f"exhaustive/{entry.label}" for entry in PROFILES["deep"].exhaustive),
+    assert _units("deep") == ["proofs", "decisions", "hostile-input", "timers", "fifo", "step-contract", "step-contract/long walk",
+                              "boundaries", "memo", *(f"exhaustive/{entry.label}" for entry in PROFILES["deep"].exhaustive),
                               "mutants", "fuzz", "twins", "corpus"]
 
 

@@ -47,7 +47,7 @@ def test_identity_comparisons_fail_the_check():
 
 def test_the_specified_replica_rejects_every_malformed_message():
     [outcome] = hostile_input_checks(HOTSTUFF)
-    assert outcome.passed and outcome.figures == {"messages": 12, "forgeries": 2}, outcome.message
+    assert outcome.passed and outcome.figures == {"messages": 13, "forgeries": 2}, outcome.message
 
 
 def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check(monkeypatch):
