@@ -58,9 +58,10 @@ def discover(paths: list[str]) -> list[Source]:
     found: list[tuple[str, Path, str]] = []
     for text in paths:
         path = Path(text)
-        if path.is_file() and views.read_audit_report(path) is not None:
+        report = views.read_audit_report(path) if path.is_file() else None
+        if report is not None:
             found.append(("audit", path.resolve(), path.name))
-            out = Path(views.read_audit_report(path).get("out", path.parent))
+            out = Path(report.get("out", path.parent))
             found += [("schedule", p.resolve(), f"{out.name}/{p.relative_to(out)}")
                       for p in sorted(out.rglob("*.json")) if _is_schedule(p)] if out.is_dir() else []
         elif path.is_file():
@@ -121,7 +122,8 @@ class Explorer:
         source = self.source(identifier)
         if source.kind == "schedule":
             return self.cached(("schedule", identifier),
-                               lambda: views.counterexample_view(views.load_schedule(source.path), source.name))
+                               lambda: views.counterexample_view(views.load_schedule(source.path), source.name,
+                                                                 self._replayed(source)))
         if source.kind == "audit":
             ids = {s.path: s.id for s in self.sources if s.kind == "schedule"}
             return views.audit_view(source.path, ids)
@@ -131,7 +133,12 @@ class Explorer:
         source = self.source(identifier)
         if source.kind != "schedule":
             raise LookupError(f"source {identifier} is not a schedule")
-        return self.cached(("chart", identifier), lambda: views.chart_view(views.load_schedule(source.path), source.name))
+        return self.cached(("chart", identifier), lambda: views.chart_view(views.load_schedule(source.path), source.name,
+                                                                           self._replayed(source)))
+
+    def _replayed(self, source: Source):
+        """A schedule's replay, made once for its step view and its chart."""
+        return self.cached(("replay", source.id), lambda: views.replayed(views.load_schedule(source.path)))
 
     def trial(self, identifier: str, row: int) -> dict:
         source = self.source(identifier)

@@ -7,7 +7,6 @@ JSON-able values, so the views are tested without a browser.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -60,25 +59,13 @@ def _votes(votes) -> str:
 
 
 def generic_fields(state: object) -> dict[str, str]:
-    """Any value as fields: a dataclass or NamedTuple by field, a dict by key, a tuple by position."""
-    if dataclasses.is_dataclass(state) and not isinstance(state, type):
-        items = [(f.name, getattr(state, f.name)) for f in dataclasses.fields(state)]
-    elif isinstance(state, tuple) and hasattr(state, "_fields"):
-        items = list(zip(state._fields, state))
-    elif isinstance(state, dict):
-        items = [(str(k), v) for k, v in state.items()]
-    elif isinstance(state, (tuple, list)):
-        items = [(f"[{i}]", v) for i, v in enumerate(state)]
-    else:
-        items = [("value", state)]
-    return {name: _text(value) for name, value in items}
+    """Any state by field, as model_check.trace_view shows it (dataclass, NamedTuple, dict, tuple), each cut for the page."""
+    from model_check.trace_view import fields_of, show
+
+    return {name: _cut(show(value)) for name, value in fields_of(state).items()}
 
 
-def _text(value: object) -> str:
-    if isinstance(value, frozenset):
-        text = "{" + ", ".join(sorted(map(repr, value))) + "}"
-    else:
-        text = repr(value)
+def _cut(text: str) -> str:
     return text if len(text) <= MAX_FIELD_TEXT else text[:MAX_FIELD_TEXT - 1] + "…"
 
 
@@ -90,11 +77,10 @@ def _changed(before: dict[str, str] | None, after: dict[str, str]) -> list[str]:
 
 def node_names(model) -> list[str]:
     """Node labels as the charts write them: the replica id, a prime for a twin, the strategy of a faulty node."""
-    names = []
-    for node, (identity, behaviour) in enumerate(zip(model.identities, model.behaviours)):
-        twin = "'" if model.nodes_of(identity).index(node) > 0 else ""
-        names.append(f"{identity}{twin}" + ("" if behaviour.honest else f" ({behaviour.name})"))
-    return names
+    from model_check.render import node_name
+
+    return [node_name(model, node) + ("" if behaviour.honest else f" ({behaviour.name})")
+            for node, behaviour in enumerate(model.behaviours)]
 
 
 def _nodes(model, state, previous_fields: list[dict] | None) -> list[dict]:
@@ -125,15 +111,20 @@ def load_schedule(path: Path) -> Schedule:
         raise ViewError(str(error)) from None
 
 
-def counterexample_view(schedule: Schedule, title: str = "") -> dict:
-    """The schedule replayed on the spec: per step, the event, every node's fields (changes marked)
-    and every safety property's verdict; the violating step and the lasso (the chart: chart_view)."""
+def replayed(schedule: Schedule):
+    """The schedule replayed on the spec (model_check.replaying), or a ViewError saying why it does not replay."""
     from model_check.replaying import replay_schedule
 
     try:
-        verdict = replay_schedule(schedule)
+        return replay_schedule(schedule)
     except Exception as error:  # a schedule whose events the spec does not accept: shown, not fatal
         raise ViewError(f"the schedule does not replay on the spec: {error}") from None
+
+
+def counterexample_view(schedule: Schedule, title: str = "", verdict=None) -> dict:
+    """The schedule replayed on the spec: per step, the event, every node's fields (changes marked)
+    and every safety property's verdict; the violating step and the lasso (the chart: chart_view)."""
+    verdict = verdict or replayed(schedule)
     model, trace = verdict.model, verdict.trace
     steps = []
     previous = None
@@ -162,15 +153,10 @@ def counterexample_view(schedule: Schedule, title: str = "") -> dict:
     }
 
 
-def chart_view(schedule: Schedule, title: str = "") -> dict:
+def chart_view(schedule: Schedule, title: str = "", verdict=None) -> dict:
     """The schedule's sequence chart as SVG, apart from the step view: drawing it takes longer than
     the replay, so the page shows the steps first and the chart when it comes."""
-    from model_check.replaying import replay_schedule
-
-    try:
-        verdict = replay_schedule(schedule)
-    except Exception as error:
-        raise ViewError(f"the schedule does not replay on the spec: {error}") from None
+    verdict = verdict or replayed(schedule)
     return {"kind": "chart", "svg": chart_svg(verdict.model, verdict.trace, title, verdict.property, verdict.step)}
 
 
@@ -225,19 +211,16 @@ class Walk:
         return [{"node": 0, "honest": True, "fields": generic_fields(decode(state) if decode else state), "changed": []}]
 
     def at(self, path: Sequence[int]) -> dict:
-        state = self._initial()
+        state = before = self._initial()
         trail = []
         for depth, choice in enumerate(path):
             enabled = self._enabled(state)
             if not 0 <= choice < len(enabled):
                 raise ViewError(f"step {depth + 1} of the path picks event {choice}, but {len(enabled)} are enabled there")
             trail.append(self._label(enabled[choice]))
-            state = self._next(state, enabled[choice])
+            before, state = state, self._next(state, enabled[choice])
         fields = self._fields(state)
         if path:
-            before = self._initial()
-            for choice in path[:-1]:
-                before = self._next(before, self._enabled(before)[choice])
             for now, old in zip(fields, self._fields(before)):
                 now["changed"] = _changed(old["fields"], now["fields"])
         options = []
@@ -299,10 +282,8 @@ def audit_view(path: Path, schedule_ids: dict[Path, str]) -> dict:
 
 def trials_view(folder: Path) -> dict:
     """A trials output folder: its parameters and one row per trial (results.json)."""
-    from infrastructure.json_files import read_json
-
-    data = read_json(folder / "results.json", "trial results", ViewError)
-    if not isinstance(data, dict) or not isinstance(data.get("trials"), list):
+    data = _results(folder)
+    if not isinstance(data.get("trials"), list):
         raise ViewError(f"{folder / 'results.json'} holds no trials")
     rows = [{"index": i, "environment": t.get("environment"), "situation": t.get("situation"), "trial": t.get("index"),
              "rounds": t.get("rounds"), "success": t.get("success")} for i, t in enumerate(data["trials"])]
