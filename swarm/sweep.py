@@ -15,25 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
-from .trial import TrialResult, TrialSpec, derive_seed
+from infrastructure.figures import DEFAULT_DPI, pyplot, save_figure
+
+from .campaign import trial_specs
+from .trial import TrialResult, TrialSpec
 
 BOOTSTRAP_RESAMPLES = 2000
 
 
 def sweep_specs(base: TrialSpec, ns: Sequence[int], environments: Sequence[str], trials: int, seed: int,
                 rules: Sequence[str] = ("hotstuff",)) -> list[TrialSpec]:
-    """Every trial of the sweep, in a fixed order (rules, n, k, environment, index)."""
-    specs = []
-    for rule in rules:
-        for n in ns:
-            for k in range((n - 1) // 3 + 1):
-                for environment in environments:
-                    for index in range(trials):
-                        specs.append(replace(
-                            base, situation="B", n=n, byzantine=k, rules=rule, environment=environment, index=index,
-                            world_seed=derive_seed(seed, "world", environment, index),
-                            agent_seed=derive_seed(seed, "agents", environment, index)))
-    return specs
+    """Every trial of the sweep, in a fixed order (rules, n, k, environment, index): each cell is
+    the campaign's own trial list (swarm.campaign.trial_specs) of situation B, so its seeds are the
+    campaign's."""
+    return [spec for rule in rules for n in ns for k in range((n - 1) // 3 + 1)
+            for spec in trial_specs(replace(base, n=n, byzantine=k, rules=rule), trials, environments, ("B",), seed)]
 
 
 def bootstrap_interval(values: Sequence[float], statistic, seed: int, level: float = 0.95) -> tuple[float, float]:
@@ -70,14 +66,10 @@ def summarise_sweep(specs: Sequence[TrialSpec], results: Sequence[TrialResult], 
     return rows
 
 
-def sweep_plot(rows: Sequence[dict], path: str | Path, dpi: int = 150) -> Path:
+def sweep_plot(rows: Sequence[dict], path: str | Path, format: str | None = None, dpi: int = DEFAULT_DPI) -> Path:
     """Median rounds (with the bootstrap 95% interval of the median) against the Byzantine
     fraction k/n: one panel per environment, one line per protocol and swarm size."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     environments = list(dict.fromkeys(r["environment"] for r in rows))
     figure, axes = plt.subplots(1, len(environments), figsize=(5.2 * len(environments), 4.2), squeeze=False, sharey=True)
     markers = "osD^v<>"
@@ -98,7 +90,4 @@ def sweep_plot(rows: Sequence[dict], path: str | Path, dpi: int = 150) -> Path:
     axes[0][0].set_ylabel("rounds to complete (median, 95% CI)")
     axes[0][-1].legend(fontsize=8, loc="upper left")
     figure.tight_layout()
-    path = Path(path)
-    figure.savefig(path, dpi=dpi)
-    plt.close(figure)
-    return path
+    return save_figure(figure, path, format, dpi)
