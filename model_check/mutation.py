@@ -315,7 +315,7 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
                 raise MutationRunError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
             say(f"clean audit passes in {report.baseline_seconds:.1f} s")
         if timeout is None:
-            timeout = max(60.0, 4 * report.baseline_seconds)  # generous: the machine may be shared
+            timeout = default_timeout(report.baseline_seconds)
 
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
@@ -327,6 +327,11 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
     _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
     (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
     return report
+
+
+def default_timeout(clean_audit_seconds: float) -> float:
+    """Seconds a mutant may take before it counts as timed out: generous, since the machine may be shared."""
+    return max(60.0, 4 * clean_audit_seconds)
 
 
 def modules_digest(repository: Path, modules: Iterable[str]) -> str:
@@ -380,7 +385,7 @@ def rerun_survivors(out: Path, jobs: int = 2, timeout: float | None = None, repo
         environments = [dict(os.environ, PYTHONPATH=str(copy), PYTHONDONTWRITEBYTECODE="1") for copy in copies]
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
-        budget = timeout or max(60.0, 4 * (previous.baseline_seconds or 15.0))
+        budget = timeout or default_timeout(previous.baseline_seconds)
         config.write_text(_config(previous.modules, previous.profile, budget, [f"http://127.0.0.1:{port}" for port in ports]))
         seconds = _execute(config, session, copies, environments, ports, out / "cosmic-ray.log")
     report = retally(out, repository)

@@ -25,6 +25,7 @@ from . import views
 from .views import ViewError
 
 STATIC = Path(__file__).with_name("static")
+STATIC_FILES = {p.name: p for p in STATIC.iterdir() if p.is_file()}  # a fixed set, listed once: no path reaches outside it
 CONTENT_TYPES = {".html": "text/html; charset=utf-8", ".js": "text/javascript; charset=utf-8",
                  ".css": "text/css; charset=utf-8", ".svg": "image/svg+xml"}
 
@@ -206,7 +207,7 @@ class Handler(BaseHTTPRequestHandler):
             self._error(HTTPStatus.INTERNAL_SERVER_ERROR, f"{type(error).__name__}: {error}")
 
     def _static(self, name: str) -> None:
-        allowed = {p.name: p for p in STATIC.iterdir() if p.is_file()}  # a fixed set: no path reaches outside it
+        allowed = STATIC_FILES
         if name not in allowed:
             return self._error(HTTPStatus.NOT_FOUND, f"no static file {name!r}")
         body = allowed[name].read_bytes()
