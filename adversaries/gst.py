@@ -128,17 +128,18 @@ class GlobalStabilisation:
         view = self.view_at_gst(adversary_state)
         return None if view is None else view + self.horizon - FIRST_VIEW
 
-    def _frozen(self, model: SystemModel, state: SystemState, node: int) -> bool:
-        last = self.last_view(state.adversary)
+    def _frozen(self, model: SystemModel, state: SystemState, node: int, last: int | None) -> bool:
+        """Whether `node` is past `last`, the state's last view (`last_view(state.adversary)`, worked out once per question)."""
         if last is None:
             return False
         view = model.behaviours[node].timer_view(state.nodes[node])
         return view is not None and view > last
 
     def admits(self, model: SystemModel, state: SystemState, event: object) -> bool:
-        if isinstance(event, (Deliver, Drop)) and self._frozen(model, state, event.envelope.dst):
+        last = self.last_view(state.adversary)
+        if isinstance(event, (Deliver, Drop)) and self._frozen(model, state, event.envelope.dst, last):
             return False
-        if isinstance(event, FireTimeout) and self._frozen(model, state, event.node):
+        if isinstance(event, FireTimeout) and self._frozen(model, state, event.node, last):
             return False
         steps = state.adversary
         if steps.__class__ is int and steps < self.gst:  # before GST (`stabilised`, inlined: asked per event)
@@ -150,10 +151,10 @@ class GlobalStabilisation:
             if dead is not None:
                 return isinstance(event, Deliver) and event.envelope == dead
         if isinstance(event, FireTimeout):
-            if any(not self._frozen(model, state, e.dst) for e in state.in_flight):
+            if any(not self._frozen(model, state, e.dst, last) for e in state.in_flight):
                 return False
             views = [model.behaviours[i].timer_view(n) for i, n in enumerate(state.nodes)]
-            live = [v for i, v in enumerate(views) if v is not None and not self._frozen(model, state, i)]
+            live = [v for i, v in enumerate(views) if v is not None and not self._frozen(model, state, i, last)]
             return views[event.node] == min(live)
         return True
 
@@ -166,8 +167,9 @@ class GlobalStabilisation:
         found = None
         if not (model.network.ordered or model.network.duplicating):
             best = None
+            last = self.last_view(state.adversary)
             for envelope in state.in_flight:
-                if self._frozen(model, state, envelope.dst):
+                if self._frozen(model, state, envelope.dst, last):
                     continue
                 behaviour = getattr(model.behaviours[envelope.dst], "inner", model.behaviours[envelope.dst])
                 if isinstance(behaviour, Silent):
