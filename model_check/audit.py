@@ -450,6 +450,49 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
     yield _timed("timers", "SetTimer names the replica's view", body)
 
 
+@dataclass(frozen=True, slots=True)
+class _Replayer:
+    """A Byzantine replica that runs the spec and may re-send, any time, NEW-VIEW(view, qc_high) to
+    its view's leader: a replay of a message it has every right to sign. Sent twice while the first
+    copy is still in flight, the second changes nothing (the network holds a set of envelopes)."""
+
+    honest: bool = False
+    name: str = "replayer"
+
+    def init(self, config, rules, identity):
+        return hotstuff_spec.replica.initial_state(config, rules, identity)
+
+    def receive(self, config, rules, state, event):
+        return hotstuff_spec.replica.step(config, rules, state, event)
+
+    def choices(self, config, rules, state):
+        return (("replay-new-view",),)
+
+    def act(self, config, rules, state, choice):
+        message = hotstuff_spec.NewView(state.view, state.qc_high, state.identity)
+        return state, (hotstuff_spec.replica.Send(config.leader(state.view), message),)
+
+    def timer_view(self, state):
+        return state.view
+
+
+def replayed_new_view_problem(model, state) -> str | None:
+    """From `state` (a walk's last, past 256 signatures), node 3 turned replayer sends the same
+    NEW-VIEW twice: the first send must report a change and the second none, by value (an `is`
+    where `==` is meant goes wrong only past CPython's small-int cache). None when both agree."""
+    from hotstuff_spec import Act
+
+    replaying = replace(model, behaviours=model.behaviours[:3] + (_Replayer(),) + model.behaviours[4:])
+    once, first = replaying.apply(state, Act(3, ("replay-new-view",)))
+    twice, second = replaying.apply(once, Act(3, ("replay-new-view",)))
+    for which, before, after, outcome in (("first", state, once, first), ("second", once, twice, second)):
+        if outcome.changed != (after != before):
+            return (f"the {which} replay of one NEW-VIEW from replica 3 ({len(before.signatures)} signatures): "
+                    f"Outcome.changed is {outcome.changed}, but the successor "
+                    f"{'differs' if after != before else 'does not differ'}")
+    return None
+
+
 def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80, long_steps: int = 650) -> Iterator[CheckOutcome]:
     """What `SystemModel.apply` reports is what happened, in seeded walks of the default model
     (Config(4, 1)), one of them long (mostly deliveries: past 256 signatures and views, where
@@ -526,7 +569,12 @@ def step_contract_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 
                         {"step_contract": False}, None
             checked += 1
             most_signatures = max(most_signatures, len(after.signatures))
-        return True, f"{checked} steps report what changed; up to {most_signatures} signatures; no drops by default", \
+        if long_steps and walked:
+            problem = replayed_new_view_problem(model, walked[-1][3])
+            if problem:
+                return False, problem, {}, {"step_contract": False}, None
+        return True, f"{checked} steps report what changed; up to {most_signatures} signatures; no drops by default" + \
+            ("; a replayed message changes nothing" if long_steps and walked else ""), \
             {"steps": checked, "signatures": most_signatures, "seed": seed}, {"step_contract": True}, None
 
     from adversaries.scenario import describe_event as describe

@@ -127,3 +127,22 @@ def test_the_memo_check_catches_a_memo_that_ignores_the_quorum(monkeypatch):
     monkeypatch.setattr(MemoisedValidation, "qc", forgetful_qc)
     broken = _one(memo_checks(HOTSTUFF))
     assert not broken.passed and "the memo says valid, the plain validation invalid" in broken.message
+
+
+def test_the_long_walk_catches_a_replayed_message_reported_as_a_change(monkeypatch):
+    # `len(a) is not len(b)` for `!=` in the system's change detection: the same below 257
+    # signatures (CPython caches small ints), a no-op reported as a change above
+    from hotstuff_spec import HOTSTUFF, system
+    from model_check.audit import step_contract_checks
+
+    clean = _one(step_contract_checks(HOTSTUFF, 0, walks=0))
+    assert clean.passed and "a replayed message changes nothing" in clean.message
+    stepped = system.SystemModel._stepped
+
+    def by_identity(self, state, node, node_state, effects, in_flight, removed):
+        after, changed, nodes = stepped(self, state, node, node_state, effects, in_flight, removed)
+        return after, changed or len(state.signatures) > 256, nodes
+
+    monkeypatch.setattr(system.SystemModel, "_stepped", by_identity)
+    broken = _one(step_contract_checks(HOTSTUFF, 0, walks=0))
+    assert not broken.passed and "the second replay of one NEW-VIEW" in broken.message
