@@ -80,6 +80,7 @@ class MutationReport:
     survived: int = 0
     timed_out: int = 0
     equivalent: int = 0
+    equivalent_not_run: int = 0  # listed equivalents left out of the run (--skip-listed-equivalents)
     errors: int = 0
     excluded: dict[str, int] = field(default_factory=dict)
     not_sampled: int = 0
@@ -100,7 +101,8 @@ class MutationReport:
 
     @property
     def seconds_per_mutant(self) -> float:
-        return self.seconds / self.generated if self.generated else 0.0
+        run = self.generated - self.equivalent_not_run
+        return self.seconds / run if run else 0.0
 
     def to_json(self) -> dict:
         return asdict(self) | {"score": round(self.score, 4), "seconds_per_mutant": round(self.seconds_per_mutant, 2)}
@@ -109,7 +111,8 @@ class MutationReport:
         rows = [("profile", self.profile), ("modules", ", ".join(self.modules)), ("commit", self.commit),
                 ("sample", f"{self.sample} (seed {self.seed})" if self.sample else "all"),
                 ("generated", self.generated), ("killed", self.killed), ("survived", self.survived),
-                ("timed out", self.timed_out), ("equivalent", self.equivalent), ("errors", self.errors),
+                ("timed out", self.timed_out), ("equivalent", f"{self.equivalent}" + (f" ({self.equivalent_not_run} listed, not run)" if self.equivalent_not_run else "")),
+                ("errors", self.errors),
                 ("score", f"{self.score:.1%} = {self.killed} / ({self.generated} - {self.equivalent})"),
                 ("seconds per mutant", f"{self.seconds_per_mutant:.2f} ({self.seconds:.0f} s on {self.jobs} workers)"),
                 ("clean audit", f"{self.baseline_seconds:.1f} s"),
@@ -275,11 +278,15 @@ def _run(command: list[str], cwd: Path, env: dict, log: Path) -> None:
 
 def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spec/safety_rules.py",), sample: int | None = None,
                  seed: int = 0, jobs: int = 2, out: Path | None = None, timeout: float | None = None,
-                 repository: Path = REPOSITORY, progress=None, check_clean: bool = True) -> MutationReport:
+                 repository: Path = REPOSITORY, progress=None, check_clean: bool = True,
+                 run_listed_equivalents: bool = True) -> MutationReport:
     """Generate every first-order mutant of `modules`, drop what is not behaviour, keep a seeded
     `sample` if asked, and run the audit `profile` against each in `jobs` disposable copies.
     `check_clean` first runs the kill command on the unmutated copy: it must pass, or every mutant
-    would count as killed (tests that already know it passes skip it)."""
+    would count as killed (tests that already know it passes skip it). Without
+    `run_listed_equivalents`, a sampled mutant that docs/mutation-equivalent.toml lists is counted as
+    equivalent without running: each would survive a full audit (minutes under the ci profile), and
+    only a run that does execute them can find a listing that is wrong."""
     from model_check.audit import PROFILES
 
     if profile not in PROFILES:
@@ -320,8 +327,10 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
         config.write_text(_config(modules, profile, timeout, [f"http://127.0.0.1:{port}" for port in ports]))
-        mutants, chosen = plan_mutants(config, session, copies[0], environments[0], log, sample, seed, report)
-        say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen)} to run")
+        mutants, chosen = plan_mutants(config, session, copies[0], environments[0], log, sample, seed, report,
+                                       None if run_listed_equivalents else equivalents)
+        say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen) - report.equivalent_not_run} to run"
+            + (f" ({report.equivalent_not_run} listed equivalents counted without running)" if report.equivalent_not_run else ""))
 
         report.seconds = _execute(config, session, copies, environments, ports, log)
     _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
@@ -395,10 +404,14 @@ def rerun_survivors(out: Path, jobs: int = 2, timeout: float | None = None, repo
     return report
 
 
+LISTED_EQUIVALENT = "listed equivalent, not run"  # the skip reason that still counts the mutant, as equivalent
+
+
 def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, sample: int | None, seed: int,
-                 report: MutationReport) -> tuple[list[Mutant], set[str]]:
+                 report: MutationReport, equivalents_not_to_run: list[Equivalent] | None = None) -> tuple[list[Mutant], set[str]]:
     """`cosmic-ray init` in `copy`, then mark as skipped what is not behaviour and what is not in the
-    seeded sample; returns every generated mutant and the job ids left to run."""
+    seeded sample (and, given `equivalents_not_to_run`, the sampled mutants they list); returns every
+    generated mutant and the sampled job ids (the listed equivalents among them)."""
     _run([sys.executable, "-m", "cosmic_ray.cli", "init", str(config), str(session)], copy, env, log)
     mutants = _mutants(session, copy)
     positions = _positions(session)
@@ -417,6 +430,9 @@ def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, 
         if mutant.job_id not in chosen:
             skipped[mutant.job_id] = "not in the sample"
             report.not_sampled += 1
+        elif equivalents_not_to_run and equivalent_for(mutant, equivalents_not_to_run):
+            skipped[mutant.job_id] = LISTED_EQUIVALENT
+            report.equivalent_not_run += 1
     _skip(session, skipped)
     report.generated = len(chosen)
     return mutants, chosen
@@ -435,10 +451,11 @@ def retally(out: Path, repository: Path = REPOSITORY) -> MutationReport:
         raise MutationInputError(f"no finished mutation run in {out}: {error}") from None
     report = MutationReport(**{key: saved[key] for key in ("profile", "modules", "commit", "sample", "seed", "excluded",
                                                            "not_sampled", "seconds", "baseline_seconds", "jobs")},
-                            modules_digest=saved.get("modules_digest", ""))
+                            modules_digest=saved.get("modules_digest", ""), equivalent_not_run=saved.get("equivalent_not_run", 0))
     session = out / "session.sqlite"
     with use_db(str(session), WorkDB.Mode.open) as database:
-        skipped = {job_id for job_id, result in database.results if result.worker_outcome == WorkerOutcome.SKIPPED}
+        skipped = {job_id for job_id, result in database.results
+                   if result.worker_outcome == WorkerOutcome.SKIPPED and result.output != LISTED_EQUIVALENT}
     run = {m.job_id: m for m in _mutants(session, repository) if m.job_id not in skipped}
     report.generated = len(run)
     _tally(report, session, run, load_equivalents(repository / EQUIVALENTS_FILE))
@@ -477,7 +494,10 @@ def _tally(report: MutationReport, session: Path, run: dict[str, Mutant], equiva
         listed = equivalent_for(mutant, equivalents)
         entry = {"job_id": job_id, "name": mutant.name, "module": mutant.module, "operator": mutant.operator, "line": mutant.line,
                  "column": mutant.column, "diff": (result.diff if result else None)}
-        if result is None or result.worker_outcome != WorkerOutcome.NORMAL or result.test_outcome == TestOutcome.INCOMPETENT:
+        if result is not None and result.worker_outcome == WorkerOutcome.SKIPPED and result.output == LISTED_EQUIVALENT and listed:
+            verdict = "equivalent"
+            report.survivors.append(entry | {"why": listed.why, "not_run": True})
+        elif result is None or result.worker_outcome != WorkerOutcome.NORMAL or result.test_outcome == TestOutcome.INCOMPETENT:
             verdict = "errors"
         elif result.test_outcome == TestOutcome.SURVIVED:
             verdict = "equivalent" if listed else "survived"

@@ -28,6 +28,9 @@ def register(subparsers) -> None:
     parser.add_argument("--timeout", type=float, help="seconds per mutant before it counts as timed out (default 4x the clean audit, at least 60)")
     parser.add_argument("--skip-clean-check", action="store_true",
                         help="do not first run the audit on the unmutated copy (only when it is known to pass: else every mutant counts as killed)")
+    parser.add_argument("--skip-listed-equivalents", action="store_true",
+                        help="count the sampled mutants docs/mutation-equivalent.toml lists as equivalent without running them "
+                             "(each would survive a full audit; only a run that executes them checks the listing)")
     parser.add_argument("--retally", action="store_true",
                         help="run nothing: recount the finished run in --out with the current docs/mutation-equivalent.toml")
     parser.add_argument("--rerun-survivors", action="store_true",
@@ -54,7 +57,8 @@ def handle(args: argparse.Namespace) -> int:
             report = rerun_survivors(Path(args.out), jobs, args.timeout, progress=say)
         else:
             report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, jobs, Path(args.out), args.timeout,
-                              progress=say, check_clean=not args.skip_clean_check)
+                              progress=say, check_clean=not args.skip_clean_check,
+                              run_listed_equivalents=not args.skip_listed_equivalents)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
     except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did

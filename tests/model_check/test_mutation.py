@@ -92,17 +92,21 @@ def _cosmic_ray():
 def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
     """Seed 56 draws six of the 118 in-scope mutants of safety_rules.py: four killed by the quick
     audit's first checks, one (views compared with `is`) killed only by the decisions check, and
-    one listed equivalent (b2.view <= b1.view + 1). An edit of safety_rules.py moves the sample."""
+    one listed equivalent (b2.view <= b1.view + 1), counted without running it (a full audit it would
+    survive). An edit of safety_rules.py moves the sample."""
     _cosmic_ray()
-    from model_check.mutation import run_mutation
+    from model_check.mutation import retally, run_mutation
 
     report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], sample=6, seed=56, jobs=2, out=tmp_path,
-                          timeout=900, check_clean=False)
+                          timeout=900, check_clean=False, run_listed_equivalents=False)
     assert report.excluded == {"annotation": 44, "describe()": 9} and report.not_sampled == 112
     assert (report.generated, report.killed, report.survived, report.timed_out, report.equivalent, report.errors) == (6, 5, 0, 0, 1, 0)
     [equivalent] = report.survivors
     assert equivalent["operator"] == "core/ReplaceComparisonOperator_Eq_LtE" and equivalent["column"] == 55 and equivalent["why"]
+    assert equivalent["not_run"] and report.equivalent_not_run == 1 and "1 listed, not run" in report.table()
     assert report.score == 1.0 and (Path(tmp_path) / "report.json").is_file()
+    recounted = retally(tmp_path)
+    assert (recounted.generated, recounted.killed, recounted.equivalent, recounted.equivalent_not_run) == (6, 5, 1, 1)
     # --rerun-survivors: the one survivor is a listed equivalent, so nothing runs again
     from model_check.mutation import MutationInputError, rerun_survivors
 
