@@ -10,11 +10,13 @@ in docs/mutation-equivalent.toml, with its argument, is equivalent and leaves th
 from __future__ import annotations
 
 import ast
+import contextlib
 import hashlib
 import json
 import os
 import random
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -353,8 +355,10 @@ def modules_digest(repository: Path, modules: Iterable[str]) -> str:
 
 def _execute(config: Path, session: Path, copies: list[Path], environments: list[dict], ports: list[int], log: Path) -> float:
     """`cosmic-ray exec` of the session's pending mutants on one HTTP worker per copy; its wall seconds."""
+    # Each worker leads its own process group, so that stopping it also stops the audit it is running
+    # (terminating the worker alone would leave that audit running, orphaned).
     workers = [subprocess.Popen([sys.executable, "-m", "cosmic_ray.cli", "http-worker", "--port", str(port)], cwd=copy,
-                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
                for copy, env, port in zip(copies, environments, ports)]
     try:
         _wait_for_ports(ports)
@@ -363,7 +367,8 @@ def _execute(config: Path, session: Path, copies: list[Path], environments: list
         return round(time.perf_counter() - started, 1)
     finally:
         for worker in workers:
-            worker.terminate()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(worker.pid, signal.SIGTERM)
         for worker in workers:
             worker.wait(timeout=30)
 
