@@ -78,7 +78,7 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = dict([
     synopsis("hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]", "audit"),
     verbatim("hotswarm audit --profile quick --out out/audit", 0, " passed, 0 failed", fast=False),
     synopsis("hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
-             "[--timeout SECONDS]", "mutation"),
+             "[--timeout SECONDS] [--skip-listed-equivalents]", "mutation"),
     resolved("hotswarm trials ... --mavlink out/tlogs",
              Example("hotswarm trials --trials 1 --envs open --mavlink out/tlogs --out out/trials", 0, "MAVLink", fast=False)),
     resolved("hotswarm explore ... --mavlink tlog:out/run.tlog --plan out/plans",
