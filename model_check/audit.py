@@ -103,6 +103,7 @@ PROFILES = {
             Exhaustive("silent replica n=4 v<=5 (por)", {"byzantine": {3: "silent"}}, 5, por=True),
         ),
         mutants_in_ci_only=True, fuzz_runs=300, twins_views=3, twins_sample=200, bounded_proof_sizes=((7, 2, 3), (10, 3, 2)),
+        state_budget=1_500_000,  # about 2x the largest clean search (693,116 states, equivocating leader v<=2)
     ),
     "deep": Profile(
         "deep",
