@@ -28,9 +28,9 @@ Three more exact shortcuts:
 
 from __future__ import annotations
 
-from heapq import heapify, heappop, heappush
 from collections import OrderedDict
 from dataclasses import dataclass, replace
+from heapq import heapify, heappop, heappush
 
 from adversaries.fastcheck import Judge
 from adversaries.network import message_view
