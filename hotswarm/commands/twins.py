@@ -45,12 +45,19 @@ def register(subparsers) -> None:
                         help="rules: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
+    parser.add_argument("--stepping", choices=STEPPINGS, default="auto",
+                        help="how scenarios run: packed (model_check.twins_packed: node steps remembered across "
+                             "scenarios, shared prefixes resumed), trie (adversaries.twins_shared's question trie), "
+                             "or auto: packed when it covers the rules, else trie (default auto); results are the same")
     add_corpus_arguments(parser, "twins")
     add_force_argument(parser, published=True)
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
     add_progress_arguments(parser)
     add_executor_arguments(parser)
     parser.set_defaults(handler=handle)
+
+
+STEPPINGS = ("auto", "packed", "trie")
 
 
 def _shard(text: str) -> tuple[int, int]:
@@ -96,11 +103,29 @@ def handle(args: argparse.Namespace) -> int:
     return _run(args, space, shard)
 
 
+def _stepping(args, space) -> tuple:
+    """(batch function, batch size, name, why). Packed stepping when asked
+    for or (auto) when it covers the rules and scenarios; the question trie otherwise."""
+    from adversaries.twins import run_batch
+    from model_check.twins_packed import run_packed_batch, unsupported
+
+    if args.stepping != "trie":
+        reason = unsupported(space, args.rules, args.sync_views)
+        if reason is None:
+            # Larger batches of samples: sorted together, more of them share their first views.
+            return run_packed_batch, 64 if args.sample is None else 512, "packed", "node steps remembered across scenarios"
+        if args.stepping == "packed":
+            raise UsageError(f"--stepping packed does not cover this: {reason}")
+        return run_batch, 64, "trie", f"packed stepping does not cover this: {reason}"
+    return run_batch, 64, "trie", "as asked"
+
+
 def _run(args, space, shard) -> int:
     from adversaries.fuzz import save_counterexample
-    from adversaries.twins import batches, run_batch
+    from adversaries.twins import batches
 
     executor = executor_of(args)
+    run, batch_size, stepping, why = _stepping(args, space)
 
     symmetry = not args.no_symmetry
     if args.sample is not None and args.sampler == "forks":
@@ -119,6 +144,7 @@ def _run(args, space, shard) -> int:
     restricted = "" if space.restrict == "all" else f" ({space.restrict} views only)"
     print(f"hotswarm twins: n={space.n}, twins={space.twins}, partitions<={space.partitions}, views={args.views}{restricted}, "
           f"rules {args.rules}: {what}")
+    print(f"stepping: {stepping} ({why})")
     meter = Meter(progress_wanted(args), "scenarios", total=planned)
     start = meter.start
     runs = steps = unsafe = not_live = 0
@@ -138,7 +164,8 @@ def _run(args, space, shard) -> int:
         print("nothing written", flush=True)
 
     with on_stop(print_stopped), executor:
-        for result in (r for batch in executor.map(run_batch, batches(space, source, args.rules, args.sync_views, remember_steps=args.sample is None)) for r in batch):
+        work = batches(space, source, args.rules, args.sync_views, batch_size, remember_steps=args.sample is None)
+        for result in (r for batch in executor.map(run, work) for r in batch):
             if args.budget is not None and time.monotonic() - start >= args.budget:
                 break
             runs += 1
@@ -159,7 +186,7 @@ def _run(args, space, shard) -> int:
     print(f"scenarios {runs} in {seconds:.2f} s: {rate:.0f} scenarios/s; unsafe {unsafe}, not live {not_live}")
     summary = {"n": space.n, "twins": space.twins, "partitions": space.partitions, "views": args.views, "rules": args.rules,
                "symmetry": symmetry, "shard": list(shard), "sample": args.sample, "seed": args.seed,
-               "restrict": space.restrict, "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
+               "restrict": space.restrict, "stepping": stepping, "sampler": args.sampler, "fork_rate": args.fork_rate if args.sampler == "forks" else None, "scenarios": runs,
                "seconds": round(seconds, 3), "scenarios_per_second": round(rate, 1), "unsafe": unsafe, "not_live": not_live,
                "violation": None}
     status = EXIT_OK
