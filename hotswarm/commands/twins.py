@@ -48,7 +48,8 @@ def register(subparsers) -> None:
     parser.add_argument("--stepping", choices=STEPPINGS, default="auto",
                         help="how scenarios run: packed (model_check.twins_packed: node steps remembered across "
                              "scenarios, shared prefixes resumed), trie (adversaries.twins_shared's question trie), "
-                             "or auto: packed when it covers the rules, else trie (default auto); results are the same")
+                             "or auto: packed for enumeration when it covers the rules, trie for --sample and "
+                             "otherwise (default auto); the results are the same")
     add_corpus_arguments(parser, "twins")
     add_force_argument(parser, published=True)
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
@@ -104,20 +105,23 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _stepping(args, space) -> tuple:
-    """(batch function, batch size, name, why). Packed stepping when asked
-    for or (auto) when it covers the rules and scenarios; the question trie otherwise."""
+    """(batch function, batch size, name, why). Packed stepping when asked for, or (auto) for
+    enumeration, when it covers the rules and scenarios; the question trie otherwise. Uniform and
+    fork samples share few node steps, and there the trie is faster (benchmarks/twins_packed.py)."""
     from adversaries.twins import run_batch
     from model_check.twins_packed import run_packed_batch, unsupported
 
-    if args.stepping != "trie":
-        reason = unsupported(space, args.rules, args.sync_views)
-        if reason is None:
-            # Larger batches of samples: sorted together, more of them share their first views.
-            return run_packed_batch, 64 if args.sample is None else 512, "packed", "node steps remembered across scenarios"
+    if args.stepping == "trie":
+        return run_batch, 64, "trie", "as asked"
+    if args.stepping == "auto" and args.sample is not None:
+        return run_batch, 64, "trie", "samples share few steps; --stepping packed to force"
+    reason = unsupported(space, args.rules, args.sync_views)
+    if reason is not None:
         if args.stepping == "packed":
             raise UsageError(f"--stepping packed does not cover this: {reason}")
         return run_batch, 64, "trie", f"packed stepping does not cover this: {reason}"
-    return run_batch, 64, "trie", "as asked"
+    # Larger batches of samples: sorted together, more of them share their first views.
+    return run_packed_batch, 64 if args.sample is None else 512, "packed", "node steps remembered across scenarios"
 
 
 def _run(args, space, shard) -> int:
