@@ -29,10 +29,13 @@ MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
 MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
 
 
-def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
+def stale_at(replica: ReplicaState, message, config, monotone: bool, static_leaders: bool = True) -> bool:
     """Whether `message` can never again change `replica` given that it changes nothing now
-    (and is not rejected now: a message rejected as too far ahead may be accepted later)."""
+    (and is not rejected now: a message rejected as too far ahead may be accepted later).
+    Without `static_leaders` (an election from history) a view's leader may change later."""
     if isinstance(message, Vote):
+        if not static_leaders:
+            return False
         if config.leader(message.block.view + 1) != replica.identity:
             return True
         return monotone and message.block.view <= replica.qc_high.view
@@ -41,6 +44,8 @@ def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:
     if isinstance(message, Proposal):
         return message.block.view < replica.view
     if isinstance(message, NewView):
+        if not static_leaders:
+            return False
         view = message.view
         return config.leader(view) != replica.identity or view < replica.view or replica.proposed_view >= view
     return False
@@ -59,7 +64,7 @@ def dead_at(config, rules, replica: ReplicaState, sender: int, via: int, message
     do); None decides by the registered functions."""
     if monotone is None:
         monotone = registered_monotone(rules)
-    if not stale_at(replica, message, config, monotone):
+    if not stale_at(replica, message, config, monotone, rules.leader_election.static):
         return False
     try:
         after, effects = replica_step(config, rules, replica, Receive(sender, message, via))

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from hotstuff_spec import HOTSTUFF, QC, Block, Rules
+from hotstuff_spec.safety_rules import VARIANTS
 from hotstuff_spec.types import extends
 from infrastructure.errors import InputError
 
@@ -111,15 +112,16 @@ class UnknownRules(InputError, KeyError):
 
 
 def resolve_rules(name: str) -> Rules:
-    """HOTSTUFF for "hotstuff", a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
+    """A registered protocol variant by its name (hotstuff_spec.safety_rules.VARIANTS: "hotstuff",
+    "reputation", ...), a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
     reference names (imported in this process: see `rules_ref`). UnknownRules (a KeyError) names the
     known names; RulesReferenceError says what is wrong with a reference."""
-    if name == HOTSTUFF.name:
-        return HOTSTUFF
+    if name in VARIANTS:
+        return VARIANTS[name]
     if is_reference(name):
         return import_rules(name)
     if name not in MUTANTS:
-        raise UnknownRules(f"unknown rules {name!r}; known: hotstuff, {', '.join(MUTANTS)}, or {REFERENCE_FORM}")
+        raise UnknownRules(f"unknown rules {name!r}; known: {', '.join(VARIANTS)}, {', '.join(MUTANTS)}, or {REFERENCE_FORM}")
     return MUTANTS[name].rules
 
 

@@ -23,7 +23,7 @@ from collections.abc import Hashable
 from dataclasses import dataclass, field, replace
 
 from hotstuff_spec import GENESIS, QC, Block, Broadcast, Config, NewView, Proposal, ReplicaState, Rules, Send, SetTimer, Vote
-from hotstuff_spec.replica import initial_state, step
+from hotstuff_spec.replica import initial_state, leader, step
 from hotstuff_spec.types import extends
 
 
@@ -161,7 +161,7 @@ class EquivocatingLeader(_Byzantine):
                 chosen = block if (replica in first or replica == me) else other
                 out.append(Send(replica, Proposal(chosen)))
             if self.vote_both and not self.abstain:
-                nxt = config.leader(block.view + 1)
+                nxt = leader(config, rules, after.core, block.view + 1)
                 out.append(Send(nxt, Vote(block, me)))
                 out.append(Send(nxt, Vote(other, me)))
         return after, tuple(out)
@@ -180,7 +180,7 @@ class DoubleVoter(_Byzantine):
         if not isinstance(message, Proposal):
             return after, effects
         block = message.block
-        vote = Send(config.leader(block.view + 1), Vote(block, after.core.identity))
+        vote = Send(leader(config, rules, after.core, block.view + 1), Vote(block, after.core.identity))
         if any(isinstance(e, Send) and e.message == vote.message for e in effects):
             return after, effects
         return after, effects + (vote,)
@@ -215,9 +215,9 @@ class StaleQCForker(_Byzantine):
         commands = tuple(c for c in core.mempool if c not in taken)[: config.batch_size]
         return Block(parent=qc.block, view=view, commands=commands, justify=qc, proposer=core.identity)
 
-    def _send_fork(self, config, core: ReplicaState, view: int, qc: QC) -> tuple:
+    def _send_fork(self, config, rules, core: ReplicaState, view: int, qc: QC) -> tuple:
         fork = self._fork(config, core, view, qc)
-        vote = (Send(config.leader(view + 1), Vote(fork, core.identity)),) if self.vote_fork else ()
+        vote = (Send(leader(config, rules, core, view + 1), Vote(fork, core.identity)),) if self.vote_fork else ()
         return (Broadcast(Proposal(fork)),) + vote
 
     def rewrite(self, config, rules, before, after, effects, event):
@@ -229,7 +229,7 @@ class StaleQCForker(_Byzantine):
                 if block is None:
                     out.append(effect)
                     continue
-                out.extend(self._send_fork(config, after.core, block.view, _stale_qc(block.justify, self.depth)))
+                out.extend(self._send_fork(config, rules, after.core, block.view, _stale_qc(block.justify, self.depth)))
             return after, tuple(out)
         pending, known = (after.memo or (0, ()))
         seen = [after.core.qc_high]
@@ -252,7 +252,7 @@ class StaleQCForker(_Byzantine):
         if self.pick == "conflict" and pending == after.core.view:
             top = after.core.qc_high.block
             fork = next((qc for qc in known if not extends(top, qc.block)), after.core.qc_high)
-            out.extend(self._send_fork(config, after.core, pending, fork))
+            out.extend(self._send_fork(config, rules, after.core, pending, fork))
             pending = 0
         return replace(after, memo=(pending, known)), tuple(out)
 
@@ -268,7 +268,7 @@ class StaleQCForker(_Byzantine):
         pending, known = state.memo
         if not (isinstance(choice, tuple) and choice[0] == "propose" and pending == state.core.view and 0 <= choice[1] < len(known)):
             raise ValueError(f"stale-qc-forker has no action {choice!r} now")
-        return replace(state, memo=(0, known)), self._send_fork(config, state.core, pending, known[choice[1]])
+        return replace(state, memo=(0, known)), self._send_fork(config, rules, state.core, pending, known[choice[1]])
 
 
 @dataclass(frozen=True)
@@ -309,10 +309,10 @@ class ViewJumper(_Byzantine):
     distance: int = 2
     name: str = field(default="view-jumper", init=False)
 
-    def _target(self, config: Config, core: ReplicaState) -> int | None:
+    def _target(self, config: Config, rules: Rules, core: ReplicaState) -> int | None:
         start = core.view + max(1, self.distance)
         for view in range(start, min(start + 4 * config.n, core.view + config.view_window)):
-            if config.leader(view) == core.identity:
+            if leader(config, rules, core, view) == core.identity:
                 return view
         return None
 
@@ -320,13 +320,13 @@ class ViewJumper(_Byzantine):
         core = state.core
         if state.memo == (core.view,):
             return ()
-        return (("jump",),) if self._target(config, core) is not None else ()
+        return (("jump",),) if self._target(config, rules, core) is not None else ()
 
     def act(self, config, rules, state, choice):
         if choice != ("jump",):
             raise ValueError(f"view-jumper has no action {choice!r}")
         core = state.core
-        target = self._target(config, core)
+        target = self._target(config, rules, core)
         if target is None:
             return state, ()
         qc = core.qc_high

@@ -103,6 +103,9 @@ class ReplicaState:
     new_views: frozenset[tuple[View, ReplicaId]] = frozenset()  # (view, sender)
     proposed_view: View = 0
     mempool: tuple[Command, ...] = ()
+    # DiemBFT v4's reputation_leaders: (view, leader) elected from observed QCs; stays () under the
+    # config's leader schedule (leader_election.py).
+    reputation_leaders: tuple[tuple[View, ReplicaId], ...] = ()
 
     @property
     def last_committed(self) -> Block:
@@ -122,6 +125,7 @@ def states_differ(a: ReplicaState, b: ReplicaState) -> bool:
         or (a.committed is not b.committed and a.committed != b.committed)
         or (a.last_vote is not b.last_vote and a.last_vote != b.last_vote)
         or (a.mempool is not b.mempool and a.mempool != b.mempool)
+        or (a.reputation_leaders is not b.reputation_leaders and a.reputation_leaders != b.reputation_leaders)
         or a.identity != b.identity
     )
 
@@ -132,8 +136,14 @@ def initial_state(config: Config, rules: Rules, identity: ReplicaId) -> tuple[Re
     if not config.is_replica(identity):
         raise MalformedMessage(f"{identity!r} is not a replica of this configuration")
     state = ReplicaState(identity=identity)
-    state, effects = _propose(config, state, 1, GENESIS_QC)
+    state, effects = _propose(config, rules, state, 1, GENESIS_QC)
     return state, (SetTimer(1), *effects)
+
+
+def leader(config: Config, rules: Rules, state: ReplicaState, view: View) -> ReplicaId:
+    """getLeader() of Alg. 5 for `view`, as `state`'s replica sees it: the Rules' leader election
+    (the config's schedule, or DiemBFT v4 LeaderElection.get_leader over its elected leaders)."""
+    return rules.leader_election.leader(config, state.reputation_leaders, view)
 
 
 # ----------------------------------------------------------------------------- dispatch
@@ -170,8 +180,9 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     validation.qc(config, rules, block.justify)
     if block.proposer != sender:
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
-    if config.leader(block.view) != sender:
-        raise WrongSender(f"replica {sender} does not lead view {block.view}", sender=sender, claimed=config.leader(block.view))
+    if leader(config, rules, state, block.view) != sender:
+        raise WrongSender(f"replica {sender} does not lead view {block.view}", sender=sender,
+                          claimed=leader(config, rules, state, block.view))
     check_view_in_range(config, block.view, max(state.view, block.justify.view + 1))
 
     # Line 16: the vote decision uses the lock held before update(b_new).
@@ -185,7 +196,7 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     effects += entered
     if votes_now:
         state = _evolve(state, view=view, last_voted_view=block.view, last_vote=block)  # line 17
-        effects += (Send(config.leader(block.view + 1), Vote(block, state.identity)),)  # line 18
+        effects += (Send(leader(config, rules, state, block.view + 1), Vote(block, state.identity)),)  # line 18
     elif entered:
         state = _evolve(state, view=view)
     return state, effects
@@ -195,12 +206,12 @@ def on_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId
     """Alg. 4 lines 20-25, onReceiveVote: the next view's leader collects n-f votes into a QC,
     then (Alg. 5, onBeat) proposes on it."""
     _check_vote(config, rules, state, sender, vote)
-    if config.leader(vote.block.view + 1) != state.identity:
+    if leader(config, rules, state, vote.block.view + 1) != state.identity:
         return state, ()  # votes go to the next view's leader; not ours to count
     state, effects, formed = _collect_vote(config, rules, state, via, vote)
     if not formed:
         return state, effects
-    state, proposed = _propose(config, state, vote.block.view + 1, state.qc_high)
+    state, proposed = _propose(config, rules, state, vote.block.view + 1, state.qc_high)
     return state, effects + proposed
 
 
@@ -255,7 +266,7 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
 
     state, effects = _observe_qc(config, rules, state, new_view.qc)  # line 12: updateQCHigh
     view = new_view.view
-    if config.leader(view) != state.identity or view < state.view or state.proposed_view >= view:
+    if leader(config, rules, state, view) != state.identity or view < state.view or state.proposed_view >= view:
         return state, effects
     if vote is not None and rules.new_view_carries_vote:
         state, collected, _ = _collect_vote(config, rules, state, None, vote)
@@ -268,7 +279,7 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     if sum(1 for e in new_views if e[0] == view) < rules.quorum_size(config.n, config.f):
         return state, effects
     state = _evolve(state, new_views=frozenset(e for e in new_views if e[0] > view))
-    state, proposed = _propose(config, state, view, state.qc_high)
+    state, proposed = _propose(config, rules, state, view, state.qc_high)
     return state, effects + proposed
 
 
@@ -284,7 +295,7 @@ def on_timeout(config: Config, rules: Rules, state: ReplicaState, view: object):
     if rules.new_view_carries_vote and state.last_vote is not None and state.last_voted_view > state.qc_high.view:
         vote = Vote(state.last_vote, state.identity)
     message = NewView(view + 1, state.qc_high, state.identity, vote)
-    return state, effects + (Send(config.leader(view + 1), message),)
+    return state, effects + (Send(leader(config, rules, state, view + 1), message),)
 
 
 def on_submit(config: Config, rules: Rules, state: ReplicaState, command: object):
@@ -306,7 +317,8 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
             last_vote: Block | None = None, locked: Block | None = None, qc_high: QC | None = None,
             committed: tuple[Block, ...] | None = None, votes: frozenset | None = None,
             new_views: frozenset | None = None, proposed_view: View | None = None,
-            mempool: tuple[Command, ...] | None = None) -> ReplicaState:
+            mempool: tuple[Command, ...] | None = None,
+            reputation_leaders: tuple[tuple[View, ReplicaId], ...] | None = None) -> ReplicaState:
     """`dataclasses.replace(state, ...)` for the fields given (handlers never set one to None),
     without replace's generic per-field overhead; handlers gather a step's changes into as few
     of these as they can."""
@@ -322,6 +334,7 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
         state.new_views if new_views is None else new_views,
         state.proposed_view if proposed_view is None else proposed_view,
         state.mempool if mempool is None else mempool,
+        state.reputation_leaders if reputation_leaders is None else reputation_leaders,
     )
 
 
@@ -335,11 +348,14 @@ def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     if target is not None:
         committed, mempool, effects = _commit(state, target)
     view, entered = _enter_view(state.view, qc.view + 1)
+    leaders = rules.leader_election.updated(config, state.reputation_leaders, qc, view)  # DiemBFT v4 update_leaders
     # A speed detail: the rules hand back the value they were given when it stays, so identity
     # spots a QC that changes nothing and the state is not rebuilt; an equal new object would do.
-    if locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered:
+    if (locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered
+            and leaders is state.reputation_leaders):
         return state, effects
-    state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool)
+    state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool,
+                    reputation_leaders=leaders)
     return state, effects + entered
 
 
@@ -379,10 +395,10 @@ def _pending_commands(state: ReplicaState, parent: Block) -> tuple[Command, ...]
     return tuple(filterfalse(in_chain.__contains__, state.mempool))
 
 
-def _propose(config: Config, state: ReplicaState, view: View, qc: QC):
+def _propose(config: Config, rules: Rules, state: ReplicaState, view: View, qc: QC):
     """Alg. 4 lines 26-29, onPropose (via Alg. 5 onBeat): as leader of `view`, once, extend the
     block of `qc` with pending commands and broadcast it."""
-    if config.leader(view) != state.identity or state.proposed_view >= view or state.view > view:
+    if leader(config, rules, state, view) != state.identity or state.proposed_view >= view or state.view > view:
         return state, ()
     commands = _pending_commands(state, qc.block)[: config.batch_size]
     block = Block(parent=qc.block, view=view, commands=commands, justify=qc, proposer=state.identity)

@@ -11,8 +11,9 @@ For a QC on b'' (the "one-chain"), b' = b''.justify.block (two-chain) and b = b'
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
+from .leader_election import CONFIG_SCHEDULE, ConfigSchedule, LeaderReputation
 from .types import QC, Block, ReplicaId, View, extends
 
 
@@ -80,6 +81,8 @@ class Rules:
     vote_key(voter, via_node) -> key                 what distinct votes are counted by
     advance_on_timeout                               does a local timeout start the next view?
     new_view_carries_vote                            does NEW-VIEW re-send the latest vote?
+    leader_election                                  who leads a view (leader_election.py): the
+                                                     config's schedule, or leader reputation
     """
 
     name: str = "hotstuff"
@@ -92,6 +95,7 @@ class Rules:
     vote_key: Callable[[ReplicaId, int | None], object] = count_by_voter
     advance_on_timeout: bool = True
     new_view_carries_vote: bool = True
+    leader_election: ConfigSchedule | LeaderReputation = CONFIG_SCHEDULE
 
     def describe(self) -> dict[str, str]:
         """Each rule by its qualified function name (what an audit digests and reports)."""
@@ -106,3 +110,11 @@ class Rules:
 
 
 HOTSTUFF = Rules()
+
+# Chained HotStuff's rules with DiemBFT v4 leader reputation (and Aptos' failed-proposer rule).
+REPUTATION = replace(HOTSTUFF, name="reputation", leader_election=LeaderReputation())
+
+# The registered protocol variants, by the name `--rules NAME` takes (mutants are registered apart,
+# in adversaries/mutants.py). A variant combining other rules with the election is one more line:
+# replace(OTHER, name=..., leader_election=REPUTATION.leader_election).
+VARIANTS: dict[str, Rules] = {rules.name: rules for rules in (HOTSTUFF, REPUTATION)}
