@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from hotstuff_spec import HOTSTUFF, QC, Block, Rules
-from hotstuff_spec.safety_rules import VARIANTS
+from hotstuff_spec.leader_election import LeaderReputation
+from hotstuff_spec.safety_rules import REPUTATION, VARIANTS
 from hotstuff_spec.types import extends
 from infrastructure.errors import InputError
 
@@ -81,8 +82,13 @@ class Mutant:
     needs_twins: bool = False
 
 
-def _mutant(name: str, breaks: str, kind: str, scenario: str, needs_twins: bool = False, **rules) -> Mutant:
-    return Mutant(name, replace(HOTSTUFF, name=name, **rules), breaks, kind, scenario, needs_twins)
+def _mutant(name: str, breaks: str, kind: str, scenario: str, needs_twins: bool = False, base: Rules = HOTSTUFF,
+            **rules) -> Mutant:
+    return Mutant(name, replace(base, name=name, **rules), breaks, kind, scenario, needs_twins)
+
+
+# DiemBFT v4's reputation as written: a leader whose proposals fail but who still votes stays active.
+KEEPS_FAILED_PROPOSERS = LeaderReputation(exclude_failed=False)
 
 
 MUTANTS: dict[str, Mutant] = {
@@ -100,6 +106,9 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("quorum-2f", "Agreement", "safety", "n=4, f=1", quorum_size=quorum_two_f),
         _mutant("twin-votes-per-node", "QuorumIntegrity", "safety", "n=4 + a twin", needs_twins=True, vote_key=count_by_node),
         _mutant("no-timeout-view-change", "EveryHonestCommits", "liveness", "n=4, one silent replica", advance_on_timeout=False),
+        _mutant("reputation-keeps-failed-proposers", "EveryHonestCommits", "liveness",
+                "n=4, a Byzantine leader that hides its proposals, reports stale NEW-VIEWs and votes", base=REPUTATION,
+                leader_election=KEEPS_FAILED_PROPOSERS),
     )
 }
 

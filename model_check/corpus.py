@@ -84,11 +84,11 @@ def _safety(rules: str, max_view: int, caught_by: str | None, length: int | None
 
 def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
               max_in_flight: int | None = None, dead_first: bool = False, within_horizon: bool = False,
-              **scenario) -> CorpusEntry:
+              spec_exhausted: bool = True, **scenario) -> CorpusEntry:
     base = Scenario.make(rules=rules, **scenario)
     return CorpusEntry(liveness_scenario(base, horizon, dead_first=dead_first),
                        Bounds(max_view=horizon + 1, max_in_flight=max_in_flight), True, caught_by, length, in_ci, note,
-                       within_horizon=within_horizon)
+                       spec_exhausted=spec_exhausted, within_horizon=within_horizon)
 
 
 CORPUS: dict[str, CorpusEntry] = {
@@ -157,6 +157,26 @@ CORPUS: dict[str, CorpusEntry] = {
              "~13 CPU-s; the spec on the same bounds: 244,446 states, ~25 CPU-s)"),
     "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "CommitsInWindow", 3, byzantine={0: "silent"}),
     "never-update-qc-high": _liveness("never-update-qc-high", 8, "CommitsInWindow", 63, byzantine={3: "silent"}),
+}
+
+# The Byzantine leader of the liveness limit (docs/leader-reputation.md): it shows its proposals to
+# nobody, reports the QC below its highest in NEW-VIEWs, and still votes.
+HIDING_LEADER = ("equivocating-leader", {"split": [], "withhold": True, "stale_new_view": True})
+# Round-robin leaders, replica 0 hiding: the premise windows are views 2-4 (due in view 6) and 6-8.
+_HIDING_LEADER_STALL = {"max_in_flight": 5, "dead_first": True, "byzantine": {0: HIDING_LEADER}}
+_HIDING_LEADER_NOTE = ("the hiding leader of view 5 forms QC(b4) and shows it to nobody; the leader of view 6 proposes "
+                       "on QC(b3) once n-f NEW-VIEWs are in, the Byzantine's stale one among them, before the NEW-VIEW "
+                       "re-sending the third vote for b4 arrives, so the chain never has three consecutive QCs")
+
+CORPUS["reputation-keeps-failed-proposers"] = _liveness(
+    "reputation-keeps-failed-proposers", 6, "CommitsInWindow", None, in_ci=False, spec_exhausted=False,
+    note=_HIDING_LEADER_NOTE + "; DiemBFT v4's election as written keeps the voting Byzantine active and elects it "
+    "(the reference here is `reputation`, which holds; `hotstuff` stalls on this scenario too)", **_HIDING_LEADER_STALL)
+
+# Limits of a correct protocol, not bugs of a mutant: scenarios where `rules` is violated and a
+# variant holds (tests/model_check/test_stall.py replays them under every registered name).
+STALLS: dict[str, CorpusEntry] = {
+    "hiding-leader": _liveness("hotstuff", 6, "CommitsInWindow", 52, in_ci=False, note=_HIDING_LEADER_NOTE, **_HIDING_LEADER_STALL),
 }
 
 # Mutants bounded BFS does not catch, and why (empty now: every mutant has a bounded check above;
