@@ -1,0 +1,69 @@
+"""The `reputation` variant through the harness: exhaustive safety at the audit's quick bounds, Twins, a fuzz campaign."""
+
+from dataclasses import replace
+
+import pytest
+
+from adversaries import fuzz, twins
+from adversaries.mutants import resolve_rules
+from adversaries.scenario import Scenario
+from hotstuff_spec.properties import SAFETY, WITNESSES
+from hotstuff_spec.safety_rules import REPUTATION
+from model_check.audit import PROFILES
+from model_check.checking import check_hotstuff
+from model_check.hotstuff import Bounds, liveness_scenario
+
+QUICK = {entry.label: entry for entry in PROFILES["quick"].exhaustive}
+
+# distinct states of each quick-profile exhaustive check under `reputation` (hotswarm audit --rules
+# reputation --profile quick); the two slow ones run with -m slow.
+PINNED = {
+    "honest n=4 v<=1": 222,
+    "silent replica n=4 v<=2": 11050,
+    "equivocating leader n=4 v<=1": 666,
+    "liveness, crashed leader n=4 horizon 8": 9470,
+}
+SLOW = {"liveness, crashed leader n=4 horizon 10": 39782, "synchronous honest n=4 v<=4 (por)": 207005}
+
+
+def test_reputation_is_registered_under_its_name():
+    assert resolve_rules("reputation") is REPUTATION
+
+
+@pytest.mark.parametrize("label", list(PINNED) + [pytest.param(label, marks=pytest.mark.slow) for label in SLOW])
+def test_exhaustive_check_at_the_quick_bounds_passes(label):
+    entry = QUICK[label]
+    scenario = replace(Scenario.make(4, **entry.scenario), rules="reputation")
+    if entry.horizon:
+        scenario = liveness_scenario(scenario, entry.horizon)
+    report = check_hotstuff(scenario, Bounds(max_view=entry.max_view), liveness=bool(entry.horizon), por=entry.por,
+                            properties=SAFETY + WITNESSES)
+    assert report.verdict == "ok" and report.result.complete
+    assert report.result.distinct_states == (PINNED | SLOW)[label]
+
+
+def test_twins_at_two_views_finds_no_violation():
+    space = twins.TwinsSpace(n=4, twins=1, partitions=2)
+    verdicts = {"safe and live": 0, "safe, not live": 0}
+    for scenario in space.sample(2, 24, 0):
+        result = twins.execute(space, scenario, "reputation", 10)
+        assert result.safety is None, result.reason
+        verdicts["safe and live" if result.live else "safe, not live"] += 1
+    assert verdicts == {"safe and live": 24, "safe, not live": 0}
+
+
+def test_fuzz_campaign_finds_no_violation():
+    report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
+    assert report.violation is None
+    assert (report.runs, report.steps, report.undecided) == (60, 5929, 0)
+
+
+def test_rotation_campaign_finds_where_reputation_stalls_and_round_robin_does_not():
+    """A limit of DiemBFT's update rule (docs/leader-reputation.md): the Byzantine leader of view 3
+    shows its proposal, which carries QC(b2), to replica 1 only. Replica 1 elects the leader of
+    view 4 from QC(b2); the others, who learn QC(b2) too late, fall back to round-robin, so view 4
+    has two leaders and neither gets n-f NEW-VIEWs; the pattern recurs every four views."""
+    report = fuzz.campaign(["rotation"], "reputation", 0, runs=40)
+    assert (report.violation["index"], report.violation["property"]) == (5, "EveryHonestCommits")
+    assert report.violation["label"] == "rotation byzantine=2 split=[1]"
+    assert "the unmutated spec commits" in report.violation["reason"]
