@@ -32,11 +32,10 @@ MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
 def stale_at(replica: ReplicaState, message, config, monotone: bool, static_leaders: bool = True) -> bool:
     """Whether `message` can never again change `replica` given that it changes nothing now
     (and is not rejected now: a message rejected as too far ahead may be accepted later).
-    Without `static_leaders` (an election from history) a view's leader may change later."""
+    Without `static_leaders` (an election from history) a view's leader may change later, so only
+    the tests that hold whoever leads are used."""
     if isinstance(message, Vote):
-        if not static_leaders:
-            return False
-        if config.leader(message.block.view + 1) != replica.identity:
+        if static_leaders and config.leader(message.block.view + 1) != replica.identity:
             return True
         return monotone and message.block.view <= replica.qc_high.view
     if not monotone:
@@ -44,10 +43,8 @@ def stale_at(replica: ReplicaState, message, config, monotone: bool, static_lead
     if isinstance(message, Proposal):
         return message.block.view < replica.view
     if isinstance(message, NewView):
-        if not static_leaders:
-            return False
         view = message.view
-        return config.leader(view) != replica.identity or view < replica.view or replica.proposed_view >= view
+        return (static_leaders and config.leader(view) != replica.identity) or view < replica.view or replica.proposed_view >= view
     return False
 
 

@@ -38,10 +38,19 @@ def handle(args: argparse.Namespace) -> int:
         figures += [figure_path(args.svg, "svg")] if args.svg else []
     try:
         schedule = Schedule.load(args.file)
+        recorded = schedule.scenario.rules
         if args.rules is not None:
             schedule = replace(schedule, scenario=replace(schedule.scenario, rules=args.rules))
         verdict = replay_schedule(schedule)
-    except (ScenarioError, ReplayError) as error:
+    except ReplayError as error:
+        if args.rules is None or args.rules == recorded:
+            raise UsageError(str(error)) from None
+        # Other rules (another leader election, say) send other messages: the recorded run no longer
+        # applies, which is the answer to "does it still happen under these rules?"
+        print(f"schedule {args.file}: recorded under rules {recorded}; under rules {args.rules} the run diverges "
+              f"({error}): the counterexample does not reproduce")
+        return EXIT_OK
+    except ScenarioError as error:
         raise UsageError(str(error)) from None
     if not args.quiet:
         origin = ", ".join(f"{k}={v}" for k, v in schedule.origin.items()) or "unknown origin"
