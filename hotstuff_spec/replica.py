@@ -206,6 +206,12 @@ def on_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId
     """Alg. 4 lines 20-25, onReceiveVote: the next view's leader collects n-f votes into a QC,
     then (Alg. 5, onBeat) proposes on it."""
     _check_vote(config, rules, state, sender, vote)
+    # DiemBFT v4 process_vote processes the vote's certificate first (update_leaders): a vote may
+    # arrive before the proposal that tells its receiver it was elected to collect it.
+    qc = vote.block.justify
+    leaders = rules.leader_election.updated(config, state.reputation_leaders, qc, max(state.view, qc.view + 1))
+    if leaders is not state.reputation_leaders:
+        state = _evolve(state, reputation_leaders=leaders)
     if leader(config, rules, state, vote.block.view + 1) != state.identity:
         return state, ()  # votes go to the next view's leader; not ours to count
     state, effects, formed = _collect_vote(config, rules, state, via, vote)

@@ -21,7 +21,7 @@ PINNED = {
     "honest n=4 v<=1": 222,
     "silent replica n=4 v<=2": 11050,
     "equivocating leader n=4 v<=1": 666,
-    "liveness, crashed leader n=4 horizon 8": 9470,
+    "liveness, crashed leader n=4 horizon 8": 7647,
 }
 SLOW = {"liveness, crashed leader n=4 horizon 10": 39782, "synchronous honest n=4 v<=4 (por)": 207005}
 
@@ -55,15 +55,14 @@ def test_twins_at_two_views_finds_no_violation():
 def test_fuzz_campaign_finds_no_violation():
     report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (60, 5929, 0)
+    assert (report.runs, report.steps, report.undecided) == (60, 5836, 0)
 
 
-def test_rotation_campaign_finds_where_reputation_stalls_and_round_robin_does_not():
-    """A limit of DiemBFT's update rule (docs/leader-reputation.md): the Byzantine leader of view 3
-    shows its proposal, which carries QC(b2), to replica 1 only. Replica 1 elects the leader of
-    view 4 from QC(b2); the others, who learn QC(b2) too late, fall back to round-robin, so view 4
-    has two leaders and neither gets n-f NEW-VIEWs; the pattern recurs every four views."""
-    report = fuzz.campaign(["rotation"], "reputation", 0, runs=40)
-    assert (report.violation["index"], report.violation["property"]) == (5, "EveryHonestCommits")
-    assert report.violation["label"] == "rotation byzantine=2 split=[1]"
-    assert "the unmutated spec commits" in report.violation["reason"]
+def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
+    """The Byzantine replica stays in the rotation and hides what it can; a violation would be a run
+    where no honest replica commits under reputation while hotstuff does. Before a vote's QC was
+    processed for the election (on_vote), run 5 was one: the leader elected for view 4 discarded
+    the votes that reached it before the proposal telling it so."""
+    report = fuzz.campaign(["rotation"], "reputation", 0, runs=200)
+    assert report.violation is None
+    assert (report.runs, report.steps, report.undecided) == (200, 9036, 0)
