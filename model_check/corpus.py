@@ -169,9 +169,10 @@ _HIDING_LEADER_NOTE = ("the hiding leader of view 5 forms QC(b4) and shows it to
                        "re-sending the third vote for b4 arrives, so the chain never has three consecutive QCs")
 
 CORPUS["reputation-keeps-failed-proposers"] = _liveness(
-    "reputation-keeps-failed-proposers", 6, "CommitsInWindow", None, in_ci=False, spec_exhausted=False,
+    "reputation-keeps-failed-proposers", 6, "CommitsInWindow", 52, in_ci=False, spec_exhausted=False,
     note=_HIDING_LEADER_NOTE + "; DiemBFT v4's election as written keeps the voting Byzantine active and elects it "
-    "(the reference here is `reputation`, which holds; `hotstuff` stalls on this scenario too)", **_HIDING_LEADER_STALL)
+    "(697,179 states, ~690 s on 2 loaded cores). The reference here is `reputation`, which has no violating lasso on "
+    "these bounds; `hotstuff` stalls on this scenario too", **_HIDING_LEADER_STALL)
 
 # Limits of a correct protocol, not bugs of a mutant: scenarios where `rules` is violated and a
 # variant holds (tests/model_check/test_stall.py replays them under every registered name).

@@ -74,6 +74,7 @@ def test_diembft_election_as_written_is_caught_on_the_stall_scenario():
     assert entry.scenario.nodes == ENTRY.scenario.nodes
     report = entry.check()
     assert report.violation.property.name == "CommitsInWindow"
+    assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 697179)
 
 
 REPUTATION_STATES = None
