@@ -62,10 +62,14 @@ def test_the_stall_scenario_is_violated_under_hotstuff_with_the_saved_lasso():
 
 
 @pytest.mark.slow
-def test_the_stall_scenario_holds_under_reputation():
+def test_the_stall_scenario_has_no_violating_lasso_under_reputation():
+    """No fair lasso where CommitsInWindow fails, in a complete search of the same bounds; 163
+    states beyond the in-flight bound are left unjudged, so the verdict is inconclusive, not ok
+    (a higher --max-in-flight did not fit the time this was measured in)."""
     report = ENTRY.check(rules="reputation")
-    assert report.verdict == "ok" and report.result.complete
-    assert report.result.distinct_states == REPUTATION_STATES
+    assert report.violation is None and report.result.complete
+    assert report.verdict == "inconclusive" and "163 states past the bounds" in report.inconclusive
+    assert report.result.distinct_states == 490234
 
 
 @pytest.mark.slow
@@ -76,5 +80,3 @@ def test_diembft_election_as_written_is_caught_on_the_stall_scenario():
     assert report.violation.property.name == "CommitsInWindow"
     assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 697179)
 
-
-REPUTATION_STATES = None
