@@ -17,7 +17,7 @@ from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import HONEST_NODES_AND_ADVERSARY, Property
 from hotstuff_spec.replica import Receive, ReplicaState
 from hotstuff_spec.replica import step as replica_step
-from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
+from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_one_chain, lock_on_two_chain
 from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
 from hotstuff_spec.types import NewView, Proposal, Vote
 
@@ -26,7 +26,7 @@ from .mutants import keep_genesis_qc, lock_one_chain
 # Rules functions whose result never goes back: f(current, qc) is current, or something built
 # from qc with a higher view, and it is current exactly when the latter's view is not higher.
 MONOTONE_QC_HIGH = frozenset({keep_higher_qc, keep_genesis_qc})
-MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain})
+MONOTONE_LOCK = frozenset({lock_on_two_chain, lock_one_chain, lock_on_one_chain})
 
 
 def stale_at(replica: ReplicaState, message, config, monotone: bool) -> bool:

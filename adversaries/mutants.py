@@ -1,4 +1,4 @@
-"""The mutant corpus: known HotStuff bugs (docs/known-bugs.md), each a `Rules` value, never a spec copy.
+"""The protocols by name and the mutant corpus: known bugs (docs/known-bugs.md), each a `Rules` value, never a spec copy.
 
 Every mutant names the property it is expected to break, so harnesses (model checker, fuzzer,
 Twins, audit) can assert that they still catch it. Rule functions are module-level so that mutants
@@ -9,11 +9,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from hotstuff_spec import HOTSTUFF, QC, Block, Rules
+from hotstuff_spec import HOTSTUFF, QC, TC, TWO_CHAIN, Block, Rules
+from hotstuff_spec.safety_rules import no_certificate_needed
 from hotstuff_spec.types import extends
 from infrastructure.errors import InputError
 
 from .rules_ref import REFERENCE_FORM, import_rules, is_reference
+
+# The protocols every `--rules` accepts by name (docs/protocol-variants.md): hotstuff is the default.
+# A variant joins by one line here.
+PROTOCOLS: dict[str, Rules] = {rules.name: rules for rules in (HOTSTUFF, TWO_CHAIN)}
 
 
 def vote_without_lock_check(block: Block, qc: QC, locked: Block) -> bool:
@@ -70,6 +75,21 @@ def count_by_node(voter: int, via_node: int | None) -> object:
     return (voter, via_node)
 
 
+def tc_vote_without_high_qc_check(block: Block, tc: TC | None) -> bool:
+    """Two-chain voting that accepts any TC for the view, whatever QC the block extends: DiemBFT v4
+    safe_to_extend without qc_round >= max(tc.tmo_high_qc_rounds)."""
+    return block.justify.view + 1 == block.view or (tc is not None and tc.view == block.view)
+
+
+def commit_two_chain_any_views(qc: QC) -> Block | None:
+    """Two-chain commit on a direct parent without b''.view == b'.view + 1 (the two-chain #249)."""
+    b2 = qc.block
+    b1 = b2.justify.block if b2.justify is not None else None
+    if b1 is None or b1.justify is None:
+        return None
+    return b1 if b2.parent == b1 else None
+
+
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -80,8 +100,9 @@ class Mutant:
     needs_twins: bool = False
 
 
-def _mutant(name: str, breaks: str, kind: str, scenario: str, needs_twins: bool = False, **rules) -> Mutant:
-    return Mutant(name, replace(HOTSTUFF, name=name, **rules), breaks, kind, scenario, needs_twins)
+def _mutant(name: str, breaks: str, kind: str, scenario: str, needs_twins: bool = False, base: Rules = HOTSTUFF,
+            **rules) -> Mutant:
+    return Mutant(name, replace(base, name=name, **rules), breaks, kind, scenario, needs_twins)
 
 
 MUTANTS: dict[str, Mutant] = {
@@ -99,6 +120,14 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("quorum-2f", "Agreement", "safety", "n=4, f=1", quorum_size=quorum_two_f),
         _mutant("twin-votes-per-node", "QuorumIntegrity", "safety", "n=4 + a twin", needs_twins=True, vote_key=count_by_node),
         _mutant("no-timeout-view-change", "EveryHonestCommits", "liveness", "n=4, one silent replica", advance_on_timeout=False),
+        # mutants of two-chain (the rules of safety_rules.TWO_CHAIN, one decision changed)
+        _mutant("two-chain-no-tc", "Agreement", "safety", "n=4, one equivocating leader", base=TWO_CHAIN,
+                safe_to_vote=no_certificate_needed),
+        _mutant("two-chain-tc-no-high-qc-check", "Agreement", "safety",
+                "n=4, an equivocating leader proposing on a TC after a lost view", base=TWO_CHAIN,
+                safe_to_vote=tc_vote_without_high_qc_check),
+        _mutant("two-chain-commit-any-views", "Agreement", "safety", "n=4, forks grown in alternate views", base=TWO_CHAIN,
+                commit_rule=commit_two_chain_any_views),
     )
 }
 
@@ -111,15 +140,15 @@ class UnknownRules(InputError, KeyError):
 
 
 def resolve_rules(name: str) -> Rules:
-    """HOTSTUFF for "hotstuff", a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
+    """A protocol of PROTOCOLS or a mutant by its name, or the value a "package.module:ATTRIBUTE"
     reference names (imported in this process: see `rules_ref`). UnknownRules (a KeyError) names the
     known names; RulesReferenceError says what is wrong with a reference."""
-    if name == HOTSTUFF.name:
-        return HOTSTUFF
+    if name in PROTOCOLS:
+        return PROTOCOLS[name]
     if is_reference(name):
         return import_rules(name)
     if name not in MUTANTS:
-        raise UnknownRules(f"unknown rules {name!r}; known: hotstuff, {', '.join(MUTANTS)}, or {REFERENCE_FORM}")
+        raise UnknownRules(f"unknown rules {name!r}; known: {', '.join(PROTOCOLS)}, {', '.join(MUTANTS)}, or {REFERENCE_FORM}")
     return MUTANTS[name].rules
 
 

@@ -2,7 +2,7 @@
 
 from .config import Config, ExplicitSchedule, RoundRobin
 from .encoding import UnencodableError, digest, encode_canonical
-from .errors import ConfigError, InvalidMessage, InvalidQC, MalformedMessage, ViewOutOfRange, WrongSender
+from .errors import ConfigError, InvalidMessage, InvalidQC, InvalidTC, MalformedMessage, ViewOutOfRange, WrongSender
 from .properties import ALL_PROPERTIES, SAFETY, Property, violations
 from .replica import (
     Broadcast,
@@ -16,7 +16,7 @@ from .replica import (
     initial_state,
     step,
 )
-from .safety_rules import HOTSTUFF, Rules
+from .safety_rules import HOTSTUFF, TWO_CHAIN, Rules
 from .system import (
     HONEST,
     Act,
@@ -36,6 +36,6 @@ from .system import (
     SystemModel,
     SystemState,
 )
-from .types import GENESIS, GENESIS_QC, QC, Block, NewView, Proposal, Vote, extends
+from .types import GENESIS, GENESIS_QC, QC, TC, Block, NewView, Proposal, Vote, extends
 
 __all__ = [name for name in dir() if not name.startswith("_")]

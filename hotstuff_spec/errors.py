@@ -23,6 +23,15 @@ class InvalidQC(InvalidMessage):
         self.view, self.voters, self.quorum = view, voters, quorum
 
 
+class InvalidTC(InvalidMessage):
+    """A timeout certificate with duplicate, unknown, unsorted or too few signers, high-QC views
+    that do not match its signers, or a view other than its proposal's."""
+
+    def __init__(self, reason: str, *, view: object = None, signers: object = None, quorum: int | None = None):
+        super().__init__(reason)
+        self.view, self.signers, self.quorum = view, signers, quorum
+
+
 class WrongSender(InvalidMessage):
     """The authenticated sender is not who the message claims (a vote for someone else, a
     proposal from a replica that does not lead that view)."""

@@ -119,7 +119,8 @@ def _signers_by_view(state: SystemState) -> dict[int, dict[str, frozenset[int]]]
 def _index_signatures(signatures: frozenset) -> dict[int, dict[str, frozenset[int]]]:
     by_view: dict[int, dict[str, set[int]]] = {}
     for voter, view, block_id in signatures:
-        by_view.setdefault(view, {}).setdefault(block_id, set()).add(voter)
+        if view >= 0:  # below 0: signed timeouts (system.timeout_signature), not votes
+            by_view.setdefault(view, {}).setdefault(block_id, set()).add(voter)
     return {view: {block: frozenset(voters) for block, voters in blocks.items()} for view, blocks in by_view.items()}
 
 
@@ -296,7 +297,7 @@ class _VoteOnceSteps(IncrementalCheck):
         suspect = False
         voted, faulty = self.voted, self.faulty
         for voter, view, block_id in added:
-            if voter not in faulty and voted.setdefault((voter, view), block_id) != block_id:
+            if view >= 0 and voter not in faulty and voted.setdefault((voter, view), block_id) != block_id:
                 suspect = True
         return suspect
 
@@ -321,6 +322,8 @@ class _UniqueQCSteps(IncrementalCheck):
     def signatures_added(self, added, after) -> bool:
         suspect = False
         for voter, view, block_id in added:
+            if view < 0:
+                continue  # a signed timeout, not a vote
             signers = self.signers.get((view, block_id))
             if signers is None:
                 signers = self.signers[(view, block_id)] = set()

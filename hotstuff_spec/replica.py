@@ -3,6 +3,9 @@
 Line numbers cite arXiv:1803.05069v6 (Yin et al., PODC 2019): Alg. 4 "Event-driven HotStuff"
 (update, onCommit, onReceiveProposal, onReceiveVote, onPropose) and Alg. 5 "Code skeleton for a
 Pacemaker" (updateQCHigh, onBeat, onNextSyncView, onReceiveNewView). Heights are views here.
+Under rules with timeout certificates (safety_rules.TWO_CHAIN) the same handlers also run Jolteon's
+view change (FC 2022, Fig. 2; DiemBFT v4 names): a leader proposing on NEW-VIEWs attaches their TC,
+and a vote is guarded by it (Rules.safe_to_vote).
 
 A handler either returns (new state, effects) or raises an InvalidMessage subclass, in which case
 the caller keeps the state it had: handlers validate everything before they build a new state.
@@ -17,8 +20,8 @@ from .config import Config
 from .encoding import UnencodableError, encode_canonical
 from .errors import MalformedMessage, WrongSender
 from .safety_rules import Rules
-from .types import GENESIS, GENESIS_QC, QC, Block, Command, NewView, Proposal, ReplicaId, View, Vote
-from .validation import check_view_in_range, is_int
+from .types import GENESIS, GENESIS_QC, QC, TC, Block, Command, NewView, Proposal, ReplicaId, View, Vote
+from .validation import check_tc, check_view_in_range, is_int
 
 # ----------------------------------------------------------------------------- events (inputs)
 
@@ -100,7 +103,7 @@ class ReplicaState:
     qc_high: QC = GENESIS_QC
     committed: tuple[Block, ...] = ()
     votes: frozenset[tuple[Block, object, ReplicaId]] = frozenset()  # (block, vote key, voter)
-    new_views: frozenset[tuple[View, ReplicaId]] = frozenset()  # (view, sender)
+    new_views: frozenset[tuple] = frozenset()  # (view, sender), or (view, sender, its qc_high view) under TCs
     proposed_view: View = 0
     mempool: tuple[Command, ...] = ()
 
@@ -163,11 +166,14 @@ def step(config: Config, rules: Rules, state: ReplicaState, event: object) -> tu
 
 
 def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, proposal: Proposal):
-    """Alg. 4 lines 15-19, onReceiveProposal(b_new): vote if fresh and safe, then update(b_new)."""
+    """Alg. 4 lines 15-19, onReceiveProposal(b_new): vote if fresh and safe, then update(b_new).
+    Under TCs the vote also needs DiemBFT v4 safe_to_vote (Jolteon Fig. 2, voting rule)."""
     block = proposal.block
     validation = config.validation
     validation.block_shape(config, block)
     validation.qc(config, rules, block.justify)
+    if proposal.tc is not None:
+        check_tc(config, rules, proposal.tc, block.view)
     if block.proposer != sender:
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
     if config.leader(block.view) != sender:
@@ -179,6 +185,7 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         block.view >= state.view
         and rules.is_fresh_vote(block.view, state.last_voted_view)
         and rules.safe_node(block, block.justify, state.locked)
+        and rules.safe_to_vote(block, proposal.tc)
     )
     state, effects = _observe_qc(config, rules, state, block.justify)  # line 19: update(b_new)
     view, entered = _enter_view(state.view, block.view)  # the pacemaker follows the view's leader
@@ -238,7 +245,9 @@ def _collect_vote(config: Config, rules: Rules, state: ReplicaState, via: int | 
 
 def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId, new_view: NewView):
     """Alg. 5 lines 11-12, onReceiveNewView: learn qc_high (and count a re-sent vote); the leader
-    of the view proposes on the highest QC it holds once n-f replicas have entered the view."""
+    of the view proposes on the highest QC it holds once n-f replicas have entered the view. Under
+    TCs each NEW-VIEW is a signed timeout (Jolteon Fig. 2, "upon receiving 2f+1 timeouts"; DiemBFT
+    v4 process_remote_timeout) and the n-f of them form the TC the proposal carries."""
     if not is_int(new_view.view):
         raise MalformedMessage(f"NEW-VIEW view must be an integer, got {new_view.view!r}")
     config.validation.qc(config, rules, new_view.qc)
@@ -260,15 +269,24 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     if vote is not None and rules.new_view_carries_vote:
         state, collected, _ = _collect_vote(config, rules, state, None, vote)
         effects += collected
-    entry = (view, sender)
-    if entry in state.new_views:
-        return state, effects
+    if rules.timeout_certificates:
+        entry = (view, sender, new_view.qc.view)  # the TC entry: a sender counts once, with its first report
+        if any(e[0] == view and e[1] == sender for e in state.new_views):
+            return state, effects
+    else:
+        entry = (view, sender)
+        if entry in state.new_views:
+            return state, effects
     new_views = frozenset(e for e in state.new_views if e[0] >= state.view) | {entry}
     state = _evolve(state, new_views=new_views)
-    if sum(1 for e in new_views if e[0] == view) < rules.quorum_size(config.n, config.f):
+    entered = sorted(e for e in new_views if e[0] == view)
+    if len(entered) < rules.quorum_size(config.n, config.f):
         return state, effects
+    tc = None
+    if rules.timeout_certificates and state.qc_high.view + 1 != view:  # a QC of view - 1 needs no TC
+        tc = TC(view, tuple(e[1] for e in entered), tuple(e[2] for e in entered))
     state = _evolve(state, new_views=frozenset(e for e in new_views if e[0] > view))
-    state, proposed = _propose(config, state, view, state.qc_high)
+    state, proposed = _propose(config, state, view, state.qc_high, tc)
     return state, effects + proposed
 
 
@@ -379,13 +397,14 @@ def _pending_commands(state: ReplicaState, parent: Block) -> tuple[Command, ...]
     return tuple(filterfalse(in_chain.__contains__, state.mempool))
 
 
-def _propose(config: Config, state: ReplicaState, view: View, qc: QC):
+def _propose(config: Config, state: ReplicaState, view: View, qc: QC, tc: TC | None = None):
     """Alg. 4 lines 26-29, onPropose (via Alg. 5 onBeat): as leader of `view`, once, extend the
-    block of `qc` with pending commands and broadcast it."""
+    block of `qc` with pending commands and broadcast it, with the TC `tc` for `view` if given
+    (Jolteon Fig. 2, "propose with the TC"; DiemBFT v4 process_new_round_event)."""
     if config.leader(view) != state.identity or state.proposed_view >= view or state.view > view:
         return state, ()
     commands = _pending_commands(state, qc.block)[: config.batch_size]
     block = Block(parent=qc.block, view=view, commands=commands, justify=qc, proposer=state.identity)
     view_now, effects = _enter_view(state.view, view)
     state = _evolve(state, view=view_now, proposed_view=view)
-    return state, effects + (Broadcast(Proposal(block)),)
+    return state, effects + (Broadcast(Proposal(block, tc)),)

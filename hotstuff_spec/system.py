@@ -25,10 +25,19 @@ from .config import Config
 from .errors import InvalidMessage
 from .replica import Broadcast, Effect, Receive, ReplicaState, Send, Submit, Timeout, initial_state, states_differ, step
 from .safety_rules import HOTSTUFF, Rules
-from .types import QC, Block, Command, NewView, Proposal, ReplicaId, View, Vote, is_genesis_qc
+from .types import QC, TC, Block, Command, NewView, Proposal, ReplicaId, View, Vote, is_genesis_qc
 
 NodeId = int
 Signature = tuple[ReplicaId, View, str]  # (voter, view, block id): a vote that was signed
+# Under timeout certificates a NEW-VIEW is a signed timeout too, kept in the same ledger as
+# (sender, -view, "timeout@<its qc_high view>"): the negative view keeps it apart from every vote
+# (vote properties skip views below 0), the tag says what was signed.
+TIMEOUT_TAG = "timeout@"
+
+
+def timeout_signature(sender: ReplicaId, view: View, high_qc_view: View) -> Signature:
+    """The ledger entry of `sender`'s signed timeout for `view` reporting a QC of `high_qc_view`."""
+    return (sender, -view, f"{TIMEOUT_TAG}{high_qc_view}")
 
 # ----------------------------------------------------------------------------- node behaviours
 
@@ -224,6 +233,9 @@ class Outcome:
 def message_key(message: object) -> tuple:
     """A deterministic sort key for messages (Python's set order is not stable across processes)."""
     if isinstance(message, Proposal):
+        tc = message.tc
+        if isinstance(tc, TC):  # proposals of one block with different TCs (a Byzantine leader's) stay apart
+            return (0, message.block.view, message.block.id, repr(tc))
         return (0, message.block.view, message.block.id)
     if isinstance(message, Vote):
         return (1, message.block.view, message.block.id, message.voter)
@@ -466,6 +478,9 @@ class SystemModel:
                 check_unforged(message, identity, signatures, self.faulty_identities)
             for vote in _votes_in(message):
                 signatures = signatures | {(vote.voter, vote.block.view, vote.block.id)}
+            if self.rules.timeout_certificates and isinstance(message, NewView) and message.sender == identity \
+                    and isinstance(message.qc, QC):
+                signatures = signatures | {timeout_signature(identity, message.view, message.qc.view)}
             for target in targets:
                 envelopes.append(Envelope(node, target, sent if self.network.ordered else 0, message))
                 if self.network.ordered:
@@ -503,11 +518,17 @@ def _qcs_in(message: object) -> list[QC]:
 
 def check_unforged(message: object, sender: ReplicaId, signatures: frozenset[Signature], faulty: frozenset[ReplicaId]) -> None:
     """A Byzantine sender signs only as itself (or as another faulty identity it controls); any
-    other signature it sends must already exist. QCs are checked down their justify chain until a
+    other signature it sends must already exist: votes, the timeouts a TC names, and QCs. QCs are checked down their justify chain until a
     QC with an honest voter, whose block an honest replica has therefore already validated."""
     for vote in _votes_in(message):
         if vote.voter not in faulty and (vote.voter, vote.block.view, vote.block.id) not in signatures:
             raise Forgery(f"replica {sender} sent a vote of replica {vote.voter} for v{vote.block.view} that was never signed")
+    tc = getattr(message, "tc", None) if isinstance(message, Proposal) else None
+    if isinstance(tc, TC) and isinstance(tc.signers, tuple) and isinstance(tc.high_qc_views, tuple):
+        for signer, high in zip(tc.signers, tc.high_qc_views):
+            if signer not in faulty and timeout_signature(signer, tc.view, high) not in signatures:
+                raise Forgery(f"replica {sender} sent a TC for v{tc.view} naming replica {signer} with a QC of v{high}, "
+                              "a timeout it never signed")
     pending = _qcs_in(message)
     while pending:
         qc = pending.pop()

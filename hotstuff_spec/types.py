@@ -1,4 +1,4 @@
-"""Immutable protocol values: blocks, quorum certificates and the three message kinds."""
+"""Immutable protocol values: blocks, quorum and timeout certificates, and the three message kinds."""
 
 from __future__ import annotations
 
@@ -73,10 +73,30 @@ class QC:
 
 
 @dataclass(frozen=True, slots=True)
+class TC:
+    """Timeout certificate for `view` (Jolteon; DiemBFT v4 TimeoutCertificate): `signers` (sorted
+    replica ids) each signed a NEW-VIEW for `view` reporting its highest QC of view
+    `high_qc_views[i]` (DiemBFT v4's tmo_high_qc_rounds). Only rules with timeout certificates
+    (Rules.timeout_certificates) make or read one."""
+
+    view: View
+    signers: tuple[ReplicaId, ...]
+    high_qc_views: tuple[View, ...]
+
+    @property
+    def highest_qc_view(self) -> View:
+        """max(tc.tmo_high_qc_rounds) of DiemBFT v4's safe_to_extend."""
+        return max(self.high_qc_views)
+
+
+@dataclass(frozen=True, slots=True)
 class Proposal:
-    """MSG(generic, b_new, ⊥) from the leader of `block.view` (Alg. 4, onPropose)."""
+    """MSG(generic, b_new, ⊥) from the leader of `block.view` (Alg. 4, onPropose); under timeout
+    certificates, `tc` is the TC for `block.view` when the leader proposes on NEW-VIEWs rather than
+    on a QC of the previous view (Jolteon's proposal with last_round_tc)."""
 
     block: Block
+    tc: TC | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 from collections.abc import Container
 
-from .errors import InvalidQC, MalformedMessage, ViewOutOfRange
+from .errors import InvalidQC, InvalidTC, MalformedMessage, ViewOutOfRange
 from .safety_rules import Rules
-from .types import GENESIS, QC, Block, View, is_genesis_qc
+from .types import GENESIS, QC, TC, Block, View, is_genesis_qc
 
 
 def is_int(value: object) -> bool:
@@ -126,6 +126,31 @@ def check_qc(config, rules: Rules, qc: object, validation: Validation = PLAIN) -
             view=qc.view, voters=voters, quorum=quorum,
         )
     validation.block_shape(config, qc.block)
+
+
+def check_tc(config, rules: Rules, tc: object, view: View) -> None:
+    """A timeout certificate for `view` (the view of the block it comes with): n-f (rules.quorum_size)
+    distinct, known, sorted signers, each with an integer high-QC view below `view` (a NEW-VIEW for
+    a view carries a QC of an earlier one). That honest signers really signed their entries is the
+    system model's unforgeability (system.check_unforged), as for a QC's voters."""
+    if not isinstance(tc, TC):
+        raise MalformedMessage(f"expected a TC, got {type(tc).__name__}")
+    if not is_int(tc.view) or tc.view != view:
+        raise InvalidTC(f"TC of view {tc.view!r} comes with a block of view {view}", view=tc.view)
+    signers, high = tc.signers, tc.high_qc_views
+    if not isinstance(signers, tuple) or not isinstance(high, tuple) or len(signers) != len(high):
+        raise InvalidTC(f"TC of view {view} must give one high-QC view per signer, as two tuples", view=view, signers=signers)
+    unknown = [s for s in signers if not config.is_replica(s)]
+    if unknown:
+        raise InvalidTC(f"TC of view {view} has unknown signers {unknown}", view=view, signers=signers)
+    if len(set(signers)) != len(signers) or list(signers) != sorted(signers):
+        raise InvalidTC(f"TC of view {view} signers are duplicated or not in canonical (sorted) order", view=view, signers=signers)
+    quorum = rules.quorum_size(config.n, config.f)
+    if len(signers) < quorum:
+        raise InvalidTC(f"TC of view {view} has {len(signers)} signers, fewer than the quorum of {quorum}",
+                        view=view, signers=signers, quorum=quorum)
+    if not all(is_int(h) and 0 <= h < view for h in high):
+        raise InvalidTC(f"TC of view {view} reports high-QC views {high!r}, not integers in 0..{view - 1}", view=view, signers=signers)
 
 
 def check_view_in_range(config, view: object, current: View) -> None:
