@@ -151,7 +151,7 @@ class EquivocatingLeader(_Byzantine):
             others = [r for r in config.replicas if r != me]
             first = set(self.split) if self.split is not None else set(others[:1])
             if block is not None and self.withhold:
-                out.extend(Send(r, Proposal(block)) for r in config.replicas if r in first or r == me)
+                out.extend(Send(r, message) for r in config.replicas if r in first or r == me)
                 continue
             other = _alternative(after.core, block, self.depth) if block is not None else None
             if other is None:
@@ -159,7 +159,7 @@ class EquivocatingLeader(_Byzantine):
                 continue
             for replica in config.replicas:
                 chosen = block if (replica in first or replica == me) else other
-                out.append(Send(replica, Proposal(chosen)))
+                out.append(Send(replica, replace(message, block=chosen)))  # the fork keeps the proposal's TC, if any
             if self.vote_both and not self.abstain:
                 nxt = config.leader(block.view + 1)
                 out.append(Send(nxt, Vote(block, me)))
@@ -391,7 +391,7 @@ class SmallScopeMutator(_Byzantine):
             return [effect]
         if isinstance(message, Proposal):  # payload
             other = _alternative(core, message.block, 1)
-            return [replace(effect, message=Proposal(other))] if other is not None else [effect]
+            return [replace(effect, message=replace(effect.message, block=other))] if other is not None else [effect]
         return [effect]
 
 

@@ -241,7 +241,7 @@ def proof_checks(profile: Profile, rules: Rules) -> Iterator[CheckOutcome]:
         def bounded(n=n, f=f, views=views):
             from . import proofs
 
-            return proof_outcome(proofs.prove_bounded_safety(n, f, views))
+            return proof_outcome(proofs.prove_rules_safety(rules, n, f, views))  # the encoding of the audited rules
 
         yield _timed("proofs", f"bounded-agreement n={n} f={f} views={views}", bounded)
 

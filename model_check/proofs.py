@@ -10,6 +10,11 @@
     rules are proven safe within the bound when it answers unsat. The encoding's rule predicates
     are checked against the executable `Rules` on sampled inputs (tests/model_check/test_proofs.py),
     so the proof is about the spec we run.
+(c) The two-chain lock argument (safety_rules.TWO_CHAIN, Jolteon / DiemBFT v4): the same block tree,
+    votes guarded by a timeout certificate instead of a lock, and a two-chain commit; the TC's honest
+    entries are each signer's highest QC when it timed out, which is at least the QC of every block
+    it voted for in an earlier view. Rules with timeout certificates get this encoding
+    (`encoding_of`), in the differential check too.
 """
 
 from __future__ import annotations
@@ -207,20 +212,147 @@ def prove_bounded_safety(n: int, f: int, views: int, per_view: int = 2, quorum: 
     return ProofResult(name, False, seconds, f"solver answered {verdict}")
 
 
+# ----------------------------------------------------------------------------- two-chain (Jolteon)
+
+
+def z3_commits_two_chain(b2_parent, b1, v2, v1, consecutive: bool = True) -> z3.BoolRef:
+    """commit_on_consecutive_two_chain: b'' -> b' direct parent in consecutive views."""
+    return z3.And(b2_parent == b1, v2 == v1 + 1) if consecutive else b2_parent == b1
+
+
+def z3_safe_to_vote(view, justify_view, has_tc, tc_view, tc_high, high_qc_check: bool = True) -> z3.BoolRef:
+    """consecutive_or_certified_extension: the QC is of the previous view, or a TC for the block's
+    view whose highest reported QC the block's QC reaches (without the check: any TC for the view)."""
+    certified = z3.And(has_tc, tc_view == view)
+    if high_qc_check:
+        certified = z3.And(certified, justify_view >= tc_high)
+    return z3.Or(justify_view + 1 == view, certified)
+
+
+def prove_two_chain_safety(n: int, f: int, views: int, per_view: int = 2, tc_rule: bool = True,
+                           high_qc_check: bool = True, consecutive: bool = True) -> ProofResult:
+    """No two conflicting blocks commit under the two-chain rules (TWO_CHAIN), over every block tree
+    with `per_view` blocks in each of views 1..`views`, every TC a leader can attach, every vote
+    pattern of the n-f honest replicas that follows the rules, and arbitrary votes and timeouts by
+    the f Byzantine ones.
+
+    The encoding (an over-approximation of the replica, so unsat is a proof):
+    - blocks, parents and certification as in prove_bounded_safety;
+    - an honest replica votes at most once per view, and for b only if safe_to_vote holds: p(b) is of
+      the previous view, or b's proposal carries a TC for view(b) whose highest entry is at most
+      view(p(b)) (no lock comparison: DiemBFT v4 safe_to_vote);
+    - a TC for view v has n-f signers; an honest signer r timed out into v reporting high(r, v) < v,
+      and high(r, v) >= view(p(b)) for every b of a view below v that r voted for (it voted before
+      timing out: a replica in view v votes for no block of a lower view, and voting for b showed it
+      QC(p(b))); the TC's highest entry is at least each honest entry (Byzantine entries are free);
+    - b' is committed when a certified b'' has p(b'') = b' and view(b'') = view(b') + 1.
+    Asked: do two committed blocks conflict?
+
+    tc_rule=False (votes need no TC: the no-TC mutant), high_qc_check=False and consecutive=False
+    encode the mutants of the corpus: the solver must then find conflicting commits.
+    """
+    started = time.perf_counter()
+    quorum = n - f
+    view = block_views(views, per_view)
+    count = len(view)
+    parent = z3.Array("parent", z3.IntSort(), z3.IntSort())
+    solver = z3.Solver()
+
+    def p(b):
+        return z3.Select(parent, b)
+
+    def view_of(index):
+        return z3.Sum([z3.If(index == c, view[c], 0) for c in range(count)])
+
+    votes = {(r, b): z3.Bool(f"vote_{r}_{b}") for r in range(n) for b in range(1, count)}
+    certified = {b: z3.Sum([z3.If(votes[(r, b)], 1, 0) for r in range(n)]) >= quorum for b in range(1, count)}
+    for b in range(1, count):
+        lower = [c for c in range(count) if view[c] < view[b]]
+        solver.add(z3.Or([p(b) == c for c in lower]))
+        solver.add(z3.Or([p(b) == 0] + [z3.And(p(b) == c, certified[c]) for c in lower if c != 0]))
+    honest = range(n - f)
+    high = {(r, v): z3.Int(f"high_{r}_{v}") for r in honest for v in range(2, views + 1)}
+    timed_out = {(r, v): z3.Bool(f"timeout_{r}_{v}") for r in honest for v in range(2, views + 1)}
+    for (r, v), reported in high.items():
+        solver.add(reported >= 0, reported < v)
+        for b in range(1, count):
+            if view[b] < v:
+                solver.add(z3.Implies(z3.And(timed_out[(r, v)], votes[(r, b)]), reported >= view_of(p(b))))
+    has_tc = {b: z3.Bool(f"tc_{b}") for b in range(1, count)}
+    tc_high = {b: z3.Int(f"tc_high_{b}") for b in range(1, count)}
+    for b in range(1, count):
+        if view[b] < 2:  # view 1 is entered on the genesis QC: no TC
+            solver.add(z3.Not(has_tc[b]))
+            continue
+        signs = [z3.Bool(f"tc_signer_{b}_{r}") for r in range(n)]
+        solver.add(z3.Implies(has_tc[b], z3.Sum([z3.If(s, 1, 0) for s in signs]) >= quorum))
+        for r in honest:
+            solver.add(z3.Implies(z3.And(has_tc[b], signs[r]),
+                                  z3.And(timed_out[(r, view[b])], tc_high[b] >= high[(r, view[b])])))
+    for r in honest:
+        for v in range(1, views + 1):
+            solver.add(z3.Sum([z3.If(votes[(r, b)], 1, 0) for b in range(1, count) if view[b] == v]) <= 1)
+        if tc_rule:
+            for b in range(1, count):
+                solver.add(z3.Implies(votes[(r, b)], z3_safe_to_vote(view[b], view_of(p(b)), has_tc[b], view[b], tc_high[b],
+                                                                     high_qc_check)))
+
+    def committed(b1: int) -> z3.BoolRef:
+        options = [z3.And(certified[b2], z3_commits_two_chain(p(b2), b1, view[b2], view[b1], consecutive))
+                   for b2 in range(1, count) if view[b2] > view[b1]]
+        return z3.Or(options) if options else z3.BoolVal(False)
+
+    conflicts = []
+    for a in range(1, count):
+        for b in range(a + 1, count):
+            high_block, low = (a, b) if view[a] >= view[b] else (b, a)
+            conflicts.append(z3.And(committed(a), committed(b), z3.Not(z3_extends(parent, high_block, low))))
+    solver.add(z3.Or(conflicts) if conflicts else z3.BoolVal(False))
+    verdict = solver.check()
+    seconds = time.perf_counter() - started
+    mutated = (not tc_rule, not high_qc_check, not consecutive)
+    variant = "" if not any(mutated) else f", tc_rule={tc_rule}, high_qc_check={high_qc_check}, consecutive={consecutive}"
+    name = f"TwoChainAgreement(n={n}, f={f}, views={views}, {per_view} blocks per view{variant})"
+    if verdict == z3.unsat:
+        return ProofResult(name, True, seconds, f"no two conflicting blocks commit within {views} views under the two-chain rules")
+    if verdict == z3.sat:
+        model = solver.model()
+        tree = {b: model.eval(p(b)).as_long() for b in range(1, count)}
+        return ProofResult(name, False, seconds, f"conflicting commits possible: parents {tree}")
+    return ProofResult(name, False, seconds, f"solver answered {verdict}")
+
+
+def encoding_of(rules) -> str:
+    """Which symbolic encoding describes `rules`: "two-chain" for rules with timeout certificates,
+    else "three-chain" (HotStuff's). The differential check says whether it really does."""
+    return "two-chain" if rules.timeout_certificates else "three-chain"
+
+
+def prove_rules_safety(rules, n: int, f: int, views: int) -> ProofResult:
+    """The bounded Agreement proof in the encoding of `rules` (encoding_of)."""
+    if encoding_of(rules) == "two-chain":
+        return prove_two_chain_safety(n, f, views)
+    return prove_bounded_safety(n, f, views)
+
+
 # ----------------------------------------------------------------------------- differential check
 
 
 def differential_check(samples: int = 2000, seed: int = 0, max_view: int = 6, rules=None) -> dict[str, int]:
     """Evaluate the SMT rule predicates on concrete inputs and compare them with the executable
-    `Rules` (HOTSTUFF): safe_node, lock_on_two_chain, commit_on_consecutive_three_chain,
-    fresh_view and byzantine_quorum. Block trees are valid ones (justify QC on the parent, as
-    check_block_shape demands). Returns the number of agreeing samples per rule; raises
-    AssertionError naming the first disagreement."""
+    `Rules` (HOTSTUFF by default): safe_node, lock_on_two_chain, commit_on_consecutive_three_chain,
+    fresh_view and byzantine_quorum; for rules with timeout certificates the two-chain encoding's
+    (no lock comparison, lock_on_one_chain, commit_on_consecutive_two_chain and safe_to_vote on
+    sampled TCs). Block trees are valid ones (justify QC on the parent, as check_block_shape
+    demands). Returns the number of agreeing samples per rule; raises AssertionError naming the
+    first disagreement."""
     import random
 
     from hotstuff_spec import GENESIS, GENESIS_QC, HOTSTUFF, QC, Block
 
     rules = HOTSTUFF if rules is None else rules
+    if encoding_of(rules) == "two-chain":
+        return _differential_two_chain(samples, seed, max_view, rules)
     rng = random.Random(seed)
     agreed = {"safe_node": 0, "lock_update": 0, "commit_rule": 0, "is_fresh_vote": 0, "quorum_size": 0}
     for _ in range(samples):
@@ -273,5 +405,73 @@ def differential_check(samples: int = 2000, seed: int = 0, max_view: int = 6, ru
         f = rng.randint(0, 5)
         n = 3 * f + 1 + rng.randint(0, 3)
         assert rules.quorum_size(n, f) == n - f  # the encoding's certified(b) uses n - f votes
+        agreed["quorum_size"] += 1
+    return agreed
+
+
+def _sampled_tree(rng, max_view: int):
+    """A random valid block tree (genesis first; each block justified by a QC for its parent) and
+    the z3 parent array of its indices."""
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block
+
+    blocks = [GENESIS]
+    for view in sorted(rng.sample(range(1, max_view + 1), rng.randint(1, max_view))):
+        parent = blocks[-1] if rng.random() < 0.5 else rng.choice(blocks)
+        justify = GENESIS_QC if parent is GENESIS else QC(parent.view, parent, (0, 1, 2))
+        blocks.append(Block(parent=parent, view=view, commands=(), justify=justify, proposer=0))
+    index = {b.id: i for i, b in enumerate(blocks)}
+    parent = z3.K(z3.IntSort(), z3.IntVal(0))
+    for i, b in enumerate(blocks[1:], 1):
+        parent = z3.Store(parent, i, index[b.parent.id])
+    return blocks, index, parent
+
+
+def _differential_two_chain(samples: int, seed: int, max_view: int, rules) -> dict[str, int]:
+    """differential_check against the two-chain encoding of prove_two_chain_safety."""
+    import random
+
+    from hotstuff_spec import QC, TC
+
+    rng = random.Random(seed)
+    agreed = {"safe_node": 0, "lock_update": 0, "commit_rule": 0, "safe_to_vote": 0, "is_fresh_vote": 0, "quorum_size": 0}
+    for _ in range(samples):
+        blocks, index, parent = _sampled_tree(rng, max_view)
+        block, locked = rng.choice(blocks[1:]), rng.choice(blocks)
+        assert rules.safe_node(block, block.justify, locked), \
+            f"safe_node refuses block v{block.view} with lock v{locked.view}; the two-chain encoding compares no lock"
+        agreed["safe_node"] += 1
+
+        qc = QC(block.view, block, (0, 1, 2))
+        new_lock = rules.lock_update(locked, qc)
+        got_view = z3.simplify(z3.If(z3.IntVal(qc.view) > locked.view, z3.IntVal(qc.view), z3.IntVal(locked.view))).as_long()
+        assert got_view == new_lock.view, f"lock_update disagrees: spec v{new_lock.view}, smt v{got_view} (one-chain lock)"
+        agreed["lock_update"] += 1
+
+        target = rules.commit_rule(qc)
+        b1 = block.parent
+        smt_target = None
+        if b1.justify is not None:
+            commits = z3.is_true(z3.simplify(z3_commits_two_chain(z3.IntVal(index[block.parent.id]), z3.IntVal(index[b1.id]),
+                                                                  z3.IntVal(block.view), z3.IntVal(b1.view))))
+            smt_target = b1 if commits else None
+        assert smt_target == target, f"commit_rule disagrees on the chain ending at v{block.view}"
+        agreed["commit_rule"] += 1
+
+        tc = None
+        if rng.random() < 0.7:
+            tc_view = block.view if rng.random() < 0.8 else rng.randint(1, max_view + 1)
+            tc = TC(tc_view, (0, 1, 2), tuple(rng.randint(0, max(tc_view - 1, 0)) for _ in range(3)))
+        expected = rules.safe_to_vote(block, tc)
+        got = z3.is_true(z3.simplify(z3_safe_to_vote(z3.IntVal(block.view), z3.IntVal(block.justify.view), z3.BoolVal(tc is not None),
+                                                     z3.IntVal(tc.view if tc else 0), z3.IntVal(tc.highest_qc_view if tc else 0))))
+        assert got == expected, f"safe_to_vote disagrees on block v{block.view} (justify v{block.justify.view}) with {tc}"
+        agreed["safe_to_vote"] += 1
+
+        view, last = rng.randint(0, 8), rng.randint(0, 8)
+        assert z3.is_true(z3.simplify(z3_fresh_vote(z3.IntVal(view), z3.IntVal(last)))) == rules.is_fresh_vote(view, last)
+        agreed["is_fresh_vote"] += 1
+        f = rng.randint(0, 5)
+        n = 3 * f + 1 + rng.randint(0, 3)
+        assert rules.quorum_size(n, f) == n - f
         agreed["quorum_size"] += 1
     return agreed
