@@ -35,6 +35,7 @@ class CorpusEntry:
     # Judged by EveryHonestCommits within the absolute horizon instead of CommitsInWindow: the
     # premise window needs a horizon whose state space does not fit in memory (`note` says so).
     within_horizon: bool = False
+    base: str = "hotstuff"  # the protocol the mutant changes: what `spec_exhausted` was checked with
 
     @property
     def eventual(self):
@@ -77,9 +78,9 @@ class CorpusEntry:
 
 
 def _safety(rules: str, max_view: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
-            spec_exhausted: bool = True, por: bool = False, **scenario) -> CorpusEntry:
+            spec_exhausted: bool = True, por: bool = False, base: str = "hotstuff", **scenario) -> CorpusEntry:
     return CorpusEntry(Scenario.make(rules=rules, **scenario), Bounds(max_view=max_view), False, caught_by, length, in_ci, note,
-                       spec_exhausted, por)
+                       spec_exhausted, por, base=base)
 
 
 def _liveness(rules: str, horizon: int, caught_by: str | None, length: int | None, in_ci: bool = True, note: str = "",
@@ -155,11 +156,26 @@ CORPUS: dict[str, CorpusEntry] = {
              "locks only genesis there and commits b3 on QC(b5). A latency violation (one view more than the spec "
              "needs), not a permanent stall: honest leaders learn the hidden QC from late NEW-VIEWs (142,884 states, "
              "~13 CPU-s; the spec on the same bounds: 244,446 states, ~25 CPU-s)"),
+    # Mutants of two-chain (adversaries/mutants.py); `base` is the protocol they change.
+    "two-chain-no-tc": _safety(
+        "two-chain-no-tc", 4, "CommitMonotone", 24, in_ci=False, base="two-chain", byzantine={2: "equivocating-leader"},
+        network={"timeouts": "never"},
+        note="two-chain drops the lock comparison because the TC rule guards a view change; without the TC rule nothing "
+             "guards it: the equivocating leader of view 3 shows b3 (on QC(b2)) to replica 0 only, which commits b1, and "
+             "a fork b3' on genesis to the others, who vote for it; b4 on QC(b3') and QC(b4) make replica 0 commit b3' "
+             "over b1 (157,234 states, ~40 CPU-s; two-chain on the same bounds: 29,206 states, ~6 s)"),
     "no-timeout-view-change": _liveness("no-timeout-view-change", 8, "CommitsInWindow", 3, byzantine={0: "silent"}),
     "never-update-qc-high": _liveness("never-update-qc-high", 8, "CommitsInWindow", 63, byzantine={3: "silent"}),
 }
 
-# Mutants bounded BFS does not catch, and why (empty now: every mutant has a bounded check above;
-# `hotswarm check --mutant` names what catches one listed here instead).
+# Mutants bounded BFS does not catch, and why (`hotswarm check --mutant` names what catches one listed here instead).
 NOT_CAUGHT: dict[str, str] = {
+    "two-chain-tc-no-high-qc-check": "caught by the z3 two-chain proof and its differential check (the audit's proofs "
+                                     "group, `model_check.proofs.prove_two_chain_safety`, a conflict within 4 views); the "
+                                     "smallest schedule needs an equivocating leader proposing on a TC after a lost view, "
+                                     "6 views with timeouts, past the bounded search's budget",
+    "two-chain-commit-any-views": "caught by the z3 two-chain proof and its differential check (the audit's proofs group: "
+                                  "conflicting commits over gaps within 4 views); the schedule needs forks grown in "
+                                  "alternate views, as relab #249 does for three-chain (a twin and per-view partitions), "
+                                  "past the bounded search's budget",
 }

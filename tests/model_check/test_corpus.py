@@ -34,5 +34,5 @@ def test_mutant_is_caught_with_a_replayable_shortest_counterexample(name, tmp_pa
 @pytest.mark.parametrize("name", CI_ENTRIES + [pytest.param(n, marks=pytest.mark.slow) for n in SLOW_ENTRIES
                                                 if CORPUS[n].spec_exhausted])
 def test_unmutated_spec_passes_the_same_bounds(name):
-    report = CORPUS[name].check(rules="hotstuff")
+    report = CORPUS[name].check(rules=CORPUS[name].base)  # the protocol the mutant changes
     assert report.verdict == "ok" and report.result.complete
