@@ -17,8 +17,9 @@ from hotstuff_spec.errors import InvalidMessage
 from hotstuff_spec.properties import HONEST_NODES_AND_ADVERSARY, Property
 from hotstuff_spec.replica import Receive, ReplicaState
 from hotstuff_spec.replica import step as replica_step
-from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_one_chain, lock_on_two_chain
+from hotstuff_spec.safety_rules import keep_higher_qc, lock_on_two_chain
 from hotstuff_spec.system import Deliver, Drop, FireTimeout, HonestReplica, Silent, SystemModel, SystemState, event_key
+from hotstuff_spec.two_chain import lock_on_one_chain
 from hotstuff_spec.types import NewView, Proposal, Vote
 
 from .mutants import keep_genesis_qc, lock_one_chain

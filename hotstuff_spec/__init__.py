@@ -16,7 +16,7 @@ from .replica import (
     initial_state,
     step,
 )
-from .safety_rules import HOTSTUFF, TWO_CHAIN, Rules
+from .safety_rules import HOTSTUFF, Rules
 from .system import (
     HONEST,
     Act,
@@ -36,6 +36,7 @@ from .system import (
     SystemModel,
     SystemState,
 )
+from .two_chain import TWO_CHAIN
 from .types import GENESIS, GENESIS_QC, QC, TC, Block, NewView, Proposal, Vote, extends
 
 __all__ = [name for name in dir() if not name.startswith("_")]

@@ -28,13 +28,9 @@ from hotstuff_spec import (
 )
 from hotstuff_spec.properties import VOTE_ONCE_PER_VIEW, vote_once_per_view
 from hotstuff_spec.replica import initial_state
-from hotstuff_spec.safety_rules import (
-    commit_on_consecutive_two_chain,
-    consecutive_or_certified_extension,
-    lock_on_one_chain,
-    no_certificate_needed,
-)
+from hotstuff_spec.safety_rules import no_certificate_needed
 from hotstuff_spec.system import Deliver, FireTimeout, Forgery, check_unforged, timeout_signature
+from hotstuff_spec.two_chain import commit_on_consecutive_two_chain, consecutive_or_certified_extension, lock_on_one_chain
 
 CONFIG = Config(4, 1)
 
@@ -52,7 +48,7 @@ QC1, QC2 = QC(1, B1, (0, 1, 2)), QC(2, B2, (0, 1, 2))
 def test_two_chain_is_registered_and_hotstuff_keeps_its_defaults():
     assert resolve_rules("two-chain") is TWO_CHAIN and PROTOCOLS["hotstuff"] is HOTSTUFF
     assert HOTSTUFF.safe_to_vote is no_certificate_needed and HOTSTUFF.timeout_certificates is False
-    assert TWO_CHAIN.describe()["commit_rule"].endswith("commit_on_consecutive_two_chain")
+    assert TWO_CHAIN.describe()["commit_rule"] == "hotstuff_spec.two_chain.commit_on_consecutive_two_chain"
     assert {m.rules.name for m in MUTANTS.values() if m.rules.timeout_certificates} == {
         "two-chain-no-tc", "two-chain-tc-no-high-qc-check", "two-chain-commit-any-views"}
 
