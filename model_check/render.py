@@ -18,7 +18,9 @@ def _message_label(message: object) -> str:
     view = message_view(message)
     view = "?" if view is None else view
     if kind == "Proposal":
-        return f"Proposal v{view} {block.id[:6]}"
+        tc = getattr(message, "tc", None)  # a two-chain proposal on NEW-VIEWs carries their TC
+        certificate = f" tc({max(tc.high_qc_views, default='?')})" if tc is not None and isinstance(tc.high_qc_views, tuple) else ""
+        return f"Proposal v{view} {block.id[:6]}{certificate}"
     if kind == "Vote":
         return f"Vote v{view} {block.id[:6]}"
     if kind == "NewView":
