@@ -324,12 +324,12 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
 def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     """Malformed messages, one defect each (a view that is not an int, a QC with duplicate, unsorted,
     unknown or too few voters, a justify that is not for the parent, a proposer that is not a
-    replica), delivered to a replica in view 1: every one must be rejected as InvalidMessage, never
+    replica, a timeout certificate below the quorum or of another view), delivered to a replica in view 1: every one must be rejected as InvalidMessage, never
     accepted and never crash the replica; and QCs a faulty sender forges for honest replicas must
     be caught by the system model (check_unforged), one of them behind a genesis QC. The bounded
     checks deliver only what replicas and adversaries send, which is well-formed and unforged, so
     only this reaches the validation of junk."""
-    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, TC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
     from hotstuff_spec.replica import initial_state
     from hotstuff_spec.system import Forgery, check_unforged
 
@@ -359,6 +359,9 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
             "proposer not a replica": (1, Proposal(child(proposer=9))),
             "vote for a block of view 0": (2, Vote(Block(parent=GENESIS, view=0, commands=(), justify=GENESIS_QC, proposer=0), 2)),
             "NEW-VIEW carrying a QC of its own view": (2, NewView(1, certified((0, 1, 2)), 2)),
+            # timeout certificates are validated whatever the rules do with them
+            "TC below the quorum": (1, Proposal(child(), TC(2, (0, 1), (1, 1)))),
+            "TC of another view": (1, Proposal(child(), TC(3, (0, 1, 2), (1, 1, 1)))),
         }
         for defect, (sender, message) in hostile.items():
             try:
@@ -374,6 +377,8 @@ def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
         forgeries = {
             "a proposal on a forged QC": Proposal(forged),
             "a forged QC behind the genesis QC": NewView(5, GENESIS_QC, 3, Vote(forged, 3)),
+            "a TC naming timeouts never signed": Proposal(Block(parent=GENESIS, view=4, commands=(), justify=GENESIS_QC, proposer=3),
+                                                          TC(4, (0, 1, 3), (0, 0, 0))),
         }
         for defect, message in forgeries.items():
             try:

@@ -7,7 +7,7 @@ channel delivers its oldest message first)."""
 import operator
 from dataclasses import replace
 
-from hotstuff_spec import HOTSTUFF, replica, system, validation
+from hotstuff_spec import HOTSTUFF, TWO_CHAIN, replica, system, validation
 from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
 from model_check.audit import decision_checks, fifo_checks, hostile_input_checks, timer_checks
 
@@ -47,7 +47,12 @@ def test_identity_comparisons_fail_the_check():
 
 def test_the_specified_replica_rejects_every_malformed_message():
     [outcome] = hostile_input_checks(HOTSTUFF)
-    assert outcome.passed and outcome.figures == {"messages": 13, "forgeries": 2}, outcome.message
+    assert outcome.passed and outcome.figures == {"messages": 15, "forgeries": 3}, outcome.message  # two malformed TCs, one forged
+
+
+def test_two_chain_rejects_every_malformed_message_too():
+    [outcome] = hostile_input_checks(TWO_CHAIN)
+    assert outcome.passed and outcome.figures == {"messages": 15, "forgeries": 3}, outcome.message
 
 
 def test_a_validation_that_takes_strings_for_views_fails_the_hostile_input_check(monkeypatch):
