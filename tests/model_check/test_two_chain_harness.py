@@ -46,12 +46,12 @@ def test_packed_and_object_models_count_the_same_two_chain_states():
     assert packed.verdict == plain.verdict == "ok"
 
 
-@pytest.mark.parametrize("horizon", [8, 10])
-def test_liveness_with_a_crashed_leader_holds_under_two_chain(horizon):
+@pytest.mark.parametrize("horizon, states", [(8, 819), (10, 913)])
+def test_liveness_with_a_crashed_leader_holds_under_two_chain(horizon, states):
     """The audit's liveness checks: every fair run commits within the window after GST."""
     scenario = liveness_scenario(Scenario.make(rules="two-chain", byzantine={0: "silent"}), horizon)
     report = check_hotstuff(scenario, Bounds(max_view=horizon + 1), liveness=True)
-    assert report.verdict == "ok" and report.violation is None
+    assert report.verdict == "ok" and report.violation is None and report.result.distinct_states == states
 
 
 def test_twins_sample_of_two_views_is_safe_and_live():
