@@ -81,15 +81,6 @@ def tc_vote_without_high_qc_check(block: Block, tc: TC | None) -> bool:
     return block.justify.view + 1 == block.view or (tc is not None and tc.view == block.view)
 
 
-def commit_two_chain_any_views(qc: QC) -> Block | None:
-    """Two-chain commit on a direct parent without b''.view == b'.view + 1 (the two-chain #249)."""
-    b2 = qc.block
-    b1 = b2.justify.block if b2.justify is not None else None
-    if b1 is None or b1.justify is None:
-        return None
-    return b1 if b2.parent == b1 else None
-
-
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -126,8 +117,9 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("two-chain-tc-no-high-qc-check", "Agreement", "safety",
                 "n=4, an equivocating leader proposing on a TC after a lost view", base=TWO_CHAIN,
                 safe_to_vote=tc_vote_without_high_qc_check),
+        # commit_two_chain is HotStuff's one-phase-short commit, and two-chain's without the consecutive-view check
         _mutant("two-chain-commit-any-views", "Agreement", "safety", "n=4, forks grown in alternate views", base=TWO_CHAIN,
-                commit_rule=commit_two_chain_any_views),
+                commit_rule=commit_two_chain),
     )
 }
 

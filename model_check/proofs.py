@@ -126,6 +126,50 @@ def block_views(views: int, per_view: int = 2) -> list[int]:
     return [0] + [v for v in range(1, views + 1) for _ in range(per_view)]
 
 
+class SymbolicTree:
+    """The block tree both bounded proofs share: block 0 is genesis, then `per_view` blocks in each
+    of views 1..`views`; block b has a symbolic parent p(b) of a lower view, certified (`quorum` of
+    the n replicas' symbolic votes) or genesis, since b's justify QC certifies it."""
+
+    def __init__(self, n: int, quorum: int, views: int, per_view: int) -> None:
+        self.view = view = block_views(views, per_view)
+        self.count = count = len(view)
+        self.parent = z3.Array("parent", z3.IntSort(), z3.IntSort())
+        self.solver = z3.Solver()
+        self.votes = votes = {(r, b): z3.Bool(f"vote_{r}_{b}") for r in range(n) for b in range(1, count)}
+        self.certified = {b: z3.Sum([z3.If(votes[(r, b)], 1, 0) for r in range(n)]) >= quorum for b in range(1, count)}
+        for b in range(1, count):
+            lower = [c for c in range(count) if view[c] < view[b]]
+            self.solver.add(z3.Or([self.p(b) == c for c in lower]))
+            self.solver.add(z3.Or([self.p(b) == 0] + [z3.And(self.p(b) == c, self.certified[c]) for c in lower if c != 0]))
+
+    def p(self, b):
+        return z3.Select(self.parent, b)
+
+    def view_of(self, index):
+        return z3.Sum([z3.If(index == c, self.view[c], 0) for c in range(self.count)])
+
+    def conflicting_commits(self, committed, name: str, proven: str, started: float) -> ProofResult:
+        """Ask whether two blocks for which `committed(b)` holds conflict (neither extends the other):
+        unsat proves the rules safe within the bound, sat names the parents of a counterexample tree."""
+        view, count = self.view, self.count
+        conflicts = []
+        for a in range(1, count):
+            for b in range(a + 1, count):
+                high, low = (a, b) if view[a] >= view[b] else (b, a)
+                conflicts.append(z3.And(committed(a), committed(b), z3.Not(z3_extends(self.parent, high, low))))
+        self.solver.add(z3.Or(conflicts) if conflicts else z3.BoolVal(False))
+        verdict = self.solver.check()
+        seconds = time.perf_counter() - started
+        if verdict == z3.unsat:
+            return ProofResult(name, True, seconds, proven)
+        if verdict == z3.sat:
+            model = self.solver.model()
+            tree = {b: model.eval(self.p(b)).as_long() for b in range(1, count)}
+            return ProofResult(name, False, seconds, f"conflicting commits possible: parents {tree}")
+        return ProofResult(name, False, seconds, f"solver answered {verdict}")
+
+
 def prove_bounded_safety(n: int, f: int, views: int, per_view: int = 2, quorum: int | None = None,
                          lock_check: bool = True, commit: str = "three-chain") -> ProofResult:
     """No two conflicting blocks commit, over every block tree with `per_view` blocks in each of
@@ -149,23 +193,9 @@ def prove_bounded_safety(n: int, f: int, views: int, per_view: int = 2, quorum: 
     """
     started = time.perf_counter()
     quorum = n - f if quorum is None else quorum
-    view = block_views(views, per_view)
-    count = len(view)
-    parent = z3.Array("parent", z3.IntSort(), z3.IntSort())
-    solver = z3.Solver()
-
-    def p(b):
-        return z3.Select(parent, b)
-
-    def view_of(index):
-        return z3.Sum([z3.If(index == c, view[c], 0) for c in range(count)])
-
-    votes = {(r, b): z3.Bool(f"vote_{r}_{b}") for r in range(n) for b in range(1, count)}
-    certified = {b: z3.Sum([z3.If(votes[(r, b)], 1, 0) for r in range(n)]) >= quorum for b in range(1, count)}
-    for b in range(1, count):
-        lower = [c for c in range(count) if view[c] < view[b]]
-        solver.add(z3.Or([p(b) == c for c in lower]))
-        solver.add(z3.Or([p(b) == 0] + [z3.And(p(b) == c, certified[c]) for c in lower if c != 0]))
+    tree = SymbolicTree(n, quorum, views, per_view)
+    solver, view, count, parent, p, view_of, votes, certified = (
+        tree.solver, tree.view, tree.count, tree.parent, tree.p, tree.view_of, tree.votes, tree.certified)
     honest = range(n - f)  # replicas n-f..n-1 are Byzantine: their votes are unconstrained
     lock = {(r, v): z3.Int(f"lock_{r}_{v}") for r in honest for v in range(1, views + 2)}
     for r in honest:
@@ -193,23 +223,9 @@ def prove_bounded_safety(n: int, f: int, views: int, per_view: int = 2, quorum: 
                    if view[b2] == view[b1] + 1 and view[b1] == view[b0] + 1]
         return z3.Or(options) if options else z3.BoolVal(False)
 
-    conflicts = []
-    for a in range(1, count):
-        for b in range(a + 1, count):
-            high, low = (a, b) if view[a] >= view[b] else (b, a)
-            conflicts.append(z3.And(committed(a), committed(b), z3.Not(z3_extends(parent, high, low))))
-    solver.add(z3.Or(conflicts) if conflicts else z3.BoolVal(False))
-    verdict = solver.check()
-    seconds = time.perf_counter() - started
     variant = "" if (quorum == n - f and lock_check and commit == "three-chain") else f", quorum={quorum}, lock_check={lock_check}, commit={commit}"
     name = f"BoundedAgreement(n={n}, f={f}, views={views}, {per_view} blocks per view{variant})"
-    if verdict == z3.unsat:
-        return ProofResult(name, True, seconds, f"no two conflicting blocks commit within {views} views")
-    if verdict == z3.sat:
-        model = solver.model()
-        tree = {b: model.eval(p(b)).as_long() for b in range(1, count)}
-        return ProofResult(name, False, seconds, f"conflicting commits possible: parents {tree}")
-    return ProofResult(name, False, seconds, f"solver answered {verdict}")
+    return tree.conflicting_commits(committed, name, f"no two conflicting blocks commit within {views} views", started)
 
 
 # ----------------------------------------------------------------------------- two-chain (Jolteon)
@@ -253,23 +269,9 @@ def prove_two_chain_safety(n: int, f: int, views: int, per_view: int = 2, tc_rul
     """
     started = time.perf_counter()
     quorum = n - f
-    view = block_views(views, per_view)
-    count = len(view)
-    parent = z3.Array("parent", z3.IntSort(), z3.IntSort())
-    solver = z3.Solver()
-
-    def p(b):
-        return z3.Select(parent, b)
-
-    def view_of(index):
-        return z3.Sum([z3.If(index == c, view[c], 0) for c in range(count)])
-
-    votes = {(r, b): z3.Bool(f"vote_{r}_{b}") for r in range(n) for b in range(1, count)}
-    certified = {b: z3.Sum([z3.If(votes[(r, b)], 1, 0) for r in range(n)]) >= quorum for b in range(1, count)}
-    for b in range(1, count):
-        lower = [c for c in range(count) if view[c] < view[b]]
-        solver.add(z3.Or([p(b) == c for c in lower]))
-        solver.add(z3.Or([p(b) == 0] + [z3.And(p(b) == c, certified[c]) for c in lower if c != 0]))
+    tree = SymbolicTree(n, quorum, views, per_view)
+    solver, view, count, p, view_of, votes, certified = (
+        tree.solver, tree.view, tree.count, tree.p, tree.view_of, tree.votes, tree.certified)
     honest = range(n - f)
     high = {(r, v): z3.Int(f"high_{r}_{v}") for r in honest for v in range(2, views + 1)}
     timed_out = {(r, v): z3.Bool(f"timeout_{r}_{v}") for r in honest for v in range(2, views + 1)}
@@ -302,24 +304,11 @@ def prove_two_chain_safety(n: int, f: int, views: int, per_view: int = 2, tc_rul
                    for b2 in range(1, count) if view[b2] > view[b1]]
         return z3.Or(options) if options else z3.BoolVal(False)
 
-    conflicts = []
-    for a in range(1, count):
-        for b in range(a + 1, count):
-            high_block, low = (a, b) if view[a] >= view[b] else (b, a)
-            conflicts.append(z3.And(committed(a), committed(b), z3.Not(z3_extends(parent, high_block, low))))
-    solver.add(z3.Or(conflicts) if conflicts else z3.BoolVal(False))
-    verdict = solver.check()
-    seconds = time.perf_counter() - started
     mutated = (not tc_rule, not high_qc_check, not consecutive)
     variant = "" if not any(mutated) else f", tc_rule={tc_rule}, high_qc_check={high_qc_check}, consecutive={consecutive}"
     name = f"TwoChainAgreement(n={n}, f={f}, views={views}, {per_view} blocks per view{variant})"
-    if verdict == z3.unsat:
-        return ProofResult(name, True, seconds, f"no two conflicting blocks commit within {views} views under the two-chain rules")
-    if verdict == z3.sat:
-        model = solver.model()
-        tree = {b: model.eval(p(b)).as_long() for b in range(1, count)}
-        return ProofResult(name, False, seconds, f"conflicting commits possible: parents {tree}")
-    return ProofResult(name, False, seconds, f"solver answered {verdict}")
+    return tree.conflicting_commits(committed, name, f"no two conflicting blocks commit within {views} views under the two-chain rules",
+                                    started)
 
 
 def encoding_of(rules) -> str:
@@ -348,7 +337,7 @@ def differential_check(samples: int = 2000, seed: int = 0, max_view: int = 6, ru
     first disagreement."""
     import random
 
-    from hotstuff_spec import GENESIS, GENESIS_QC, HOTSTUFF, QC, Block
+    from hotstuff_spec import GENESIS, HOTSTUFF, QC
 
     rules = HOTSTUFF if rules is None else rules
     if encoding_of(rules) == "two-chain":
@@ -356,15 +345,7 @@ def differential_check(samples: int = 2000, seed: int = 0, max_view: int = 6, ru
     rng = random.Random(seed)
     agreed = {"safe_node": 0, "lock_update": 0, "commit_rule": 0, "is_fresh_vote": 0, "quorum_size": 0}
     for _ in range(samples):
-        blocks = [GENESIS]
-        for view in sorted(rng.sample(range(1, max_view + 1), rng.randint(1, max_view))):
-            parent = rng.choice(blocks)
-            justify = GENESIS_QC if parent is GENESIS else QC(parent.view, parent, (0, 1, 2))
-            blocks.append(Block(parent=parent, view=view, commands=(), justify=justify, proposer=0))
-        index = {b.id: i for i, b in enumerate(blocks)}
-        parent = z3.K(z3.IntSort(), z3.IntVal(0))
-        for i, b in enumerate(blocks[1:], 1):
-            parent = z3.Store(parent, i, index[b.parent.id])
+        blocks, index, parent = _sampled_tree(rng, max_view)
 
         def value(expr):
             return z3.simplify(expr)
@@ -409,14 +390,15 @@ def differential_check(samples: int = 2000, seed: int = 0, max_view: int = 6, ru
     return agreed
 
 
-def _sampled_tree(rng, max_view: int):
-    """A random valid block tree (genesis first; each block justified by a QC for its parent) and
-    the z3 parent array of its indices."""
+def _sampled_tree(rng, max_view: int, chain_bias: float = 0.0):
+    """A random valid block tree (genesis first; each block justified by a QC for its parent), its
+    index of block ids and the z3 parent array of its indices. With `chain_bias`, a block extends
+    the latest one with that probability (long chains, so two-chains occur), else a random one."""
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block
 
     blocks = [GENESIS]
     for view in sorted(rng.sample(range(1, max_view + 1), rng.randint(1, max_view))):
-        parent = blocks[-1] if rng.random() < 0.5 else rng.choice(blocks)
+        parent = blocks[-1] if chain_bias and rng.random() < chain_bias else rng.choice(blocks)
         justify = GENESIS_QC if parent is GENESIS else QC(parent.view, parent, (0, 1, 2))
         blocks.append(Block(parent=parent, view=view, commands=(), justify=justify, proposer=0))
     index = {b.id: i for i, b in enumerate(blocks)}
@@ -435,7 +417,7 @@ def _differential_two_chain(samples: int, seed: int, max_view: int, rules) -> di
     rng = random.Random(seed)
     agreed = {"safe_node": 0, "lock_update": 0, "commit_rule": 0, "safe_to_vote": 0, "is_fresh_vote": 0, "quorum_size": 0}
     for _ in range(samples):
-        blocks, index, parent = _sampled_tree(rng, max_view)
+        blocks, index, parent = _sampled_tree(rng, max_view, chain_bias=0.5)
         block, locked = rng.choice(blocks[1:]), rng.choice(blocks)
         assert rules.safe_node(block, block.justify, locked), \
             f"safe_node refuses block v{block.view} with lock v{locked.view}; the two-chain encoding compares no lock"

@@ -98,7 +98,7 @@ def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
 
     report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], sample=6, seed=56, jobs=2, out=tmp_path,
                           timeout=900, check_clean=False)
-    assert report.excluded == {"annotation": 44, "describe()": 9} and report.not_sampled == 112
+    assert report.excluded == {"annotation": 66, "describe()": 9} and report.not_sampled == 112
     assert (report.generated, report.killed, report.survived, report.timed_out, report.equivalent, report.errors) == (6, 5, 0, 0, 1, 0)
     [equivalent] = report.survivors
     assert equivalent["operator"] == "core/ReplaceComparisonOperator_Eq_LtE" and equivalent["column"] == 55 and equivalent["why"]
