@@ -90,7 +90,7 @@ def _cosmic_ray():
 
 
 def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
-    """Seed 56 draws six of the 118 in-scope mutants of safety_rules.py: four killed by the quick
+    """Seed 56 draws six of the 120 in-scope mutants of safety_rules.py: four killed by the quick
     audit's first checks, one (views compared with `is`) killed only by the decisions check, and
     one listed equivalent (b2.view <= b1.view + 1). An edit of safety_rules.py moves the sample."""
     _cosmic_ray()
@@ -98,7 +98,7 @@ def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
 
     report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], sample=6, seed=56, jobs=2, out=tmp_path,
                           timeout=900, check_clean=False)
-    assert report.excluded == {"annotation": 66, "describe()": 9} and report.not_sampled == 112
+    assert report.excluded == {"annotation": 66, "describe()": 9} and report.not_sampled == 114
     assert (report.generated, report.killed, report.survived, report.timed_out, report.equivalent, report.errors) == (6, 5, 0, 0, 1, 0)
     [equivalent] = report.survivors
     assert equivalent["operator"] == "core/ReplaceComparisonOperator_Eq_LtE" and equivalent["column"] == 55 and equivalent["why"]
@@ -120,7 +120,7 @@ def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_p
     from model_check.mutation import run_mutation
 
     report = run_mutation("quick", ["hotstuff_spec/safety_rules.py"], jobs=2, out=tmp_path)
-    assert report.generated == 118 and report.survived == 0 and report.timed_out == 0 and report.score >= 0.95, report.table()
+    assert report.generated == 120 and report.survived == 0 and report.timed_out == 0 and report.score >= 0.95, report.table()
 
 
 def test_bad_input_is_a_mutation_input_error(tmp_path):
