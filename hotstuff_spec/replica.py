@@ -3,7 +3,7 @@
 Line numbers cite arXiv:1803.05069v6 (Yin et al., PODC 2019): Alg. 4 "Event-driven HotStuff"
 (update, onCommit, onReceiveProposal, onReceiveVote, onPropose) and Alg. 5 "Code skeleton for a
 Pacemaker" (updateQCHigh, onBeat, onNextSyncView, onReceiveNewView). Heights are views here.
-Under rules with timeout certificates (safety_rules.TWO_CHAIN) the same handlers also run Jolteon's
+Under rules with timeout certificates (two_chain.TWO_CHAIN) the same handlers also run Jolteon's
 view change (FC 2022, Fig. 2; DiemBFT v4 names): a leader proposing on NEW-VIEWs attaches their TC,
 and a vote is guarded by it (Rules.safe_to_vote).
 
@@ -279,12 +279,12 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
             return state, effects
     new_views = frozenset(e for e in state.new_views if e[0] >= state.view) | {entry}
     state = _evolve(state, new_views=new_views)
-    entered = sorted(e for e in new_views if e[0] == view)
-    if len(entered) < rules.quorum_size(config.n, config.f):
+    arrived = sorted(e for e in new_views if e[0] == view)
+    if len(arrived) < rules.quorum_size(config.n, config.f):
         return state, effects
     tc = None
     if rules.timeout_certificates and state.qc_high.view + 1 != view:  # a QC of view - 1 needs no TC
-        tc = TC(view, tuple(e[1] for e in entered), tuple(e[2] for e in entered))
+        tc = TC(view, tuple(e[1] for e in arrived), tuple(e[2] for e in arrived))
     state = _evolve(state, new_views=frozenset(e for e in new_views if e[0] > view))
     state, proposed = _propose(config, state, view, state.qc_high, tc)
     return state, effects + proposed
