@@ -111,7 +111,7 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("quorum-2f", "Agreement", "safety", "n=4, f=1", quorum_size=quorum_two_f),
         _mutant("twin-votes-per-node", "QuorumIntegrity", "safety", "n=4 + a twin", needs_twins=True, vote_key=count_by_node),
         _mutant("no-timeout-view-change", "EveryHonestCommits", "liveness", "n=4, one silent replica", advance_on_timeout=False),
-        # mutants of two-chain (the rules of safety_rules.TWO_CHAIN, one decision changed)
+        # mutants of two-chain (the rules of two_chain.TWO_CHAIN, one decision changed)
         _mutant("two-chain-no-tc", "Agreement", "safety", "n=4, one equivocating leader", base=TWO_CHAIN,
                 safe_to_vote=no_certificate_needed),
         _mutant("two-chain-tc-no-high-qc-check", "Agreement", "safety",

@@ -10,7 +10,7 @@
     rules are proven safe within the bound when it answers unsat. The encoding's rule predicates
     are checked against the executable `Rules` on sampled inputs (tests/model_check/test_proofs.py),
     so the proof is about the spec we run.
-(c) The two-chain lock argument (safety_rules.TWO_CHAIN, Jolteon / DiemBFT v4): the same block tree,
+(c) The two-chain lock argument (two_chain.TWO_CHAIN, Jolteon / DiemBFT v4): the same block tree,
     votes guarded by a timeout certificate instead of a lock, and a two-chain commit; the TC's honest
     entries are each signer's highest QC when it timed out, which is at least the QC of every block
     it voted for in an earlier view. Rules with timeout certificates get this encoding
