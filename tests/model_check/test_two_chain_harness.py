@@ -9,7 +9,9 @@ from adversaries.mutants import MUTANTS
 from adversaries.scenario import Scenario
 from hotstuff_spec.properties import SAFETY, WITNESSES
 from model_check.checking import check_hotstuff
+from model_check.engine import check
 from model_check.hotstuff import Bounds, liveness_scenario
+from model_check.packed import PackedHotStuffModel
 from model_check.proofs import differential_check, prove_rules_safety, prove_two_chain_safety
 
 TWO_CHAIN_MUTANTS = ("two-chain-no-tc", "two-chain-tc-no-high-qc-check", "two-chain-commit-any-views")
@@ -44,6 +46,14 @@ def test_packed_and_object_models_count_the_same_two_chain_states():
     packed, plain = (check_hotstuff(scenario, bounds, packed=p) for p in (True, False))
     assert packed.result.distinct_states == plain.result.distinct_states == 19806
     assert packed.verdict == plain.verdict == "ok"
+
+
+def test_the_packed_model_counts_two_chain_states_the_same_with_64_bit_fingerprints():
+    """The packed model and fingerprints encode TCs and TC entries as any other value: no change needed."""
+    model = PackedHotStuffModel(Scenario.make(rules="two-chain", byzantine={3: "silent"}), Bounds(max_view=2))
+    for mode in ("exact", "64"):
+        result = check(model, fingerprint=mode)
+        assert result.ok and result.complete and (result.distinct_states, result.transitions) == (19806, 49901)
 
 
 @pytest.mark.parametrize("horizon, states", [(8, 819), (10, 913)])
