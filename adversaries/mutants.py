@@ -1,4 +1,4 @@
-"""The mutant corpus: known HotStuff bugs (docs/known-bugs.md), each a `Rules` value, never a spec copy.
+"""The protocols by name and the mutant corpus: known bugs (docs/known-bugs.md), each a `Rules` value, never a spec copy.
 
 Every mutant names the property it is expected to break, so harnesses (model checker, fuzzer,
 Twins, audit) can assert that they still catch it. Rule functions are module-level so that mutants
@@ -9,13 +9,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from hotstuff_spec import HOTSTUFF, QC, Block, Rules
+from hotstuff_spec import HOTSTUFF, QC, TC, TWO_CHAIN, Block, Rules
 from hotstuff_spec.leader_election import LeaderReputation
-from hotstuff_spec.safety_rules import REPUTATION, VARIANTS
+from hotstuff_spec.safety_rules import no_certificate_needed
 from hotstuff_spec.types import extends
+from hotstuff_spec.variants import REPUTATION, VARIANTS
 from infrastructure.errors import InputError
 
 from .rules_ref import REFERENCE_FORM, import_rules, is_reference
+
+# The protocols every `--rules` accepts by name are hotstuff_spec.variants.VARIANTS (hotstuff is the
+# default); a variant joins by one line there.
 
 
 def vote_without_lock_check(block: Block, qc: QC, locked: Block) -> bool:
@@ -72,6 +76,12 @@ def count_by_node(voter: int, via_node: int | None) -> object:
     return (voter, via_node)
 
 
+def tc_vote_without_high_qc_check(block: Block, tc: TC | None) -> bool:
+    """Two-chain voting that accepts any TC for the view, whatever QC the block extends: DiemBFT v4
+    safe_to_extend without qc_round >= max(tc.tmo_high_qc_rounds)."""
+    return block.justify.view + 1 == block.view or (tc is not None and tc.view == block.view)
+
+
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -109,6 +119,15 @@ MUTANTS: dict[str, Mutant] = {
         _mutant("reputation-keeps-failed-proposers", "EveryHonestCommits", "liveness",
                 "n=4, a Byzantine leader that hides its proposals, reports stale NEW-VIEWs and votes", base=REPUTATION,
                 leader_election=KEEPS_FAILED_PROPOSERS),
+        # mutants of two-chain (the rules of two_chain.TWO_CHAIN, one decision changed)
+        _mutant("two-chain-no-tc", "Agreement", "safety", "n=4, one equivocating leader", base=TWO_CHAIN,
+                safe_to_vote=no_certificate_needed),
+        _mutant("two-chain-tc-no-high-qc-check", "Agreement", "safety",
+                "n=4, an equivocating leader proposing on a TC after a lost view", base=TWO_CHAIN,
+                safe_to_vote=tc_vote_without_high_qc_check),
+        # commit_two_chain is HotStuff's one-phase-short commit, and two-chain's without the consecutive-view check
+        _mutant("two-chain-commit-any-views", "Agreement", "safety", "n=4, forks grown in alternate views", base=TWO_CHAIN,
+                commit_rule=commit_two_chain),
     )
 }
 
@@ -121,8 +140,8 @@ class UnknownRules(InputError, KeyError):
 
 
 def resolve_rules(name: str) -> Rules:
-    """A registered protocol variant by its name (hotstuff_spec.safety_rules.VARIANTS: "hotstuff",
-    "reputation", ...), a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
+    """A registered protocol variant by its name (hotstuff_spec.variants.VARIANTS: "hotstuff",
+    "two-chain", "reputation", "two-chain-reputation"), a mutant's rules by its name, or the value a "package.module:ATTRIBUTE"
     reference names (imported in this process: see `rules_ref`). UnknownRules (a KeyError) names the
     known names; RulesReferenceError says what is wrong with a reference."""
     if name in VARIANTS:

@@ -2,7 +2,7 @@
 
 from .config import Config, ExplicitSchedule, RoundRobin
 from .encoding import UnencodableError, digest, encode_canonical
-from .errors import ConfigError, InvalidMessage, InvalidQC, MalformedMessage, ViewOutOfRange, WrongSender
+from .errors import ConfigError, InvalidMessage, InvalidQC, InvalidTC, MalformedMessage, ViewOutOfRange, WrongSender
 from .properties import ALL_PROPERTIES, SAFETY, Property, violations
 from .replica import (
     Broadcast,
@@ -36,6 +36,7 @@ from .system import (
     SystemModel,
     SystemState,
 )
-from .types import GENESIS, GENESIS_QC, QC, Block, NewView, Proposal, Vote, extends
+from .two_chain import TWO_CHAIN
+from .types import GENESIS, GENESIS_QC, QC, TC, Block, NewView, Proposal, Vote, extends
 
 __all__ = [name for name in dir() if not name.startswith("_")]

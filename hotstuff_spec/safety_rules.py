@@ -6,15 +6,18 @@ must be module-level functions (picklable, nameable in reports).
 
 For a QC on b'' (the "one-chain"), b' = b''.justify.block (two-chain) and b = b'.justify.block
 (three-chain), as in Alg. 4, procedure update(b*), lines 2-4 of arXiv:1803.05069v6.
+
+Variants of the protocol are other values of `Rules` too, each in a module of its own so that the
+mutation score of this module stays the HotStuff audit's: two_chain.TWO_CHAIN.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from .leader_election import CONFIG_SCHEDULE, ConfigSchedule, LeaderReputation
-from .types import QC, Block, ReplicaId, View, extends
+from .types import QC, TC, Block, ReplicaId, View, extends
 
 
 def safe_node(block: Block, qc: QC, locked: Block) -> bool:
@@ -68,6 +71,11 @@ def count_by_voter(voter: ReplicaId, via_node: int | None) -> object:
     return voter
 
 
+def no_certificate_needed(block: Block, tc: TC | None) -> bool:
+    """HotStuff votes on safe_node alone: a view change needs no certificate (Alg. 5)."""
+    return True
+
+
 @dataclass(frozen=True, slots=True)
 class Rules:
     """The decisions a replica delegates; HOTSTUFF is the protocol as specified.
@@ -81,6 +89,9 @@ class Rules:
     vote_key(voter, via_node) -> key                 what distinct votes are counted by
     advance_on_timeout                               does a local timeout start the next view?
     new_view_carries_vote                            does NEW-VIEW re-send the latest vote?
+    safe_to_vote(block, tc) -> bool                  does the view change the block follows allow a vote?
+    timeout_certificates                             are NEW-VIEWs signed timeouts that a leader gathers
+                                                     into the TC it attaches to a proposal on NEW-VIEWs?
     leader_election                                  who leads a view (leader_election.py): the
                                                      config's schedule, or leader reputation
     """
@@ -95,6 +106,8 @@ class Rules:
     vote_key: Callable[[ReplicaId, int | None], object] = count_by_voter
     advance_on_timeout: bool = True
     new_view_carries_vote: bool = True
+    safe_to_vote: Callable[[Block, TC | None], bool] = no_certificate_needed
+    timeout_certificates: bool = False
     leader_election: ConfigSchedule | LeaderReputation = CONFIG_SCHEDULE
 
     def describe(self) -> dict[str, str]:
@@ -110,11 +123,3 @@ class Rules:
 
 
 HOTSTUFF = Rules()
-
-# Chained HotStuff's rules with DiemBFT v4 leader reputation (and Aptos' failed-proposer rule).
-REPUTATION = replace(HOTSTUFF, name="reputation", leader_election=LeaderReputation())
-
-# The registered protocol variants, by the name `--rules NAME` takes (mutants are registered apart,
-# in adversaries/mutants.py). A variant combining other rules with the election is one more line:
-# replace(OTHER, name=..., leader_election=REPUTATION.leader_election).
-VARIANTS: dict[str, Rules] = {rules.name: rules for rules in (HOTSTUFF, REPUTATION)}

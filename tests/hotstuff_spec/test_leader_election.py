@@ -8,7 +8,7 @@ from hotstuff_spec import GENESIS, HOTSTUFF, Config, ConfigError
 from hotstuff_spec.leader_election import CONFIG_SCHEDULE, LeaderReputation, elect_reputation_leader, failed_proposers
 from hotstuff_spec.leader_election import _certified_chain as certified_chain
 from hotstuff_spec.replica import ReplicaState, initial_state, leader
-from hotstuff_spec.safety_rules import REPUTATION, VARIANTS
+from hotstuff_spec.variants import REPUTATION, VARIANTS
 
 from .conftest import child, qc_for
 

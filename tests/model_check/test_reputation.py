@@ -8,7 +8,7 @@ from adversaries import fuzz, twins
 from adversaries.mutants import resolve_rules
 from adversaries.scenario import Scenario
 from hotstuff_spec.properties import SAFETY, WITNESSES
-from hotstuff_spec.safety_rules import REPUTATION
+from hotstuff_spec.variants import REPUTATION
 from model_check.audit import PROFILES
 from model_check.checking import check_hotstuff
 from model_check.hotstuff import Bounds, liveness_scenario

@@ -8,7 +8,7 @@ import pytest
 from adversaries.fuzz import Plan, execute_plan
 from adversaries.network import semantics
 from adversaries.scenario import ReplayError, Scenario, Schedule, replay
-from hotstuff_spec.safety_rules import VARIANTS
+from hotstuff_spec.variants import VARIANTS
 from hotswarm.cli import main
 from model_check.corpus import CORPUS, HIDING_LEADER, STALLS
 from model_check.replaying import replay_schedule
