@@ -102,6 +102,8 @@ def split_properties(properties: Sequence[Property]) -> tuple[list, list, list]:
 def record_witnesses(search, state: Hashable, state_id: int) -> None:
     """Record `state` (number `state_id`) as the witness of each of a search's pending `sometimes`
     properties true there."""
+    if not any(p.condition(state) for p in search.pending_witness):  # the common case: no list built
+        return
     for prop in [p for p in search.pending_witness if p.condition(state)]:
         search.result.witnesses[prop.name] = search.trace_to(state_id)
         search.pending_witness.remove(prop)
@@ -585,6 +587,179 @@ class Search:
         return result
 
 
+ROOT = None  # what an initial state's parent is, in ExactBFS (a successor is never None: None means not enabled)
+
+
+class ExactBFS:
+    """Breadth-first search in exact mode, level by level, for the common case: no reduction,
+    symmetry, model fingerprint, observer or state graph (`check` picks it then; `Search` does the
+    rest). The same states in the same order, counts, verdicts, witnesses and traces as `Search`
+    with BFS, with less per state: the visited set maps each state to the state it was first
+    reached from (a pointer to an object alive anyway, where `Search` keeps an id, a depth and an
+    action), a level is a list of states, and a trace is rebuilt by following the parents back and
+    re-executing, as TLC does: the action of each step is the parent's first action leading to the
+    child, the one that discovered it."""
+
+    def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
+                 quiet: bool = True, max_memory_mb: float | None = None, deadlock: bool = False, progress=None):
+        self.started = time.perf_counter()
+        self.model = model
+        self.max_depth, self.max_states, self.stop_at_first, self.max_memory_mb = max_depth, max_states, stop_at_first, max_memory_mb
+        self.state_always, self.transition_always, self.pending_witness = split_properties(list(model.properties()))
+        self.within = getattr(model, "within_bounds", None)
+        self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
+        self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
+        self.successor = model.successor if self.all_hold_on_step is not None else None
+        self.deadlock, self.is_terminal = deadlock, getattr(model, "is_terminal", None)
+        self.result = CheckResult(witnesses={p.name: None for p in self.pending_witness})
+        self.progress = progress if progress is not None else Progress(quiet)
+        self.parents: dict = {}  # state -> the state it was first reached from (ROOT: initial)
+        self.level: list = []  # the states of the level being expanded
+        self.next_level: list = []
+        self.expanded_in_level = self.depth = self.expansions = 0
+        self.distinct_before_level = sys.maxsize  # the initial states are at depth 0
+        self.transitions = self.generated_initial = 0
+        self.reduction = self.canonical = None  # what close_counts asks
+
+    def trace_to(self, state) -> Trace:
+        """Parents back to an initial state; each step's action is the parent's first action leading to the child."""
+        parents, states = self.parents, [state]
+        while (state := parents[state]) is not ROOT:
+            states.append(state)
+        states.reverse()
+        actions_of, next_state = self.model.actions, self.model.next_state
+        actions = [next(action for action in actions_of(before) if next_state(before, action) == after)
+                   for before, after in zip(states, states[1:])]
+        return Trace(states, actions)
+
+    def violated(self, prop: Property, reason: str, trace: Trace) -> bool:
+        self.result.violations.append(Violation(prop, reason, trace))
+        return self.stop_at_first
+
+    def visit_checks(self, state, depth: int) -> bool:
+        """Check a new state and queue it (as Search.visit, the parent already recorded); returns whether to stop."""
+        stop = False
+        if self.all_hold_in is None or not self.all_hold_in(state):
+            for prop in self.state_always:
+                if not prop.condition(state):
+                    stop = self.violated(prop, prop.reason(state), self.trace_to(state)) or stop
+        if self.pending_witness:
+            record_witnesses(self, state, state)
+        if self.within is not None and not self.within(state):
+            self.result.boundary_states += 1
+        elif self.max_depth is not None and depth >= self.max_depth:
+            self.result.complete, self.result.stopped = False, self.result.stopped or "max_depth"
+        else:
+            self.next_level.append(state)
+        return stop
+
+    def start(self) -> bool:
+        for state in self.model.initial_states():
+            self.generated_initial += 1
+            if state in self.parents:
+                continue
+            self.parents[state] = ROOT
+            if self.visit_checks(state, 0):
+                return True
+        return False
+
+    def left_on_queue(self) -> int:
+        return len(self.level) - self.expanded_in_level + len(self.next_level)
+
+    def expand_level(self, depth: int) -> bool:
+        """Expand the states of `self.level` (depth `depth`) into `self.next_level`; returns whether
+        to stop. One loop with the visit inlined: the hot loop of most searches."""
+        model, parents, result, progress = self.model, self.parents, self.result, self.progress
+        actions_of, next_state, successor = model.actions, model.next_state, self.successor
+        all_hold_in, state_always, transition_always = self.all_hold_in, self.state_always, self.transition_always
+        all_hold_on_step, pending, within = self.all_hold_on_step, self.pending_witness, self.within
+        deadlock, is_terminal, max_states, max_memory_mb = self.deadlock, self.is_terminal, self.max_states, self.max_memory_mb
+        at_depth_bound = self.max_depth is not None and depth + 1 >= self.max_depth
+        queue = self.next_level.append
+        change = None
+        before = self.expansions  # expansions before this level: progress and memory every 1024 of the whole search
+        for expanded, state in enumerate(self.level, 1):
+            if max_states is not None and len(parents) >= max_states:
+                result.complete, result.stopped = False, "max_states"
+                return True
+            self.expanded_in_level = expanded
+            stop = False
+            transitions = 0
+            for action in actions_of(state):
+                if successor is None:
+                    after = next_state(state, action)
+                else:
+                    after, change = successor(state, action)
+                if after is None:
+                    continue
+                transitions += 1
+                if transition_always and (all_hold_on_step is None or not all_hold_on_step(state, after, change)):
+                    for prop in transition_always:
+                        if not prop.condition(state, after):
+                            trace = self.trace_to(state)
+                            trace.states.append(after)
+                            trace.actions.append(action)
+                            stop = self.violated(prop, prop.reason(state, after), trace) or stop
+                if after not in parents:
+                    parents[after] = state
+                    if all_hold_in is None or not all_hold_in(after):
+                        for prop in state_always:
+                            if not prop.condition(after):
+                                stop = self.violated(prop, prop.reason(after), self.trace_to(after)) or stop
+                    if pending:
+                        record_witnesses(self, after, after)
+                    if within is not None and not within(after):
+                        result.boundary_states += 1
+                    elif at_depth_bound:
+                        result.complete, result.stopped = False, result.stopped or "max_depth"
+                    else:
+                        queue(after)
+                if stop:
+                    break
+            self.transitions += transitions
+            if not transitions and deadlock and not stop and (is_terminal is None or not is_terminal(state)):
+                stop = self.violated(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state))
+            if stop:
+                return True
+            if not (before + expanded) & 1023:
+                progress.update(len(parents), self.left_on_queue(), depth, self.generated_initial + self.transitions)
+                if max_memory_mb is not None and resident_memory_mb() > max_memory_mb:
+                    result.complete, result.stopped = False, "memory"
+                    return True
+        return False
+
+    @cyclic_gc_paused
+    def run(self) -> CheckResult:
+        """As Search.run: a stop from outside propagates with the result so far as its `partial`."""
+        with handing_back(self.interrupted):
+            return self.search()
+
+    def interrupted(self) -> CheckResult:
+        self.result.complete, self.result.stopped = False, "interrupted"
+        self.result.max_depth = self.depth + (len(self.parents) > self.distinct_before_level)  # as Search: the deepest state reached
+        self.result.queue = self.left_on_queue()
+        return close_counts(self)
+
+    def search(self) -> CheckResult:
+        result = self.result
+        stop = self.start()
+        depth = 0
+        while self.next_level and not stop:
+            self.level, self.next_level, self.expanded_in_level = self.next_level, [], 0
+            if self.max_states is not None and len(self.parents) >= self.max_states:
+                result.complete, result.stopped = False, "max_states"
+                break
+            self.depth, self.distinct_before_level = depth, len(self.parents)
+            stop = self.expand_level(depth)
+            self.expansions += self.expanded_in_level
+            depth += 1
+        result.max_depth = self.depth
+        if stop and result.violations:
+            result.complete, result.stopped = False, result.stopped or "violation"
+        result.queue = self.left_on_queue()
+        return close_counts(self)
+
+
 def check(
     model: Model,
     strategy: str = "bfs",
@@ -624,6 +799,10 @@ def check(
         return FingerprintBFS(model, max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first, quiet=quiet,
                               reduction=reduction, canonical=canonical, observe=observe, max_memory_mb=max_memory_mb,
                               deadlock=deadlock, progress=progress).run()
+    if (strategy == "bfs" and fingerprint == "exact" and not record_graph and reduction is None and canonical is None
+            and observe is None and getattr(model, "fingerprint", None) is None):
+        return ExactBFS(model, max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first, quiet=quiet,
+                        max_memory_mb=max_memory_mb, deadlock=deadlock, progress=progress).run()
     return Search(model, STRATEGIES[strategy], max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first,
                   record_graph=record_graph, quiet=quiet, reduction=reduction, canonical=canonical, observe=observe,
                   max_memory_mb=max_memory_mb, deadlock=deadlock, fingerprint=fingerprint, progress=progress).run()
