@@ -43,6 +43,7 @@ from infrastructure.gc_pause import cyclic_gc_paused
 from infrastructure.stopping import handing_back
 
 from .fingerprints import FingerprintSet, collision_report, hash_function, spread, state_fingerprinter, store_of
+from .frontier import SPILL_CHUNK, Level, SpillDirectory
 
 ALWAYS, SOMETIMES, EVENTUALLY = "always", "sometimes", "eventually"
 
@@ -176,6 +177,7 @@ class CheckResult:
     collision_probability: dict | None = None  # fingerprint mode: TLC's estimates (model_check/fingerprints.py)
     graph: Any = None  # networkx.DiGraph over state ids, when recorded (liveness)
     outcomes: set = field(default_factory=set)  # observe(state) over visited states, when asked
+    spilled_states: int = 0  # frontier states written to disk (fingerprint BFS, model_check/frontier.py)
 
     @property
     def ok(self) -> bool:
@@ -775,6 +777,8 @@ def check(
     deadlock: bool = False,
     fingerprint: str = "exact",
     progress=None,
+    spill_mb: float | None = None,
+    spill_dir: str | None = None,
 ) -> CheckResult:
     """Explore every reachable state (within bounds), checking `always` properties on each state
     and each transition and looking for a witness of each `sometimes` property.
@@ -788,6 +792,10 @@ def check(
     memory passes it, rather than letting the machine run out. `deadlock` reports a state without
     successors (unless `model.is_terminal(state)`) as a DEADLOCK violation. `fingerprint` is "exact"
     or "64" (see the module docstring); `progress` replaces the default progress reporter.
+    `spill_mb` (fingerprint BFS): once resident memory passes it, the frontier goes to disk in
+    chunks, in a temporary directory under `spill_dir` removed at the end (model_check/frontier.py);
+    0 spills from the start. Elsewhere the frontier stays in memory: in exact mode it holds
+    pointers to states the visited set keeps anyway.
     """
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be 'bfs' or 'dfs', got {strategy!r}")
@@ -798,7 +806,7 @@ def check(
     if fingerprint == "64" and strategy == "bfs":
         return FingerprintBFS(model, max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first, quiet=quiet,
                               reduction=reduction, canonical=canonical, observe=observe, max_memory_mb=max_memory_mb,
-                              deadlock=deadlock, progress=progress).run()
+                              deadlock=deadlock, progress=progress, spill_mb=spill_mb, spill_dir=spill_dir).run()
     if (strategy == "bfs" and fingerprint == "exact" and not record_graph and reduction is None and canonical is None
             and observe is None and getattr(model, "fingerprint", None) is None):
         return ExactBFS(model, max_depth=max_depth, max_states=max_states, stop_at_first=stop_at_first, quiet=quiet,
@@ -856,9 +864,13 @@ class FingerprintBFS:
 
     def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
                  quiet: bool = True, reduction: Callable | None = None, canonical: Callable | None = None,
-                 observe: Callable | None = None, max_memory_mb: float | None = None, deadlock: bool = False, progress=None):
+                 observe: Callable | None = None, max_memory_mb: float | None = None, deadlock: bool = False, progress=None,
+                 spill_mb: float | None = None, spill_dir: str | None = None, spill_chunk: int = SPILL_CHUNK):
         self.started = time.perf_counter()
         self.model = model
+        # The frontier spills to disk once memory passes spill_mb (model_check/frontier.py).
+        self.spill_mb, self.spill_chunk, self.spilling = spill_mb, spill_chunk, spill_mb is not None and spill_mb <= 0
+        self.spill_directory = SpillDirectory(spill_dir)
         self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
         self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb
         self.state_always, self.transition_always, self.pending_witness = split_properties(list(model.properties()))
@@ -875,14 +887,11 @@ class FingerprintBFS:
         self.action_index = array("H")
         self.initial: dict[int, Hashable] = {}  # id -> state, for the initial states only
         self.hasher: Callable[[Hashable], int] = hash
-        self.level_states: list = []
-        self.level_ids = array("I")
+        self.level, self.next = Level(False), Level(False)  # the level being expanded, the one being reached
+        self.depth = 0
         self.transitions = self.generated_initial = self.pruned_actions = self.pruned_symmetric = 0
         self.events: list[tuple] = []  # (position, order, Violation) of the chunk being settled
         self.stop_event: tuple[int, int] | None = None
-        self.int_states = False
-        self.next_states: list | array = []
-        self.next_ids = array("I")
 
     # ------------------------------------------------------------------ traces
 
@@ -909,67 +918,95 @@ class FingerprintBFS:
 
     # ------------------------------------------------------------------ visiting
 
-    def key(self, state) -> int:
-        return self.hasher(state if self.model_key is None else self.model_key(state))
+    def fingerprints_of(self, states: list) -> np.ndarray:
+        """The spread 64-bit fingerprints of a batch of states, hashed in C (map over a builtin hasher)."""
+        keys = states if self.model_key is None else map(self.model_key, states)
+        return spread(map(self.hasher, keys), len(states))
 
-    def record(self, parent: int, index: int) -> int:
-        state_id = len(self.parents)
-        if state_id >= NO_PARENT:
+    def visit_all(self, states: list, positions: np.ndarray, parents: np.ndarray, indices: np.ndarray, depth: int) -> int:
+        """Record the new states at `positions` of `states` (in order; their parents' numbers and
+        action indices given), check each as the engine's Search.visit and queue it; returns how
+        many were visited: all, unless one stopped the search (the others are unrecorded)."""
+        count = positions.size
+        if not count:
+            return 0
+        base = len(self.parents)
+        if base + count >= NO_PARENT:
             raise OverflowError("fingerprint mode numbers at most 2**32 - 1 states")
-        self.parents.append(parent)
-        if index > 0xFFFF and self.action_index.typecode == "H":
+        if self.action_index.typecode == "H" and int(indices.max()) > 0xFFFF:
             self.action_index = array("I", self.action_index)
-        self.action_index.append(index)
-        return state_id
+        self.parents.frombytes(parents.astype(np.uint32).tobytes())
+        self.action_index.frombytes(indices.astype(np.uint16 if self.action_index.typecode == "H" else np.uint32).tobytes())
+        where = positions.tolist()
+        new_states = [states[position] for position in where]
+        result, level, observe, all_hold_in, state_always = self.result, self.next, self.observe, self.all_hold_in, self.state_always
+        pending, within, events, stop_at_first = self.pending_witness, self.within, self.events, self.stop_at_first
+        at_depth_bound = self.max_depth is not None and depth >= self.max_depth
+        if observe is None and not state_always and not pending and within is None and not at_depth_bound:
+            self.queue(new_states, range(base, base + count))  # nothing to check: queued in bulk
+            return count
+        for offset, state in enumerate(new_states):
+            state_id = base + offset
+            if observe is not None:
+                result.outcomes.add(observe(state))
+            stop = False
+            if all_hold_in is None or not all_hold_in(state):
+                for prop in state_always:
+                    if not prop.condition(state):
+                        events.append((where[offset], VISIT, Violation(prop, prop.reason(state), self.trace_to(state_id))))
+                        stop = stop or stop_at_first
+            if pending:
+                record_witnesses(self, state, state_id)
+            if within is not None and not within(state):
+                result.boundary_states += 1
+            elif at_depth_bound:
+                result.complete, result.stopped = False, result.stopped or "max_depth"
+            else:
+                try:
+                    level.states.append(state)
+                except (OverflowError, TypeError):  # not an int below 2**64 after all: a list from now on
+                    level.as_list()
+                    level.states.append(state)
+                level.ids.append(state_id)
+            if stop:
+                del self.parents[state_id + 1:], self.action_index[state_id + 1:]
+                return offset + 1
+        return count
 
-    def visit(self, state, parent: int, index: int, depth: int, position: int) -> bool:
-        """Record a new state and check it (as the engine's Search.visit); returns whether to stop."""
-        state_id = self.record(parent, index)
-        result = self.result
-        if self.observe is not None:
-            result.outcomes.add(self.observe(state))
-        stop = False
-        if self.all_hold_in is None or not self.all_hold_in(state):
-            for prop in self.state_always:
-                if not prop.condition(state):
-                    self.events.append((position, VISIT, Violation(prop, prop.reason(state), self.trace_to(state_id))))
-                    stop = stop or self.stop_at_first
-        if self.pending_witness:
-            record_witnesses(self, state, state_id)
-        if self.within is not None and not self.within(state):
-            result.boundary_states += 1
-        elif self.max_depth is not None and depth >= self.max_depth:
-            result.complete = False
-            result.stopped = result.stopped or "max_depth"
-        else:
-            try:
-                self.next_states.append(state)
-            except (OverflowError, TypeError):  # not an int below 2**64 after all: a list from now on
-                self.next_states = list(self.next_states)
-                self.next_states.append(state)
-                self.int_states = False
-            self.next_ids.append(state_id)
-        return stop
+    def queue(self, states: list, ids: range) -> None:
+        level, before = self.next, len(self.next.states)
+        try:
+            level.states.extend(states)
+        except (OverflowError, TypeError):  # as in visit_all, for a whole batch
+            del level.states[before:]
+            level.as_list()
+            level.states.extend(states)
+        level.ids.extend(ids)
 
     def start(self) -> bool:
-        canonical, seen = self.canonical, set()
-        for index, state in enumerate(self.model.initial_states()):
-            self.generated_initial += 1
-            if canonical is not None:
-                state = canonical(state)
-            if index == 0:
-                self.hasher = hash_function(state if self.model_key is None else self.model_key(state))
-                self.int_states = type(state) is int
-                self.next_states = self.new_level()
-            fingerprint = int(spread([self.key(state)])[0])
-            if fingerprint in seen:
-                continue
-            seen.add(fingerprint)
-            self.initial[len(self.parents)] = state
-            if self.visit(state, NO_PARENT, index, 0, 0):
-                break
-        self.store.add(np.array(sorted(seen), dtype=np.uint64))
-        return self.settle_events()
+        canonical, states = self.canonical, []
+        for state in self.model.initial_states():
+            states.append(state if canonical is None else canonical(state))
+        self.generated_initial = len(states)
+        if not states:
+            return False
+        self.hasher = hash_function(states[0] if self.model_key is None else self.model_key(states[0]))
+        self.next = Level(type(states[0]) is int)
+        fingerprints = self.fingerprints_of(states)
+        unique, first = np.unique(fingerprints, return_index=True)
+        positions = np.sort(first)
+        for state_id, position in enumerate(positions.tolist()):
+            self.initial[state_id] = states[position]
+        visited = self.visit_all(states, positions, np.full(positions.size, NO_PARENT, dtype=np.uint32), positions, 0)
+        for state_id in range(visited, positions.size):
+            del self.initial[state_id]
+        kept = fingerprints[positions[:visited]]
+        kept.sort()
+        self.store.add(kept)
+        if self.settle_events():
+            self.generated_initial = self.stop_event[0] + 1  # as one at a time: the initial states up to the stop
+            return True
+        return False
 
     def settle_events(self) -> bool:
         """Move the chunk's violations into the result in the one-at-a-time order; returns whether
@@ -987,33 +1024,31 @@ class FingerprintBFS:
 
     # ------------------------------------------------------------------ expanding
 
-    def settle(self, candidates: tuple[list, list, list, list], depth: int, cut: tuple | None) -> bool:
+    def settle(self, candidates: tuple[list, array], starts: list[int], parent_ids: array, depth: int, cut: tuple | None) -> bool:
         """Look a chunk's successors up and visit the new ones in order, none past `cut` (the
         step of the first event found while generating, with stop_at_first); count the chunk's
-        transitions; returns whether the search stops."""
-        keys, states, parents, indices = candidates
-        generated = len(keys)
-        if keys:
-            fingerprints = spread(keys)
+        transitions; returns whether the search stops. `starts[k]` is where the successors of the
+        chunk's k-th expanded state begin, `parent_ids[k]` that state's number."""
+        states, indices = candidates
+        generated = len(states)
+        if states:
+            fingerprints = self.fingerprints_of(states)
             unique, first = np.unique(fingerprints, return_index=True)
             fresh = self.store.absent(unique)
-            positions = np.sort(first[fresh]).tolist()
-            visited = len(positions)
-            for count, position in enumerate(positions):
-                if cut is not None and (position > cut[0] or (position == cut[0] and cut[1] == DEADLOCKED)):
-                    visited = count
-                    break
-                if self.visit(states[position], parents[position], indices[position], depth, position):
-                    visited = count + 1
-                    break
-            if visited == len(positions):
+            positions = np.sort(first[fresh])
+            if cut is not None:
+                positions = positions[:np.searchsorted(positions, cut[0], side="left" if cut[1] == DEADLOCKED else "right")]
+            owners = np.searchsorted(np.array(starts, dtype=np.int64), positions, side="right") - 1
+            parents = np.frombuffer(parent_ids, dtype=np.uint32)[owners]
+            visited = self.visit_all(states, positions, parents, np.frombuffer(indices, dtype=np.uint32)[positions], depth)
+            if visited == int(fresh.sum()):
                 self.store.add(unique[fresh])
-            else:  # a stop: only what was visited is stored
-                kept = fingerprints[np.array(positions[:visited], dtype=np.int64)]
+            else:  # cut or stopped: only what was visited is stored
+                kept = fingerprints[positions[:visited]]
                 kept.sort()
                 self.store.add(kept)
-        for part in candidates:
-            part.clear()
+        states.clear()
+        del indices[:]
         stop = self.settle_events()
         if stop:  # the one-at-a-time search counted the transitions up to the step it stopped at
             position, order = self.stop_event
@@ -1022,13 +1057,9 @@ class FingerprintBFS:
             self.transitions += generated
         return stop
 
-    def new_level(self):
-        """Where the next level's states go: int states in an array of 8-byte words (a Python int
-        takes 28 to 36 bytes and a list slot 8 more), other states in a list."""
-        return array("Q") if self.int_states else []
-
     def left_on_queue(self, expanded: int) -> int:
-        return len(self.level_states) - expanded + len(self.next_states)
+        """States left: of the level being expanded (`expanded` of them taken), and of the next."""
+        return len(self.level) - expanded + len(self.next)
 
     def stopped_in(self, starts: list[int]) -> int:
         """How many of the chunk's states the one-at-a-time search had expanded when it stopped at
@@ -1037,35 +1068,45 @@ class FingerprintBFS:
         return bisect_right(starts, self.stop_event[0])
 
     def expand_level(self, depth: int) -> bool:
-        """Expand every state of the current level (depth `depth`); returns whether to stop."""
-        model, canonical, hasher, model_key = self.model, self.canonical, self.hasher, self.model_key
+        """Expand every state of the current level (depth `depth`), a segment at a time; returns whether to stop."""
+        expanded = 0
+        for states, ids in self.level.segments():
+            stop = self.expand_segment(states, ids, expanded, depth)
+            if stop:
+                return True
+            expanded += len(ids)
+        return False
+
+    def expand_segment(self, states, ids: array, before: int, depth: int) -> bool:
+        """Expand a segment of the current level (`before` states of the level came before it);
+        returns whether to stop."""
+        model, canonical = self.model, self.canonical
         actions_of, reduction, next_state, successor = model.actions, self.reduction, model.next_state, self.successor
         all_hold_on_step, transition_always = self.all_hold_on_step, self.transition_always
         stop_at_first, deadlock, is_terminal = self.stop_at_first, self.deadlock, self.is_terminal
-        states, ids, events = self.level_states, self.level_ids, self.events
-        keys: list[int] = []
+        events = self.events
         after_states: list = []
-        parent_ids: list[int] = []
-        indices: list[int] = []
-        candidates = (keys, after_states, parent_ids, indices)
+        indices = array("I")  # per successor, the index of its action among its parent's
+        candidates = (after_states, indices)
         result, max_states, parents = self.result, self.max_states, self.parents
-        add_key, add_state, add_parent, add_index = keys.append, after_states.append, parent_ids.append, indices.append
-        # Nothing but the successor and its fingerprint to compute: the loop below, with nothing else in it.
-        plain = successor is None and not transition_always and canonical is None and model_key is None
+        add_state, add_index = after_states.append, indices.append
+        # Nothing but the successor to compute: the loop below, with nothing else in it.
+        plain = successor is None and not transition_always and canonical is None
         change = None
         for chunk_start in range(0, len(states), CHUNK):
             cut = None
             starts: list[int] = []  # per state of the chunk, the position of its first successor
+            chunk_ids = ids[chunk_start:chunk_start + CHUNK]
             j = chunk_start
             for j in range(chunk_start, min(chunk_start + CHUNK, len(states))):
-                if max_states is not None and len(parents) + len(keys) >= max_states:
-                    if self.settle(candidates, depth + 1, None):
-                        result.queue = self.left_on_queue(chunk_start + self.stopped_in(starts))
+                if max_states is not None and len(parents) + len(after_states) >= max_states:
+                    if self.settle(candidates, starts, chunk_ids, depth + 1, None):
+                        result.queue = self.left_on_queue(before + chunk_start + self.stopped_in(starts))
                         return True
                     starts = [0] * len(starts)  # settled: the chunk's states before j have no candidates left
                     if len(parents) >= max_states:  # where the one-at-a-time search checks its bound
                         result.complete, result.stopped = False, "max_states"
-                        result.queue = self.left_on_queue(j)
+                        result.queue = self.left_on_queue(before + j)
                         return True
                 state, state_id = states[j], ids[j]
                 actions = list(actions_of(state))
@@ -1073,15 +1114,13 @@ class FingerprintBFS:
                     reduced = reduction(state, actions)
                     self.pruned_actions += len(actions) - len(reduced)
                     actions = reduced
-                produced = len(keys)
+                produced = len(after_states)
                 starts.append(produced)
                 if plain:
                     for index, action in enumerate(actions):
                         after = next_state(state, action)
                         if after is not None:
-                            add_key(hasher(after))
                             add_state(after)
-                            add_parent(state_id)
                             add_index(index)
                 else:
                     for index, action in enumerate(actions):
@@ -1097,50 +1136,75 @@ class FingerprintBFS:
                                     trace = self.trace_to(state_id)
                                     trace.states.append(after)
                                     trace.actions.append(action)
-                                    events.append((len(keys), TRANSITION, Violation(prop, prop.reason(state, after), trace)))
-                                    cut = cut or (len(keys), TRANSITION)
+                                    events.append((len(after_states), TRANSITION, Violation(prop, prop.reason(state, after), trace)))
+                                    cut = cut or (len(after_states), TRANSITION)
                         if canonical is not None:
                             representative = canonical(after)
                             if representative is not after:
                                 self.pruned_symmetric += 1
                             after = representative
-                        keys.append(hasher(after if model_key is None else model_key(after)))
-                        after_states.append(after)
-                        parent_ids.append(state_id)
-                        indices.append(index)
+                        add_state(after)
+                        add_index(index)
                         if cut is not None and stop_at_first:
                             break
-                if deadlock and len(keys) == produced and (is_terminal is None or not is_terminal(state)):
-                    events.append((len(keys), DEADLOCKED, Violation(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))))
-                    cut = cut or (len(keys), DEADLOCKED)
+                if deadlock and len(after_states) == produced and (is_terminal is None or not is_terminal(state)):
+                    events.append((produced, DEADLOCKED, Violation(DEADLOCK, DEADLOCK.reason(state), self.trace_to(state_id))))
+                    cut = cut or (produced, DEADLOCKED)
                 if cut is not None and stop_at_first:
                     break
-            if self.settle(candidates, depth + 1, cut if stop_at_first else None):
-                result.queue = self.left_on_queue(chunk_start + self.stopped_in(starts))
+            if self.settle(candidates, starts, chunk_ids, depth + 1, cut if stop_at_first else None):
+                result.queue = self.left_on_queue(before + chunk_start + self.stopped_in(starts))
                 return True
-            self.progress.update(len(parents), self.left_on_queue(j + 1), depth, self.generated_initial + self.transitions)
-            if self.max_memory_mb is not None and resident_memory_mb() > self.max_memory_mb:
-                result.complete, result.stopped = False, "memory"
-                result.queue = self.left_on_queue(j + 1)
+            self.progress.update(len(parents), self.left_on_queue(before + j + 1), depth, self.generated_initial + self.transitions)
+            if self.memory_checked_chunk(before + j + 1):
                 return True
+        return False
+
+    def memory_checked_chunk(self, expanded: int) -> bool:
+        """After a chunk: start spilling the next level once memory passes `spill_mb` (and write its
+        tail once it holds SPILL_CHUNK states); stop, incomplete, past `max_memory_mb`. Returns whether to stop."""
+        if self.max_memory_mb is None and self.spill_mb is None:
+            return False
+        memory = resident_memory_mb()
+        if self.spill_mb is not None and not self.spilling and memory > self.spill_mb:
+            self.spilling = True
+        if self.spilling and len(self.next.ids) >= self.spill_chunk:
+            self.next.spill(self.spill_directory)
+        if self.max_memory_mb is not None and memory > self.max_memory_mb:
+            self.result.complete, self.result.stopped = False, "memory"
+            self.result.queue = self.left_on_queue(expanded)
+            return True
         return False
 
     @cyclic_gc_paused
     def run(self) -> CheckResult:
+        """As Search.run: a stop from outside propagates with the result so far as its `partial`;
+        spilled chunks are removed however the search ends."""
+        try:
+            with handing_back(self.interrupted):
+                return self.search()
+        finally:
+            self.spill_directory.close()
+
+    def interrupted(self) -> CheckResult:
+        self.result.complete, self.result.stopped = False, "interrupted"
+        self.result.max_depth = self.depth
+        return self.report()
+
+    def search(self) -> CheckResult:
         result = self.result
         stop = self.start()
-        depth = deepest = 0
-        while self.next_states and not stop:
-            self.level_states, self.level_ids = self.next_states, self.next_ids
-            self.next_states, self.next_ids = self.new_level(), array("I")
+        depth = 0
+        while self.next and not stop:
+            self.level, self.next = self.next, Level(self.next.int_states)
             if self.max_states is not None and len(self.parents) >= self.max_states:
                 result.complete, result.stopped = False, "max_states"
-                result.queue = len(self.level_states)
+                result.queue = len(self.level)
                 break
-            deepest = depth
+            self.depth = depth
             stop = self.expand_level(depth)
             depth += 1
-        result.max_depth = deepest
+        result.max_depth = self.depth
         if stop and result.violations:
             result.complete, result.stopped = False, result.stopped or "violation"
         return self.report()
@@ -1149,4 +1213,5 @@ class FingerprintBFS:
         result = close_counts(self)
         report = collision_report(result.distinct_states, result.generated, self.store)
         result.fingerprint, result.collision_probability = report["fingerprint"], report["collision_probability"]
+        result.spilled_states = self.spill_directory.states
         return result

@@ -24,7 +24,7 @@ below a state's successor computation in Python (benchmarks/engine.py measures b
 
 from __future__ import annotations
 
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterable
 
 import numpy as np
 
@@ -44,9 +44,10 @@ def hash_function(sample: Hashable) -> Callable[[Hashable], int]:
     return hash
 
 
-def spread(signed: list[int]) -> np.ndarray:
-    """Signed 64-bit hash values (what `hash_function` returns) as spread uint64 fingerprints."""
-    values = np.fromiter(signed, dtype=np.int64, count=len(signed)).view(np.uint64)
+def spread(signed: Iterable[int], count: int | None = None) -> np.ndarray:
+    """Signed 64-bit hash values (what `hash_function` returns) as spread uint64 fingerprints;
+    `count` says how many an iterator gives (default: len(signed))."""
+    values = np.fromiter(signed, dtype=np.int64, count=len(signed) if count is None else count).view(np.uint64)
     values *= SPREAD
     return values
 
