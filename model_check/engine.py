@@ -42,8 +42,9 @@ import numpy as np
 from infrastructure.gc_pause import cyclic_gc_paused
 from infrastructure.stopping import handing_back
 
+from . import frontier
 from .fingerprints import FingerprintSet, collision_report, hash_function, spread, state_fingerprinter, store_of
-from .frontier import SPILL_CHUNK, Level, SpillDirectory
+from .frontier import Level, SpillDirectory
 
 ALWAYS, SOMETIMES, EVENTUALLY = "always", "sometimes", "eventually"
 
@@ -865,11 +866,12 @@ class FingerprintBFS:
     def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
                  quiet: bool = True, reduction: Callable | None = None, canonical: Callable | None = None,
                  observe: Callable | None = None, max_memory_mb: float | None = None, deadlock: bool = False, progress=None,
-                 spill_mb: float | None = None, spill_dir: str | None = None, spill_chunk: int = SPILL_CHUNK):
+                 spill_mb: float | None = None, spill_dir: str | None = None, spill_chunk: int | None = None):
         self.started = time.perf_counter()
         self.model = model
-        # The frontier spills to disk once memory passes spill_mb (model_check/frontier.py).
-        self.spill_mb, self.spill_chunk, self.spilling = spill_mb, spill_chunk, spill_mb is not None and spill_mb <= 0
+        # The frontier spills to disk once memory passes spill_mb, in files of spill_chunk states (model_check/frontier.py).
+        self.spill_mb, self.spilling = spill_mb, spill_mb is not None and spill_mb <= 0
+        self.spill_chunk = spill_chunk if spill_chunk is not None else frontier.SPILL_CHUNK
         self.spill_directory = SpillDirectory(spill_dir)
         self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
         self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb

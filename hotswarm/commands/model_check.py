@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
 from .check import memory_limit
@@ -12,6 +13,7 @@ from .common import input_errors_as_usage, positive, write_json
 STOPPED = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --max-depth bound were not expanded",
            "memory": "the --max-memory limit was reached; raise it, tighten the bounds or try --fingerprint 64",
            "violation": "the search stopped at its first violation"}
+SPILL_SHARE = 0.75  # of --max-memory: past it the queue goes to disk, leaving room for the visited set to grow
 
 
 def register(subparsers) -> None:
@@ -29,6 +31,13 @@ def register(subparsers) -> None:
     parser.add_argument("--max-depth", type=int, default=None, metavar="N", help="depth bound (the result is then incomplete)")
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
+    parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
+                        help="fingerprint mode, bfs: once the checker's memory passes MB, the queue of states still to "
+                             "expand goes to disk in chunks and is read back in order (default: 75%% of --max-memory; "
+                             "0: from the start)")
+    parser.add_argument("--spill-dir", default=None, metavar="DIR",
+                        help="where the spilled queue goes: a temporary folder inside DIR, removed when the search ends "
+                             "(default: the system's temporary folder, $TMPDIR)")
     parser.add_argument("--no-deadlock", action="store_true",
                         help="do not report states without successors (a model's is_terminal(state) marks the legitimate ones)")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON (the keys of `hotswarm check --json`, and more)")
@@ -66,6 +75,7 @@ def result_json(reference: str, args: argparse.Namespace, result, checked_canoni
         "fingerprint": result.fingerprint,
         "collision_probability": result.collision_probability,
         "canonical_checked_on": checked_canonical,
+        "spilled_states": result.spilled_states,
     }
 
 
@@ -90,6 +100,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.progress_every < 0:
         raise UsageError(f"--progress-every must not be negative, got {args.progress_every:g}")
     max_memory = memory_limit(args.max_memory)
+    spill_mb = spill_threshold(args, max_memory)
     with input_errors_as_usage():
         model = load_model(args.model)
         canonical = getattr(model, "canonical", None)
@@ -97,14 +108,15 @@ def handle(args: argparse.Namespace) -> int:
     eventual = [p.name for p in model.properties() if p.expectation == "eventually"]
     print(f"model {args.model}: {_short(model)}")
     print(f"strategy {args.strategy}, fingerprints {args.fingerprint}, deadlock check {'off' if args.no_deadlock else 'on'}"
-          + ("" if checked is None else f", canonical checked on {checked} states"))
+          + ("" if checked is None else f", canonical checked on {checked} states")
+          + ("" if spill_mb is None else f", the queue spills to disk past {spill_mb:,.0f} MB"))
     if eventual:
         print(f"not checked here (eventually properties need the liveness pass): {', '.join(eventual)}")
     sys.stdout.flush()
     progress = ProgressLines(args.quiet, interval=args.progress_every)
     result = check(model, strategy=args.strategy, max_depth=args.max_depth, max_states=args.max_states, quiet=args.quiet,
                    canonical=canonical, max_memory_mb=max_memory, deadlock=not args.no_deadlock, fingerprint=args.fingerprint,
-                   progress=progress)
+                   progress=progress, spill_mb=spill_mb, spill_dir=args.spill_dir)
     decode, decode_action = getattr(model, "decode", None), getattr(model, "decode_action", None)
     status = EXIT_OK
     if result.violations:
@@ -128,6 +140,8 @@ def handle(args: argparse.Namespace) -> int:
                         lead=f"finished in {result.seconds:.2f} s: {result.transitions:,} transitions, ")
           + ("" if result.complete else "  [INCOMPLETE]"))
     print(collision_line(result))
+    if result.spilled_states:
+        print(f"queue on disk: {result.spilled_states:,} states went to disk and were read back in order (--spill-at)")
     if result.fingerprint == "64" and seed_dependent(model):
         print("note: these states hold strings, whose hash varies with PYTHONHASHSEED: the estimate (and, only through a "
               "collision, the counts) can differ between runs; set PYTHONHASHSEED=0 for identical output")
@@ -135,6 +149,20 @@ def handle(args: argparse.Namespace) -> int:
         write_json(args.json, result_json(args.model, args, result, checked))
     sys.stdout.flush()
     return status
+
+
+def spill_threshold(args: argparse.Namespace, max_memory: float | None) -> float | None:
+    """The memory (MB) past which the BFS queue spills to disk; None where it never does (exact
+    mode or DFS: there the queue holds what the visited set or the stack keeps anyway)."""
+    if args.spill_at is not None and args.spill_at < 0:
+        raise UsageError(f"--spill-at must not be negative, got {args.spill_at:g}")
+    if args.spill_dir is not None and not Path(args.spill_dir).is_dir():
+        raise UsageError(f"--spill-dir: {args.spill_dir} is not a folder")
+    if args.fingerprint != "64" or args.strategy != "bfs":
+        return None
+    if args.spill_at is not None:
+        return args.spill_at
+    return None if max_memory is None else SPILL_SHARE * max_memory
 
 
 def _short(model) -> str:

@@ -146,3 +146,25 @@ def test_the_two_phase_commit_example_by_module_reference(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     code, out, _ = run(capsys, "examples.two_phase_commit:TwoPhaseCommit", "--no-deadlock", "--quiet")
     assert code == 0 and "288 distinct" in out and "AllDecided" in out  # the eventually property is named as unchecked
+
+
+def test_the_queue_spills_to_disk_and_back_with_the_same_result(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("model_check.frontier.SPILL_CHUNK", 3)  # files of 3 states: a small model spills too
+    spill_dir = tmp_path / "spill"
+    spill_dir.mkdir()
+    reports = {}
+    for name, options in {"memory": [], "disk": ["--spill-at", "0", "--spill-dir", str(spill_dir)]}.items():
+        code, out, _ = run(capsys, ref("Grid"), "--fingerprint", "64", "--quiet", "--json", str(tmp_path / f"{name}.json"), *options)
+        assert code == 0 and ("states went to disk" in out) == (name == "disk")
+        reports[name] = json.loads((tmp_path / f"{name}.json").read_text())
+    assert reports["disk"]["spilled_states"] > 1000 and reports["memory"]["spilled_states"] == 0
+    timing = {"seconds", "states_per_second", "spilled_states"}
+    assert {k: v for k, v in reports["disk"].items() if k not in timing} == {k: v for k, v in reports["memory"].items() if k not in timing}
+    assert list(spill_dir.iterdir()) == []
+
+
+def test_bad_spill_options_are_usage_errors(capsys, tmp_path):
+    code, _, err = run(capsys, ref("Grid"), "--spill-at", "-1")
+    assert code == 2 and "--spill-at" in err
+    code, _, err = run(capsys, ref("Grid"), "--spill-dir", str(tmp_path / "nowhere"))
+    assert code == 2 and "is not a folder" in err
