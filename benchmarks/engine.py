@@ -3,15 +3,19 @@
 Run: python benchmarks/engine.py [--quick]. One JSON line per run. Per model:
 
 - speed: a hand-written BFS (a `set` of states, a `deque`, the model's own successor function
-  and invariant check, no parent links, so no traces), the engine in exact mode and in 64-bit
-  fingerprint mode, interleaved `--repeat` times in this process; each engine line carries
-  `speed_vs_hand`: the hand-written BFS's best CPU seconds over the engine's best (the goal: at
-  least 0.9);
-- memory: each of the three once more in a fresh child process (so nothing earlier is counted),
-  reporting the resident memory growth over the search (RSS after it minus RSS before it) per distinct state: everything included, the model's own tables and the frontier too, at
+  and invariant check, no parent links, so no traces), the engine in exact mode (`check`: its
+  ExactBFS fast path), the general `Search` with BFS (what `check` ran in exact mode before the
+  fast path, and still runs with a reduction, canonical, observer or model fingerprint) and
+  64-bit fingerprint mode, interleaved `--repeat` times in this process; each engine line
+  carries `speed_vs_hand`: the hand-written BFS's best CPU seconds over the engine's best (the
+  goal: at least 0.9);
+- memory: each search once more in a fresh child process (so nothing earlier is counted),
+  reporting the resident memory growth over the search (RSS after it minus RSS before it) per
+  distinct state: everything included, the model's own tables and the frontier too, at
   the search's end with its structures alive (`bytes_per_state`) and at its peak when the peak
   came during the search (`peak_bytes_per_state`). In fingerprint mode the line also gives what
-  the search keeps per state by construction (store and parent links, `kept_bytes_per_state`).
+  the search keeps per state by construction (store and parent links, `kept_bytes_per_state`);
+  `engine-64-spill` is fingerprint mode with its queue on disk from the start (`spill_mb=0`).
 
 Models: examples/byzantine_voting.py (packed int states, what the issue's Byzantine voting
 model measured), packed HotStuff (model_check/packed.py: tuples of ints and a frozenset), and for
@@ -35,7 +39,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(ROOT))
 
-from model_check.engine import check, resident_memory_mb, split_properties  # noqa: E402
+from model_check.engine import BFS, Search, check, resident_memory_mb, split_properties  # noqa: E402
+
+SPEED_SEARCHES = ("hand", "engine-exact", "engine-exact-general", "engine-64")
+MEMORY_SEARCHES = ("hand", "engine-exact", "engine-exact-general", "engine-64", "engine-64-spill")
 
 
 class Odometer:
@@ -116,7 +123,10 @@ def search(model, how: str) -> tuple[int, int, object]:
     if how == "hand":
         states, transitions = hand_written_bfs(model)
         return states, transitions, None
-    result = check(model, fingerprint="64" if how == "engine-64" else "exact", quiet=True)
+    if how == "engine-exact-general":
+        result = Search(model, BFS).run()
+    else:
+        result = check(model, fingerprint="64" if how == "engine-64" else "exact", quiet=True)
     assert result.ok and result.complete
     return result.distinct_states, result.transitions, result
 
@@ -125,7 +135,7 @@ def speed(name: str, build, repeat: int) -> list[dict]:
     best: dict[str, float] = {}
     figures: dict[str, tuple] = {}
     for _ in range(repeat):
-        for how in ("hand", "engine-exact", "engine-64"):
+        for how in SPEED_SEARCHES:
             model = build()
             cpu = time.process_time()
             states, transitions, result = search(model, how)
@@ -134,7 +144,7 @@ def speed(name: str, build, repeat: int) -> list[dict]:
             figures[how] = (states, transitions, result)
     assert len({(s, t) for s, t, _ in figures.values()}) == 1, figures  # the same states, all three
     lines = []
-    for how in ("hand", "engine-exact", "engine-64"):
+    for how in SPEED_SEARCHES:
         states, transitions, result = figures[how]
         line = {"benchmark": "engine-speed", "model": name, "search": how, "distinct_states": states, "transitions": transitions,
                 "best_cpu_seconds": round(best[how], 3), "states_per_cpu_second": round(states / best[how]), "repeat": repeat}
@@ -150,10 +160,9 @@ def speed(name: str, build, repeat: int) -> list[dict]:
 def child(name: str, how: str, quick: bool) -> dict:
     """In a fresh process: build the model, then measure what the search adds to resident memory,
     at its end with everything it keeps still alive, and at its peak where the peak came during it."""
-    from model_check.engine import (
-        FingerprintBFS,  # numpy's import is not the search's memory
-        Search,
-    )
+    import tempfile
+
+    from model_check.engine import ExactBFS, FingerprintBFS  # numpy's import is not the search's memory
 
     model = models(quick)[name]()
     peak_before_mb, before_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, resident_memory_mb()
@@ -163,11 +172,16 @@ def child(name: str, how: str, quick: bool) -> dict:
         seen = hand_written_bfs(model, keep=True)
         states = len(seen)
     elif how == "engine-exact":
+        searcher = ExactBFS(model)
+        states = searcher.run().distinct_states
+    elif how == "engine-exact-general":
         searcher = Search(model)
         states = searcher.run().distinct_states
     else:
-        searcher = FingerprintBFS(model)
-        states = searcher.run().distinct_states
+        spill = {"spill_mb": 0, "spill_dir": tempfile.gettempdir()} if how == "engine-64-spill" else {}
+        searcher = FingerprintBFS(model, **spill)
+        result = searcher.run()
+        states, spilled = result.distinct_states, result.spilled_states
         kept = searcher.store.nbytes + sum(a.itemsize * len(a) for a in (searcher.parents, searcher.action_index))
     cpu = time.process_time() - cpu
     end_mb = resident_memory_mb()
@@ -180,6 +194,7 @@ def child(name: str, how: str, quick: bool) -> dict:
             "cpu_seconds": round(cpu, 2)}
     if kept is not None:
         line["kept_bytes_per_state"] = round(kept / states, 2)
+        line["spilled_states"] = spilled
     return line
 
 
@@ -200,7 +215,7 @@ def main() -> None:
                 print(json.dumps(line), flush=True)
         if args.only != "speed":
             memory = {}
-            for how in ("hand", "engine-exact", "engine-64"):
+            for how in MEMORY_SEARCHES:
                 command = [sys.executable, __file__, "--child", name, how] + (["--quick"] if args.quick else [])
                 memory[how] = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
             for how, line in memory.items():
