@@ -101,6 +101,13 @@ def split_properties(properties: Sequence[Property]) -> tuple[list, list, list]:
             [p for p in properties if p.expectation == SOMETIMES])
 
 
+def with_step(trace: Trace, action, after) -> Trace:
+    """`trace` extended by one step (a transition property's counterexample: the path to the state, then the step)."""
+    trace.states.append(after)
+    trace.actions.append(action)
+    return trace
+
+
 def record_witnesses(search, state: Hashable, state_id: int) -> None:
     """Record `state` (number `state_id`) as the witness of each of a search's pending `sometimes`
     properties true there."""
@@ -459,9 +466,7 @@ class Search:
             if all_hold_on_step is None or not all_hold_on_step(state, after, change):
                 for prop in transition_always:
                     if not prop.condition(state, after):
-                        trace = self.trace_to(state_id)
-                        trace.states.append(after)
-                        trace.actions.append(action)
+                        trace = with_step(self.trace_to(state_id), action, after)
                         stop = self.violated(prop, prop.reason(state, after), trace) or stop
             if canonical is not None:
                 representative = canonical(after)
@@ -593,18 +598,12 @@ class Search:
 ROOT = None  # what an initial state's parent is, in ExactBFS (a successor is never None: None means not enabled)
 
 
-class ExactBFS:
-    """Breadth-first search in exact mode, level by level, for the common case: no reduction,
-    symmetry, model fingerprint, observer or state graph (`check` picks it then; `Search` does the
-    rest). The same states in the same order, counts, verdicts, witnesses and traces as `Search`
-    with BFS, with less per state: the visited set maps each state to the state it was first
-    reached from (a pointer to an object alive anyway, where `Search` keeps an id, a depth and an
-    action), a level is a list of states, and a trace is rebuilt by following the parents back and
-    re-executing, as TLC does: the action of each step is the parent's first action leading to the
-    child, the one that discovered it."""
+class LevelSearch:
+    """What ExactBFS and FingerprintBFS share: the model's properties and shortcuts read once,
+    the bounds, the result being filled and the counts `close_counts` reads."""
 
-    def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
-                 quiet: bool = True, max_memory_mb: float | None = None, deadlock: bool = False, progress=None):
+    def __init__(self, model, max_depth: int | None, max_states: int | None, stop_at_first: bool, quiet: bool,
+                 max_memory_mb: float | None, deadlock: bool, progress):
         self.started = time.perf_counter()
         self.model = model
         self.max_depth, self.max_states, self.stop_at_first, self.max_memory_mb = max_depth, max_states, stop_at_first, max_memory_mb
@@ -616,13 +615,28 @@ class ExactBFS:
         self.deadlock, self.is_terminal = deadlock, getattr(model, "is_terminal", None)
         self.result = CheckResult(witnesses={p.name: None for p in self.pending_witness})
         self.progress = progress if progress is not None else Progress(quiet)
+        self.depth = self.transitions = self.generated_initial = self.pruned_actions = self.pruned_symmetric = 0
+        self.reduction = self.canonical = None
+
+
+class ExactBFS(LevelSearch):
+    """Breadth-first search in exact mode, level by level, for the common case: no reduction,
+    symmetry, model fingerprint, observer or state graph (`check` picks it then; `Search` does the
+    rest). The same states in the same order, counts, verdicts, witnesses and traces as `Search`
+    with BFS, with less per state: the visited set maps each state to the state it was first
+    reached from (a pointer to an object alive anyway, where `Search` keeps an id, a depth and an
+    action), a level is a list of states, and a trace is rebuilt by following the parents back and
+    re-executing, as TLC does: the action of each step is the parent's first action leading to the
+    child, the one that discovered it."""
+
+    def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
+                 quiet: bool = True, max_memory_mb: float | None = None, deadlock: bool = False, progress=None):
+        super().__init__(model, max_depth, max_states, stop_at_first, quiet, max_memory_mb, deadlock, progress)
         self.parents: dict = {}  # state -> the state it was first reached from (ROOT: initial)
         self.level: list = []  # the states of the level being expanded
         self.next_level: list = []
-        self.expanded_in_level = self.depth = self.expansions = 0
+        self.expanded_in_level = self.expansions = 0
         self.distinct_before_level = sys.maxsize  # the initial states are at depth 0
-        self.transitions = self.generated_initial = 0
-        self.reduction = self.canonical = None  # what close_counts asks
 
     def trace_to(self, state) -> Trace:
         """Parents back to an initial state; each step's action is the parent's first action leading to the child."""
@@ -699,9 +713,7 @@ class ExactBFS:
                 if transition_always and (all_hold_on_step is None or not all_hold_on_step(state, after, change)):
                     for prop in transition_always:
                         if not prop.condition(state, after):
-                            trace = self.trace_to(state)
-                            trace.states.append(after)
-                            trace.actions.append(action)
+                            trace = with_step(self.trace_to(state), action, after)
                             stop = self.violated(prop, prop.reason(state, after), trace) or stop
                 if after not in parents:
                     parents[after] = state
@@ -860,38 +872,26 @@ NO_PARENT = 0xFFFFFFFF
 DEADLOCKED, TRANSITION, VISIT = 0, 1, 2
 
 
-class FingerprintBFS:
+class FingerprintBFS(LevelSearch):
     """One breadth-first exploration in fingerprint mode; `run` returns the CheckResult."""
 
     def __init__(self, model, max_depth: int | None = None, max_states: int | None = None, stop_at_first: bool = True,
                  quiet: bool = True, reduction: Callable | None = None, canonical: Callable | None = None,
                  observe: Callable | None = None, max_memory_mb: float | None = None, deadlock: bool = False, progress=None,
                  spill_mb: float | None = None, spill_dir: str | None = None, spill_chunk: int | None = None):
-        self.started = time.perf_counter()
-        self.model = model
+        super().__init__(model, max_depth, max_states, stop_at_first, quiet, max_memory_mb, deadlock, progress)
         # The frontier spills to disk once memory passes spill_mb, in files of spill_chunk states (model_check/frontier.py).
         self.spill_mb, self.spilling = spill_mb, spill_mb is not None and spill_mb <= 0
         self.spill_chunk = spill_chunk if spill_chunk is not None else frontier.SPILL_CHUNK
         self.spill_directory = SpillDirectory(spill_dir)
-        self.max_depth, self.max_states, self.stop_at_first = max_depth, max_states, stop_at_first
-        self.reduction, self.canonical, self.observe, self.max_memory_mb = reduction, canonical, observe, max_memory_mb
-        self.state_always, self.transition_always, self.pending_witness = split_properties(list(model.properties()))
-        self.within = getattr(model, "within_bounds", None)
+        self.reduction, self.canonical, self.observe = reduction, canonical, observe
         self.model_key = getattr(model, "fingerprint", None)
-        self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
-        self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
-        self.successor = model.successor if self.all_hold_on_step is not None else None
-        self.deadlock, self.is_terminal = deadlock, getattr(model, "is_terminal", None)
-        self.result = CheckResult(witnesses={p.name: None for p in self.pending_witness})
-        self.progress = progress if progress is not None else Progress(quiet)
         self.store = FingerprintSet()
         self.parents = array("I")
         self.action_index = array("H")
         self.initial: dict[int, Hashable] = {}  # id -> state, for the initial states only
         self.hasher: Callable[[Hashable], int] = hash
         self.level, self.next = Level(False), Level(False)  # the level being expanded, the one being reached
-        self.depth = 0
-        self.transitions = self.generated_initial = self.pruned_actions = self.pruned_symmetric = 0
         self.events: list[tuple] = []  # (position, order, Violation) of the chunk being settled
         self.stop_event: tuple[int, int] | None = None
 
@@ -1135,9 +1135,7 @@ class FingerprintBFS:
                         if all_hold_on_step is None or not all_hold_on_step(state, after, change):
                             for prop in transition_always:
                                 if not prop.condition(state, after):
-                                    trace = self.trace_to(state_id)
-                                    trace.states.append(after)
-                                    trace.actions.append(action)
+                                    trace = with_step(self.trace_to(state_id), action, after)
                                     events.append((len(after_states), TRANSITION, Violation(prop, prop.reason(state, after), trace)))
                                     cut = cut or (len(after_states), TRANSITION)
                         if canonical is not None:
