@@ -203,13 +203,19 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="small models (seconds)")
     parser.add_argument("--repeat", type=int, default=2, help="interleaved speed runs per search (best CPU time kept)")
     parser.add_argument("--only", choices=("speed", "memory"), help="one half only")
+    parser.add_argument("--model", action="append", metavar="NAME", help="only this model (repeatable; default: all)")
     parser.add_argument("--child", nargs=2, metavar=("MODEL", "SEARCH"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(*args.child, args.quick)))
         return
     built = models(args.quick)
+    unknown = set(args.model or []) - set(built)
+    if unknown:
+        parser.error(f"--model: unknown {', '.join(sorted(unknown))}; choose from {', '.join(built)}")
     for name, build in built.items():
+        if args.model and name not in args.model:
+            continue
         if args.only != "memory" and name not in MEMORY_ONLY:
             for line in speed(name, build, args.repeat):
                 print(json.dumps(line), flush=True)
