@@ -91,7 +91,12 @@ class FingerprintSet:
         runs = self.runs
         while len(runs) > 1 and runs[-1].size * MERGE_RATIO >= runs[-2].size:
             last = runs.pop()
-            merged = np.concatenate((runs.pop(), last))
+            merged = runs.pop()
+            size = merged.size
+            # Grown in place (realloc: for a large array the pages are remapped, not copied), so a
+            # merge holds the larger run once, not twice as a concatenation would.
+            merged.resize(size + last.size, refcheck=False)
+            merged[size:] = last
             del last
             merged.sort(kind="stable")  # two sorted runs: timsort merges them in linear time
             runs.append(merged)
