@@ -92,8 +92,9 @@ def test_no_library_package_imports_the_command_line():
 
 @pytest.mark.parametrize("module", ["model_check.engine", "model_check.liveness"])
 def test_the_generic_engine_imports_nothing_protocol_specific(module):
-    # model_check/fingerprints.py is the store and hash of the engine's fingerprint mode, generic as it is
-    generic = ("infrastructure", "model_check.engine", "model_check.fingerprints")
+    # model_check/fingerprints.py is the store and hash of the engine's fingerprint mode, model_check/frontier.py
+    # its queue on disk: generic as they are
+    generic = ("infrastructure", "model_check.engine", "model_check.fingerprints", "model_check.frontier")
     assert sorted(m for m in GRAPH.successors(module) if not m.startswith(generic)) == []
 
 
