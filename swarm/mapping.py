@@ -38,6 +38,7 @@ class MapReplica:
     def __init__(self, geometry: tuple[tuple[int | None, ...], ...], width: int, home: int, agents: int, f: int, validating: bool):
         self.geometry = geometry
         self.width = width
+        self.height = len(geometry) // width
         self.home = home
         self.f = f
         self.validating = validating
@@ -74,8 +75,9 @@ class MapReplica:
         return divmod(index, self.width)
 
     def index_of(self, row: int, col: int) -> int | None:
-        if 0 <= col < self.width and 0 <= row < len(self.geometry) // self.width:
-            return row * self.width + col
+        width = self.width
+        if 0 <= col < width and 0 <= row < self.height:
+            return row * width + col
         return None
 
     def manhattan_from_home(self, index: int) -> int:
@@ -105,14 +107,15 @@ class MapReplica:
 
     # -- writing
 
-    def apply(self, command: object) -> None:
-        """Apply one (committed or heard) command. When it proves an agent Byzantine, the replica
-        is rebuilt from its log without that agent's reports: a liar's earlier marks (cells it
-        claimed to have explored) are withdrawn, so the others go and explore them."""
+    def apply(self, command: object, observation: Observation | None = None) -> None:
+        """Apply one (committed or heard) command; `observation`, when the caller has it, is
+        `decode(command)` already (it saves parsing what the trial has just encoded). When it proves an
+        agent Byzantine, the replica is rebuilt from its log without that agent's reports: a liar's
+        earlier marks (cells it claimed to have explored) are withdrawn, so the others go and explore them."""
         self.applied += 1
         self.log.append(command)
         excluded = len(self.excluded)
-        self._apply_one(command)
+        self._apply_one(command, observation)
         while len(self.excluded) > excluded:
             excluded = len(self.excluded)
             self._reset()
@@ -121,13 +124,14 @@ class MapReplica:
                 self._apply_one(logged)
             self._replaying = False
 
-    def _apply_one(self, command: object) -> None:
-        try:
-            observation = decode(command)
-        except MalformedObservation as error:
-            if not self._replaying:
-                self.rejected.append((-1, str(error)))
-            return
+    def _apply_one(self, command: object, observation: Observation | None = None) -> None:
+        if observation is None:
+            try:
+                observation = decode(command)
+            except MalformedObservation as error:
+                if not self._replaying:
+                    self.rejected.append((-1, str(error)))
+                return
         if not 0 <= observation.agent < len(self.positions):
             if not self._replaying:
                 self.rejected.append((-1, f"observation of unknown agent {observation.agent}"))
@@ -164,7 +168,8 @@ class MapReplica:
         self.last_round[agent] = obs.round
         self.visited[here] = 1
         self.visitors.setdefault(here, set()).add(agent)
-        self._learn_obstacles(here, obs.blocked)
+        if obs.blocked:
+            self._learn_obstacles(here, obs.blocked)
         if obs.marks:
             mark = self.c_mark(here)
             self.marks[here] = mark if mark != UNMARKED else obs.marks[0][2]
@@ -193,17 +198,25 @@ class MapReplica:
         here = self.index_of(*obs.position)
         if here is None:
             return
-        self.positions[obs.agent] = here
-        self.last_round[obs.agent] = max(self.last_round[obs.agent], obs.round)
+        agent = obs.agent
+        self.positions[agent] = here
+        if obs.round > self.last_round[agent]:
+            self.last_round[agent] = obs.round
         self.visited[here] = 1
-        self.visitors.setdefault(here, set()).add(obs.agent)
-        self._learn_obstacles(here, obs.blocked)
+        visitors = self.visitors.get(here)
+        if visitors is None:
+            self.visitors[here] = {agent}
+        else:
+            visitors.add(agent)
+        if obs.blocked:
+            self._learn_obstacles(here, obs.blocked)
+        marks = self.marks
         for row, col, value in obs.marks:
             cell = self.index_of(row, col)
             if cell is not None:
-                self.marks[cell] = value
+                marks[cell] = value
         if obs.seen:
-            self.sightings.setdefault(here, set()).add(obs.agent)
+            self.sightings.setdefault(here, set()).add(agent)
 
 
 class AgentMind:

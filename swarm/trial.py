@@ -28,7 +28,7 @@ from swarm.mavlink.flight import Flight, SwarmEvent, VehicleTrack
 from .byzantine import LIES, ByzantineAgent
 from .consensus import SIGNATURE, ConsensusEngine, swarm_scenario
 from .mapping import AgentMind, MapReplica
-from .observations import Observation, decode
+from .observations import Observation
 from .radio import RadioModel
 from .world import Cell, World, build_world, parse_map
 
@@ -217,11 +217,16 @@ class Trial:
         self.home = world.index(world.start)
         self.target = world.index(world.target)
         self.replicas = {}
+        # Without consensus on a fully connected radio every agent hears every broadcast, in the same
+        # order, so all their replicas are equal at every round: one replica serves them all.
+        self.shared_replica = None
+        if not self.consensus and spec.radio_range is None:
+            self.shared_replica = MapReplica(geometry, world.width, self.home, n, f, validating=False)
         for agent in range(n):
             # With consensus a Byzantine agent reads a regular agent's replica (it hears everything).
             if agent in self.byzantine and self.consensus:
                 continue
-            self.replicas[agent] = MapReplica(geometry, world.width, self.home, n, f, validating=self.consensus)
+            self.replicas[agent] = self.shared_replica or MapReplica(geometry, world.width, self.home, n, f, validating=self.consensus)
         reader = self.replicas[self.regular[0]] if self.regular else None
         self.minds = [
             AgentMind(self.replicas.get(agent, reader), random.Random(f"agent:{spec.agent_seed}:{streams[agent]}"))
@@ -242,6 +247,7 @@ class Trial:
         self.radio_messages = [0] * n
         self.radio_bytes = [0] * n
         self.sighted_in: dict[str, int] = {}  # a regular agent's sighting command -> its round
+        self.observations: dict[str, Observation] = {}  # every command broadcast -> its observation (no re-parsing)
         self.latencies: list[int] = []
         self.found_by: set[int] = set()
         self.false_reported: set[int] = set()
@@ -333,6 +339,7 @@ class Trial:
                     self.events.append((round_, agent, "target_sighted", f"agent {agent} sees the target at {world.cell(here)}"))
                     self.found_by.add(agent)
             command = observation.encode()
+            self.observations[command] = observation
             if observation.seen and agent not in self.liars:
                 self.sighted_in[command] = round_
             commands.append(command)
@@ -352,9 +359,10 @@ class Trial:
         for agent in self.regular:
             replica = self.replicas[agent]
             for command in engine.new_commands(agent):
-                replica.apply(command)
+                observation = self.observations.get(command) if isinstance(command, str) else None
+                replica.apply(command, observation)
                 sighted = self.sighted_in.get(command)
-                if sighted is not None and decode(command).agent == agent:
+                if sighted is not None and observation.agent == agent:
                     self.latencies.append(round_ - sighted)
             if confirmed is None and replica.confirmed is not None:
                 confirmed = replica.confirmed
@@ -365,12 +373,17 @@ class Trial:
         return confirmed
 
     def merge(self, round_: int, commands: list[str], component: list[int]) -> None:
-        for listener, replica in self.replicas.items():
-            for sender, command in enumerate(commands):
-                if component[sender] == component[listener]:
-                    replica.apply(command)
-        for agent in self.regular:
-            for cell in self.replicas[agent].sightings:
+        if self.shared_replica is not None:
+            for command in commands:
+                self.shared_replica.apply(command, self.observations[command])
+        else:
+            for listener, replica in self.replicas.items():
+                for sender, command in enumerate(commands):
+                    if component[sender] == component[listener]:
+                        replica.apply(command, self.observations[command])
+        listeners = [self.shared_replica] if self.shared_replica is not None else [self.replicas[a] for a in self.regular]
+        for replica in listeners:
+            for cell in replica.sightings:
                 if cell != self.target and cell not in self.false_reported:
                     # Without consensus a claim is reported as heard: a false completion.
                     self.false_reported.add(cell)
