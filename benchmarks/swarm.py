@@ -1,29 +1,63 @@
-"""Swarm throughput as JSON lines: trials/s, rounds/s and consensus steps/s per situation, and the
-wall time of the default replication (2 environments x 3 situations x 30 trials, seed 0).
+"""Swarm throughput as JSON lines: the consensus engine alone, trials/s per situation, and the
+replication's CPU and wall time against a baseline revision measured in the same run.
 
-Usage: python benchmarks/swarm.py [--trials T] [--jobs J] [--skip-replication]
+Usage: python benchmarks/swarm.py [--trials T] [--jobs J] [--baseline REV] [--repeat R] [--skip-replication]
+
+The replication lines: the paper's A/B/C replication (2 environments x 3 situations x 30 trials,
+seed 0: 180 trials) run by `--baseline` (default: the commit before the speed-up; exported with
+`git archive` into a temporary folder) and by the working tree, each in its own Python process
+(`python -c`, from that tree), alternately `--repeat` times, so both see the same machine and load.
+Each line gives the wall time, the CPU seconds of the process and its pool workers, the load
+average, and a digest of every trial's result row and of the summary table: `identical` says
+whether the working tree reproduced the baseline's figures byte for byte. A last line runs the
+default replication of today (A, A-f, B, C: 240 trials) on the working tree alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import platform
+import resource
+import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 
 # This file is named like the package it measures: drop its own directory from the import path.
 _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
+ROOT = os.path.dirname(_HERE)
+BEFORE_SPEEDUP = "705f8a0"  # main when the replication was made faster (issue 17): the figures it must reproduce
 
 from swarm.campaign import run_trials, trial_specs  # noqa: E402
 from swarm.consensus import ConsensusEngine, swarm_scenario  # noqa: E402
 from swarm.trial import TrialSpec  # noqa: E402
 
+# Run inside the measured tree's own process: the replication, then its figures as one JSON line.
+# It uses only what both the baseline and the working tree have (trial_specs, run_trials, summarize, format_table).
+REPLICATION = """
+import hashlib, json, sys, time
+import swarm
+from swarm.campaign import format_table, run_trials, summarize, trial_specs
+from swarm.trial import TrialSpec
+situations, jobs = sys.argv[1].split(","), (int(sys.argv[2]) if sys.argv[2] != "auto" else None)
+started = time.perf_counter()
+results = run_trials(trial_specs(TrialSpec(), 30, ("open", "obstacles"), situations, 0), jobs)
+wall = time.perf_counter() - started
+rows = json.dumps([r.row() for r in results], sort_keys=True).encode()
+print(json.dumps({"trials": len(results), "inner_wall_seconds": round(wall, 2), "swarm": swarm.__file__,
+                  "rows_sha256": hashlib.sha256(rows).hexdigest()[:16],
+                  "table_sha256": hashlib.sha256(format_table(summarize(results)).encode()).hexdigest()[:16],
+                  "consensus_steps": sum(r.consensus_steps for r in results)}))
+"""
+
 
 def per_situation(trials: int, exploration: str) -> None:
-    for situation in ("A", "B", "C"):
+    for situation in ("A", "A-f", "B", "C"):
         specs = trial_specs(TrialSpec(exploration=exploration), trials, ("open", "obstacles"), (situation,), 0)
         started = time.process_time()
         results = run_trials(specs, jobs=1)
@@ -54,29 +88,67 @@ def engine_only(rounds: int = 300) -> None:
     }), flush=True)
 
 
-def replication(jobs: int | None) -> None:
-    specs = trial_specs(TrialSpec(), 30, ("open", "obstacles"), ("A", "B", "C"), 0)
+def export_revision(revision: str, into: str) -> str:
+    """The files of `revision` (git archive) unpacked into `into`; returns the commit measured."""
+    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", revision], check=True, capture_output=True,
+                            text=True).stdout.strip()
+    archive = subprocess.run(["git", "-C", ROOT, "archive", "--format=tar", commit], check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    return commit
+
+
+def measure_tree(tree: str, situations: str, jobs: int | None) -> dict:
+    """The replication run by the code in `tree`, in a fresh process: wall, CPU (with its workers), its figures."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
-    results = run_trials(specs, jobs)
-    seconds = time.perf_counter() - started
-    steps = sum(r.consensus_steps for r in results)
-    print(json.dumps({
-        "benchmark": "default-replication", "jobs": jobs, "cores": os.cpu_count(), "trials": len(results),
-        "wall_seconds": round(seconds, 2), "trials_per_s": round(len(results) / seconds, 2),
-        "consensus_steps_per_s": round(steps / seconds, 1), "python": platform.python_version(),
-    }), flush=True)
+    done = subprocess.run([sys.executable, "-c", REPLICATION, situations, "auto" if jobs is None else str(jobs)], cwd=tree,
+                          env={**os.environ, "PYTHONPATH": tree}, check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    if not os.path.samefile(os.path.dirname(os.path.dirname(figures.pop("swarm"))), tree):
+        raise SystemExit(f"the run from {tree} imported another swarm package: the comparison would be void")
+    return {"wall_seconds": round(wall, 2), "cpu_seconds": round(cpu, 2), "load_average_1min": round(os.getloadavg()[0], 2),
+            **figures}
+
+
+def replication(jobs: int | None, baseline: str | None, repeat: int) -> None:
+    line = {"benchmark": "replication-ABC", "situations": "A,B,C", "jobs": jobs or "one per core", "cores": os.cpu_count(),
+            "python": platform.python_version()}
+    with tempfile.TemporaryDirectory(prefix="swarm-baseline-") as old_tree:
+        commit = export_revision(baseline, old_tree) if baseline else None
+        for attempt in range(repeat):
+            measured = {}
+            if commit:
+                measured["baseline"] = measure_tree(old_tree, "A,B,C", jobs)
+                print(json.dumps(line | {"code": f"baseline {baseline} ({commit})", "attempt": attempt} | measured["baseline"]),
+                      flush=True)
+            measured["tree"] = measure_tree(ROOT, "A,B,C", jobs)
+            same = None if not commit else all(measured["tree"][k] == measured["baseline"][k] for k in ("rows_sha256", "table_sha256"))
+            extra = {} if not commit else {"identical": same,
+                                           "speedup_wall": round(measured["baseline"]["wall_seconds"] / measured["tree"]["wall_seconds"], 2),
+                                           "speedup_cpu": round(measured["baseline"]["cpu_seconds"] / measured["tree"]["cpu_seconds"], 2)}
+            print(json.dumps(line | {"code": "working tree", "attempt": attempt} | measured["tree"] | extra), flush=True)
+    print(json.dumps({"benchmark": "replication-default", "situations": "A,A-f,B,C", "jobs": jobs or "one per core",
+                      "code": "working tree"} | measure_tree(ROOT, "A,A-f,B,C", jobs)), flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=10, help="trials per environment for the per-situation figures")
-    parser.add_argument("--jobs", type=int, default=None, help="workers for the default replication (default: one per core)")
+    parser.add_argument("--jobs", type=int, default=None, help="workers for the replication (default: one per core)")
+    parser.add_argument("--baseline", default=BEFORE_SPEEDUP, metavar="REV",
+                        help=f"git revision to measure the replication against in the same run (default {BEFORE_SPEEDUP}, "
+                             "the code before the replication's speed-up; '' for none)")
+    parser.add_argument("--repeat", type=int, default=1, help="baseline/working-tree pairs to run, alternately (default 1)")
     parser.add_argument("--skip-replication", action="store_true")
     args = parser.parse_args()
     engine_only()
     per_situation(args.trials, "random")
     if not args.skip_replication:
-        replication(args.jobs)
+        replication(args.jobs, args.baseline or None, args.repeat)
 
 
 if __name__ == "__main__":
