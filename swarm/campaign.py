@@ -29,21 +29,25 @@ CSV_COLUMNS = (
     "environment", "situation", "index", "world_seed", "agent_seed", "n", "k", "width", "height", "byzantine_agents",
     "rounds", "success", "failed_at_bound", "bound", "lower_bound", "ratio_to_lower_bound", "false_completions",
     "mean_messages_per_agent", "mean_bytes_per_agent", "messages_per_agent", "bytes_per_agent", "consensus_latency",
-    "consensus_steps", "rejected_reports", "disconnected_rounds", "violation", "schedule", "start", "target",
+    "consensus_steps", "rejected_reports", "disconnected_rounds", "violation", "schedule", "start", "target", "rules",
 )
 
 
-def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situations: Sequence[str], seed: int) -> list[TrialSpec]:
-    """Every (environment, situation, index) trial of a campaign, in a fixed order."""
+def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situations: Sequence[str], seed: int,
+                rules: Sequence[str] | None = None) -> list[TrialSpec]:
+    """Every (rules, environment, situation, index) trial of a campaign, in a fixed order; `rules`
+    (default: the base's alone) repeats the campaign under each protocol on the same seeds, so
+    trial i flies the same world under every protocol."""
     specs = []
-    for environment in environments:
-        for situation in situations:
-            for index in range(trials):
-                specs.append(replace(
-                    base, environment=environment, situation=situation, index=index,
-                    world_seed=derive_seed(seed, "world", environment, index),
-                    agent_seed=derive_seed(seed, "agents", environment, index),
-                ))
+    for rule in (base.rules,) if rules is None else rules:
+        for environment in environments:
+            for situation in situations:
+                for index in range(trials):
+                    specs.append(replace(
+                        base, rules=rule, environment=environment, situation=situation, index=index,
+                        world_seed=derive_seed(seed, "world", environment, index),
+                        agent_seed=derive_seed(seed, "agents", environment, index),
+                    ))
     return specs
 
 
@@ -66,16 +70,16 @@ def _percentile(values: list[float], q: float) -> float:
 
 
 def summarize(results: Sequence[TrialResult]) -> list[dict]:
-    """One row per (environment, situation), in first-seen order."""
-    groups: dict[tuple[str, str], list[TrialResult]] = {}
+    """One row per (rules, environment, situation), in first-seen order."""
+    groups: dict[tuple[str, str, str], list[TrialResult]] = {}
     for result in results:
-        groups.setdefault((result.environment, result.situation), []).append(result)
+        groups.setdefault((result.rules, result.environment, result.situation), []).append(result)
     rows = []
-    for (environment, situation), group in groups.items():
+    for (rules, environment, situation), group in groups.items():
         rounds = [r.rounds for r in group]
         latencies = [r.consensus_latency for r in group if r.consensus_latency is not None]
         rows.append({
-            "environment": environment, "situation": situation, "trials": len(group),
+            "rules": rules, "environment": environment, "situation": situation, "trials": len(group),
             "mean": round(float(np.mean(rounds)), 3), "median": round(float(np.median(rounds)), 3),
             "p10": round(_percentile(rounds, 10), 3), "p90": round(_percentile(rounds, 90), 3),
             "failure_rate": round(sum(1 for r in group if not r.success) / len(group), 4),
@@ -92,19 +96,77 @@ def summarize(results: Sequence[TrialResult]) -> list[dict]:
 
 
 def format_table(summary: Sequence[dict], legend: bool = False) -> str:
-    """The summary as a fixed-width table; with `legend`, followed by what each column means."""
-    header = (f"{'env':<10} {'sit':<3} {'trials':>6} {'mean':>8} {'median':>7} {'p10':>7} {'p90':>7} {'fail':>6} "
-              f"{'ratio':>6} {'false':>5} {'lat':>5} {'msgs/ag':>8} {'kB/ag':>8}")
+    """The summary as a fixed-width table (a first `rules` column when it covers several protocols);
+    with `legend`, followed by what each column means."""
+    rules = _rules_column(summary)
+    header = (f"{rules({'rules': 'rules'})}{'env':<10} {'sit':<3} {'trials':>6} {'mean':>8} {'median':>7} {'p10':>7} {'p90':>7} "
+              f"{'fail':>6} {'ratio':>6} {'false':>5} {'lat':>5} {'msgs/ag':>8} {'kB/ag':>8}")
     lines = [header, "-" * len(header)]
     for row in summary:
         latency = "-" if row["consensus_latency"] is None else f"{row['consensus_latency']:.1f}"
         lines.append(
-            f"{row['environment']:<10} {row['situation']:<3} {row['trials']:>6} {row['mean']:>8.1f} {row['median']:>7.1f} "
+            f"{rules(row)}{row['environment']:<10} {row['situation']:<3} {row['trials']:>6} {row['mean']:>8.1f} {row['median']:>7.1f} "
             f"{row['p10']:>7.1f} {row['p90']:>7.1f} {row['failure_rate']:>6.0%} {row['ratio_to_lower_bound']:>6.2f} "
             f"{row['false_completions']:>5} {latency:>5} {row['messages_per_agent']:>8.0f} {row['bytes_per_agent'] / 1000:>8.1f}"
         )
     if legend:
         lines += ["", COLUMN_LEGEND]
+    return "\n".join(lines)
+
+
+def _rules_column(rows: Sequence[dict]) -> Callable[[dict], str]:
+    """A row's first column: its rules, when the rows cover several protocols; else nothing (one protocol's
+    table reads as it always did)."""
+    protocols = list(dict.fromkeys(row["rules"] for row in rows))
+    if len(protocols) < 2:
+        return lambda row: ""
+    width = max(len("rules"), *(len(p) for p in protocols))
+    return lambda row: f"{row['rules']:<{width}} "
+
+
+def comparisons(results: Sequence[TrialResult]) -> list[dict]:
+    """Per (rules, environment), in first-seen order: the paper's comparisons, the share of B trials
+    that took fewer rounds than A's slowest trial and mean B / mean A; beside them A-f / A (what the
+    lost explorers cost) and B / A-f (what consensus under a Byzantine member costs). A figure whose
+    situations were not run is None; an environment with none of them is left out."""
+    groups: dict[tuple[str, str], dict[str, list[int]]] = {}
+    for result in results:
+        groups.setdefault((result.rules, result.environment), {}).setdefault(result.situation, []).append(result.rounds)
+    rows = []
+    for (rules, environment), rounds in groups.items():
+        mean = {situation: float(np.mean(values)) for situation, values in rounds.items()}
+        below = None
+        if "A" in rounds and "B" in rounds:
+            slowest_a = max(rounds["A"])
+            below = round(sum(r < slowest_a for r in rounds["B"]) / len(rounds["B"]), 4)
+        row = {"rules": rules, "environment": environment, "b_below_a_max": below, "b_over_a": _ratio(mean, "B", "A"),
+               "a_f_over_a": _ratio(mean, "A-f", "A"), "b_over_a_f": _ratio(mean, "B", "A-f")}
+        if any(row[key] is not None for key in COMPARISONS):
+            rows.append(row)
+    return rows
+
+
+def _ratio(mean: dict[str, float], top: str, bottom: str) -> float | None:
+    return round(mean[top] / mean[bottom], 3) if top in mean and bottom in mean else None
+
+
+COMPARISONS = {"b_below_a_max": "B<max A", "b_over_a": "B/A", "a_f_over_a": "A-f/A", "b_over_a_f": "B/A-f"}
+
+
+def format_comparisons(rows: Sequence[dict]) -> str:
+    """The comparisons as a fixed-width table under a one-line title ('' when there are none)."""
+    if not rows:
+        return ""
+    rules = _rules_column(rows)
+    header = f"{rules({'rules': 'rules'})}{'env':<10} " + " ".join(f"{label:>8}" for label in COMPARISONS.values())
+    lines = ["the paper's comparisons (B against A) and the cost of consensus (B against A-f), mean rounds:",
+             header, "-" * len(header)]
+    for row in rows:
+        cells = []
+        for key in COMPARISONS:
+            value = row[key]
+            cells.append(f"{'-':>8}" if value is None else f"{value:>8.0%}" if key == "b_below_a_max" else f"{value:>8.2f}")
+        lines.append(f"{rules(row)}{row['environment']:<10} " + " ".join(cells))
     return "\n".join(lines)
 
 
@@ -117,7 +179,8 @@ def _csv_value(value: object) -> object:
 
 
 def results_document(results: Sequence[TrialResult], summary: Sequence[dict], parameters: dict) -> dict:
-    return {"format": RESULTS_FORMAT, "parameters": parameters, "summary": list(summary), "trials": [r.row() for r in results]}
+    return {"format": RESULTS_FORMAT, "parameters": parameters, "summary": list(summary), "comparisons": comparisons(results),
+            "trials": [r.row() for r in results]}
 
 
 def write_results(directory: Path, results: Sequence[TrialResult], summary: Sequence[dict], parameters: dict) -> None:

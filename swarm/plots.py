@@ -30,23 +30,27 @@ START_COLOUR, TARGET_COLOUR = "#ffffff", "#ffd21f"
 
 def box_plot(results: Sequence[TrialResult], path: str | Path, title: str = "", format: str | None = None,
              dpi: int = DEFAULT_DPI) -> Path:
-    """One panel per environment on one shared rounds axis, one box per situation; each failed trial
-    a cross and each box its failure rate; the failure bound dashed. Returns the file written."""
+    """One panel per environment on one shared rounds axis, one box per situation (per protocol and
+    situation when the results cover several); each failed trial a cross and each box its failure
+    rate; the failure bound dashed. Returns the file written."""
     plt = pyplot()
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     environments = list(dict.fromkeys(r.environment for r in results))
-    situations = list(dict.fromkeys(r.situation for r in results))
+    boxes_of = list(dict.fromkeys((r.rules, r.situation) for r in results))
+    several = len({rules for rules, _ in boxes_of}) > 1
+    situations = [situation for _, situation in boxes_of]
     width = max(3.4, 0.95 * len(situations) + 0.9) * len(environments)
     width = max(width, 4.6)  # room for the legend below a single narrow panel
     figure, axes = plt.subplots(1, len(environments), figsize=(width, 3.5), sharey=True, squeeze=False,
                                 layout="constrained")
     highest = max(max(r.rounds for r in results), max(r.bound for r in results))
     for axis, environment in zip(axes[0], environments):
-        groups = [[r for r in results if r.environment == environment and r.situation == s] for s in situations]
+        groups = [[r for r in results if r.environment == environment and (r.rules, r.situation) == box] for box in boxes_of]
+        labels = [f"{rules}\n{s}" if several else SITUATION_LABELS.get(s, s) for rules, s in boxes_of]
         boxes = axis.boxplot(
-            [[r.rounds for r in group] for group in groups], tick_labels=[SITUATION_LABELS.get(s, s) for s in situations],
+            [[r.rounds for r in group] for group in groups], tick_labels=labels,
             showmeans=True, patch_artist=True, widths=0.55,
             medianprops={"color": MEDIAN, "linewidth": 1.6},
             meanprops={"marker": "D", "markerfacecolor": "white", "markeredgecolor": MEAN, "markersize": 4.5},

@@ -68,22 +68,25 @@ def summarise_sweep(specs: Sequence[TrialSpec], results: Sequence[TrialResult], 
 
 def sweep_plot(rows: Sequence[dict], path: str | Path, format: str | None = None, dpi: int = DEFAULT_DPI) -> Path:
     """Median rounds (with the bootstrap 95% interval of the median) against the Byzantine
-    fraction k/n: one panel per environment, one line per protocol and swarm size."""
+    fraction k/n: one panel per environment, one line per protocol and swarm size (one colour per
+    protocol, one marker per n)."""
     plt = pyplot()
     environments = list(dict.fromkeys(r["environment"] for r in rows))
     figure, axes = plt.subplots(1, len(environments), figsize=(5.2 * len(environments), 4.2), squeeze=False, sharey=True)
     markers = "osD^v<>"
     lines = list(dict.fromkeys((r["rules"], r["n"]) for r in rows))
+    protocols = list(dict.fromkeys(rules for rules, _ in lines))
+    sizes = list(dict.fromkeys(n for _, n in lines))
     colours = plt.get_cmap("tab10")
     for axis, environment in zip(axes[0], environments):
-        for index, (rules, n) in enumerate(lines):
+        for rules, n in lines:
             cells = [r for r in rows if r["environment"] == environment and r["rules"] == rules and r["n"] == n]
             x = [r["fraction"] for r in cells]
             y = [r["median"] for r in cells]
             low = [r["median"] - r["median_ci95"][0] for r in cells]
             high = [r["median_ci95"][1] - r["median"] for r in cells]
-            axis.errorbar(x, y, yerr=[low, high], marker=markers[index % len(markers)], capsize=3, color=colours(index),
-                          label=f"{rules}, n={n}")
+            axis.errorbar(x, y, yerr=[low, high], marker=markers[sizes.index(n) % len(markers)], capsize=3,
+                          color=colours(protocols.index(rules) % 10), label=f"{rules}, n={n}")
         axis.set_title(environment)
         axis.set_xlabel("Byzantine fraction k/n")
         axis.grid(True, alpha=0.3)

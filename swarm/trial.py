@@ -164,6 +164,7 @@ class TrialResult:
     schedule: str | None = None
     start: Cell = (0, 0)
     target: Cell = (0, 0)
+    rules: str = "hotstuff"  # the consensus rules of the regular agents' replicas (unused in C)
     tracks: list[list[Cell]] = field(default_factory=list, repr=False)
     events: list[tuple[int, int | None, str, str]] = field(default_factory=list, repr=False)
     final_marks: list[int] = field(default_factory=list, repr=False)
@@ -315,7 +316,7 @@ class Trial:
             consensus_steps=engine.steps if engine else 0,
             rejected_reports=len(marks_source.rejected) if marks_source and self.consensus else 0,
             disconnected_rounds=self.disconnected_rounds,
-            violation=violation, schedule=schedule_path, start=world.start, target=world.target,
+            violation=violation, schedule=schedule_path, start=world.start, target=world.target, rules=spec.rules,
             tracks=[list(t) for t in self.tracks], events=sorted(self.events, key=lambda e: e[0]),
             final_marks=list(marks_source.marks) if marks_source else [],
         )

@@ -14,7 +14,7 @@ from ..progress import Meter, add_progress_arguments, progress_wanted
 from ._figures import add_figure_arguments
 from .common import input_errors_as_usage
 from .mavlink import add_mavlink_arguments
-from .trials import add_swarm_arguments, base_spec, emit_mavlink, swarm_name_parts
+from .trials import add_swarm_arguments, base_spec, emit_mavlink, rules_names, swarm_name_parts
 
 
 def register(subparsers) -> None:
@@ -24,7 +24,7 @@ def register(subparsers) -> None:
         epilog="Exit 0 when the swarm reaches its goal, 1 when it fails it (still searching at the failure bound, or a "
                "false target confirmed) or a consensus property is violated, 2 on bad input.")
     parser.add_argument("--env", default="obstacles", help="open or obstacles (default obstacles)")
-    parser.add_argument("--situation", default="A", help="A, B or C (default A)")
+    parser.add_argument("--situation", default="A", help="A, A-f, B or C (default A)")
     parser.add_argument("--trial", type=int, default=0, metavar="INDEX", help="trial index within the seed's campaign (default 0)")
     parser.add_argument("--out", default=None, metavar="FILE",
                         help=f"map image; its suffix sets the format unless --format does (default {OUTPUT_ROOT}/explore-<env>-"
@@ -51,6 +51,8 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError(f"--situation must be one of {', '.join(SITUATIONS)}, got {args.situation!r}")
     if args.trial < 0:
         raise UsageError(f"--trial must not be negative, got {args.trial}")
+    if len(rules_names(args)) > 1:
+        raise UsageError(f"explore runs one trial under one protocol: --rules takes one name, got {args.rules!r}")
     spec = replace(
         base_spec(args), environment=args.env, situation=args.situation, index=args.trial,
         world_seed=derive_seed(args.seed, "world", args.env, args.trial),
@@ -66,7 +68,7 @@ def handle(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     refuse_to_overwrite(out, args.force)
     print(f"seed {args.seed}: trial {args.trial}, environment {spec.environment}, situation {spec.situation}, "
-          f"n={spec.n}, k={spec.k}, grid {world.width}x{world.height}, start {world.start}, target {world.target}")
+          f"n={spec.n}, k={spec.k}, grid {world.width}x{world.height}, start {world.start}, target {world.target}, rules {spec.rules}")
     meter = Meter(progress_wanted(args), "rounds of the failure bound (the goal usually comes sooner)")
 
     def on_round(round_: int, bound: int) -> None:

@@ -18,6 +18,7 @@ from .common import executor_of, input_errors_as_usage, integers
 from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
+DEFAULT_SITUATIONS = "A,A-f,B,C"  # the paper's A, B, C and the control A-f
 # The swarm flags that change a run, and their short labels in default output names.
 SWARM_NAME_LABELS = {"n": "n", "byzantine": "k", "grid": "grid", "density": "density", "map": "map", "start": "start",
                      "target": "target", "radio_range": "radio", "strategy": "", "rules": "", "lies": "lies",
@@ -43,8 +44,9 @@ def add_swarm_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--strategy", default="silent", metavar="NAME",
                         help="consensus strategy of Byzantine agents, from adversaries.registry (default silent)")
     parser.add_argument("--rules", default="hotstuff", metavar="REF",
-                        help="Rules of honest replicas: hotstuff, a mutant of adversaries.mutants (to see the monitors "
-                             "catch it) or package.module:ATTRIBUTE")
+                        help="Rules of honest replicas: hotstuff, any name adversaries.mutants.resolve_rules knows (a variant "
+                             "or a mutant, to see the monitors catch it) or package.module:ATTRIBUTE; `trials` takes a "
+                             "comma-separated list and runs the campaign under each, on the same seeds")
     parser.add_argument("--lies", default=",".join(LIES), metavar="LIST",
                         help=f"map lies of Byzantine agents, comma-separated, or 'none' (default {','.join(LIES)})")
     parser.add_argument("--lie-rate", type=float, default=0.1, metavar="P",
@@ -99,7 +101,7 @@ def base_spec(args: argparse.Namespace):
         spec = TrialSpec(
             n=args.n, byzantine=args.byzantine, width=width, height=height, obstacle_density=args.density,
             map_text=map_text, start=start, target=target, radio_range=args.radio_range, strategy=args.strategy, lies=lies,
-            lie_rate=args.lie_rate, max_rounds=args.max_rounds, rules=args.rules, exploration=args.exploration,
+            lie_rate=args.lie_rate, max_rounds=args.max_rounds, rules=rules_names(args)[0], exploration=args.exploration,
             vouched_by=args.vouched_by,
         )
         for situation in ("A", "B"):
@@ -113,8 +115,17 @@ def base_spec(args: argparse.Namespace):
     if args.strategy not in BEHAVIOURS:
         raise UsageError(f"unknown strategy {args.strategy!r}; known: {', '.join(sorted(BEHAVIOURS))}")
     with input_errors_as_usage():
-        resolve_rules(args.rules)
+        for name in rules_names(args):
+            resolve_rules(name)
     return spec
+
+
+def rules_names(args: argparse.Namespace) -> list[str]:
+    """The protocols --rules names, in order, each once (`trials` runs under each; `explore` takes one)."""
+    names = list(dict.fromkeys(x.strip() for x in args.rules.split(",") if x.strip()))
+    if not names:
+        raise UsageError(f"--rules names no rules: {args.rules!r}")
+    return names
 
 
 def _replace(spec, **changes):
@@ -143,13 +154,15 @@ def register(subparsers) -> None:
 
     parser = subparsers.add_parser(
         "trials", help="run the swarm experiment (environments x situations x trials), write results and the box plot",
-        description="Situations: A no Byzantine agent; B k Byzantine agents with consensus (hotstuff_spec); "
-                    "C k Byzantine agents without consensus. Writes results.json, results.csv, summary.txt and rounds.png "
+        description="Situations: A no Byzantine agent; A-f B's regular agents alone (n-k honest agents, the control "
+                    "that isolates what consensus costs); B k Byzantine agents with consensus (hotstuff_spec); "
+                    "C k Byzantine agents without consensus. Prints the summary and the paper's comparisons (B against "
+                    "A, B against A-f); writes results.json, results.csv, summary.txt and rounds.png "
                     "(rounds.svg or rounds.pdf with --format).",
         epilog=COLUMN_LEGEND, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trials", type=int, default=30, help="trials per environment and situation (default 30)")
     parser.add_argument("--envs", default="open,obstacles", help="environments, comma-separated (default open,obstacles)")
-    parser.add_argument("--situations", default="A,B,C", help="situations, comma-separated (default A,B,C)")
+    parser.add_argument("--situations", default=DEFAULT_SITUATIONS, help=f"situations, comma-separated (default {DEFAULT_SITUATIONS})")
     add_executor_arguments(parser)
     parser.add_argument("--out", default=None, metavar="DIR",
                         help=f"output directory (default {OUTPUT_ROOT}/trials-seed<S>, plus every other flag given "
@@ -161,6 +174,11 @@ def register(subparsers) -> None:
     add_swarm_arguments(parser)
     add_mavlink_arguments(parser)
     parser.set_defaults(handler=handle)
+
+
+def violations_folder(rules: str, protocols: list[str]) -> Path:
+    """Where a trial's violation schedule goes: violations/, or violations/RULES when several protocols run."""
+    return Path("violations") if len(protocols) == 1 else Path("violations") / rules.replace("/", "_").replace(":", "_")
 
 
 def print_stopped_trials(stop: Stopped, total: int, out: Path, seconds: float) -> None:
@@ -177,7 +195,16 @@ def print_stopped_trials(stop: Stopped, total: int, out: Path, seconds: float) -
 
 
 def handle(args: argparse.Namespace) -> int:
-    from swarm.campaign import OutputDirectory, format_table, run_trials, summarize, trial_specs, write_results
+    from swarm.campaign import (
+        OutputDirectory,
+        comparisons,
+        format_comparisons,
+        format_table,
+        run_trials,
+        summarize,
+        trial_specs,
+        write_results,
+    )
     from swarm.plots import box_plot
     from swarm.trial import ENVIRONMENTS, SITUATIONS
 
@@ -186,44 +213,52 @@ def handle(args: argparse.Namespace) -> int:
     environments = _names(args.envs, ENVIRONMENTS, "--envs")
     situations = _names(args.situations, SITUATIONS, "--situations")
     base = base_spec(args)
+    protocols = rules_names(args)
     out = Path(args.out) if args.out else OUTPUT_ROOT / "-".join(
         [f"trials-seed{args.seed}", *swarm_name_parts(args),
-         *varied(args, {"trials": 30, "envs": "open,obstacles", "situations": "A,B,C"},
+         *varied(args, {"trials": 30, "envs": "open,obstacles", "situations": DEFAULT_SITUATIONS},
                  {"trials": "trials", "envs": "", "situations": "sit"})])
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
     refuse_to_overwrite(out, args.force)
-    print(f"seed {args.seed}: {args.trials} trials x {len(environments)} environments x {len(situations)} situations, "
-          f"n={base.n}, k={_replace(base, situation='B').k}, grid {base.width}x{base.height}", flush=True)
+    under = f" x {len(protocols)} protocols" if len(protocols) > 1 else ""
+    print(f"seed {args.seed}: {args.trials} trials x {len(environments)} environments x {len(situations)} situations{under}, "
+          f"n={base.n}, k={_replace(base, situation='B').k}, grid {base.width}x{base.height}, rules {','.join(protocols)}",
+          flush=True)
     parameters = {
         "seed": args.seed, "trials": args.trials, "environments": environments, "situations": situations,
         "n": base.n, "k": _replace(base, situation="B").k, "grid": f"{base.width}x{base.height}", "density": base.obstacle_density,
         "map": args.map, "start": list(base.start), "target": list(base.target) if base.target else None, "radio_range": base.radio_range, "strategy": base.strategy,
-        "lies": list(base.lies), "lie_rate": base.lie_rate, "max_rounds": base.max_rounds, "rules": base.rules, "exploration": base.exploration, "vouched_by": base.vouched_by,
+        "lies": list(base.lies), "lie_rate": base.lie_rate, "max_rounds": base.max_rounds,
+        "rules": protocols[0] if len(protocols) == 1 else protocols, "exploration": base.exploration, "vouched_by": base.vouched_by,
     }
     executor = executor_of(args)
     started = time.perf_counter()
-    total = args.trials * len(environments) * len(situations)
+    total = args.trials * len(environments) * len(situations) * len(protocols)
     with on_stop(lambda stop: print_stopped_trials(stop, total, out, time.perf_counter() - started)), executor, \
             OutputDirectory(out) as directory:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.
-        specs = trial_specs(_replace(base, schedule_dir=str(directory / "violations")), args.trials, environments, situations, args.seed)
+        specs = [_replace(spec, schedule_dir=str(directory / violations_folder(spec.rules, protocols)))
+                 for spec in trial_specs(base, args.trials, environments, situations, args.seed, protocols)]
         results = run_trials(specs, progress=progress_wanted(args), executor=executor)
         summary = summarize(results)
         write_results(directory, results, summary, parameters)
         table = format_table(summary)
-        (directory / "summary.txt").write_text(format_table(summary, legend=True) + "\n")
+        compared = format_comparisons(comparisons(results))
+        (directory / "summary.txt").write_text(format_table(summary, legend=True) + "\n" + (f"\n{compared}\n" if compared else ""))
         figure = box_plot(results, directory / f"rounds.{args.format or 'png'}", format=args.format, dpi=args.dpi,
                           title=f"n={base.n}, k={parameters['k']}, {parameters['grid']}, {args.trials} trials, seed {args.seed}")
         flights = [r.to_flight() for r in results]
         names = [f"{r.environment}-{r.situation}-{r.index:03d}" for r in results]
     elapsed = time.perf_counter() - started
     print(table)
+    if compared:
+        print(compared)
     print("(the columns are explained in summary.txt and `hotswarm trials --help`)")
     print(f"{len(results)} trials in {elapsed:.1f} s; wrote {out}/results.json, results.csv, summary.txt, {figure.name}")
     violations = [r for r in results if r.violation]
     for r in violations:
-        print(f"VIOLATION of {r.violation} in {r.environment}/{r.situation}/{r.index}: schedule {out}/violations/{r.schedule}",
-              file=sys.stderr)
+        print(f"VIOLATION of {r.violation} in {r.environment}/{r.situation}/{r.index}{'' if len(protocols) == 1 else ' under ' + r.rules}: "
+              f"schedule {out / violations_folder(r.rules, protocols) / str(r.schedule)}", file=sys.stderr)
     emit_mavlink(args, flights, names)
     return EXIT_VIOLATION if violations else EXIT_OK

@@ -335,7 +335,7 @@ def spec_from_results(parameters: dict, trial: dict):
         start=tuple(parameters["start"]), target=tuple(target) if target else None,
         world_seed=trial["world_seed"], agent_seed=trial["agent_seed"], index=trial["index"],
         radio_range=parameters.get("radio_range"), strategy=parameters["strategy"], lies=tuple(parameters["lies"]),
-        lie_rate=parameters["lie_rate"], rules=parameters["rules"], exploration=parameters["exploration"],
+        lie_rate=parameters["lie_rate"], rules=trial.get("rules", parameters["rules"]), exploration=parameters["exploration"],
         vouched_by=parameters["vouched_by"], max_rounds=parameters.get("max_rounds"),
     )
 

@@ -35,3 +35,17 @@ def test_a_bootstrap_interval_contains_the_statistic_and_narrows_with_more_data(
     few = bootstrap_interval([10, 20, 30, 40], np.mean, seed=1)
     many = bootstrap_interval([10, 20, 30, 40] * 25, np.mean, seed=1)
     assert few[0] <= 25 <= few[1] and many[0] <= 25 <= many[1] and (many[1] - many[0]) < (few[1] - few[0])
+
+
+def test_the_sweep_under_several_protocols_flies_the_same_worlds_and_plots_each(tmp_path):
+    protocols = ("hotstuff", "commit-two-chain")  # a mutant standing in for a variant
+    specs = sweep_specs(TrialSpec(width=8, height=8), ns=(4,), environments=("open",), trials=2, seed=0, rules=protocols)
+    assert [(s.rules, s.k) for s in specs] == [(r, k) for r in protocols for k in (0, 1) for _ in range(2)]
+    assert [s.world_seed for s in specs[:4]] == [s.world_seed for s in specs[4:]]
+    results = run_trials(specs, jobs=1)
+    rows = summarise_sweep(specs, results)
+    assert [(r["rules"], r["k"]) for r in rows] == [(r, k) for r in protocols for k in (0, 1)]
+    hotstuff_only = sweep_specs(TrialSpec(width=8, height=8), ns=(4,), environments=("open",), trials=2, seed=0)
+    assert [r.row() for r in results[:4]] == [r.row() for r in run_trials(hotstuff_only, jobs=1)]
+    path = sweep_plot(rows, tmp_path / "sweep.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
