@@ -40,6 +40,7 @@ class MapReplica:
         self.width = width
         self.height = len(geometry) // width
         self.home = home
+        self.home_row, self.home_col = divmod(home, width)
         self.f = f
         self.validating = validating
         self.agents = agents
@@ -81,8 +82,8 @@ class MapReplica:
         return None
 
     def manhattan_from_home(self, index: int) -> int:
-        (r, c), (hr, hc) = self.cell_of(index), self.cell_of(self.home)
-        return abs(r - hr) + abs(c - hc)
+        r, c = divmod(index, self.width)
+        return abs(r - self.home_row) + abs(c - self.home_col)
 
     def c_mark(self, index: int, extra: dict[int, int] | None = None) -> int:
         """The c-marking rewrite of `index`: 0 at home, else 1 + the least marked neighbour."""
@@ -153,31 +154,28 @@ class MapReplica:
         here = self.index_of(*obs.position)
         if here is None:
             return self._reject(agent, f"agent {agent} reported position {obs.position} off the grid")
-        previous = self.positions[agent]
-        (r0, c0), (r1, c1) = self.cell_of(previous), obs.position
+        (r0, c0), (r1, c1) = divmod(self.positions[agent], self.width), obs.position
         if abs(r1 - r0) + abs(c1 - c0) > obs.round - self.last_round[agent]:
             return self._reject(agent, f"agent {agent} jumped from {(r0, c0)} to {obs.position} in {obs.round - self.last_round[agent]} round(s)")
         if self.obstacle[here]:
             return self._reject(agent, f"agent {agent} reported position {obs.position} inside a known obstacle")
         for row, col, value in obs.marks:
-            if (row, col) != obs.position:
+            if row != r1 or col != c1:
                 return self._reject(agent, f"agent {agent} wrote a mark on {(row, col)} while reporting position {obs.position}")
-            if value < self.manhattan_from_home(here):
+            if value < abs(r1 - self.home_row) + abs(c1 - self.home_col):  # the Manhattan distance from home
                 return self._reject(agent, f"agent {agent} wrote mark {value} on {obs.position}, below its distance from home")
         self.positions[agent] = here
         self.last_round[agent] = obs.round
         self.visited[here] = 1
-        self.visitors.setdefault(here, set()).add(agent)
+        _add(self.visitors, here, agent)
         if obs.blocked:
             self._learn_obstacles(here, obs.blocked)
         if obs.marks:
             mark = self.c_mark(here)
             self.marks[here] = mark if mark != UNMARKED else obs.marks[0][2]
-        if obs.seen:
-            self.sightings.setdefault(here, set()).add(agent)
-        else:
-            self.refutations.setdefault(here, set()).add(agent)
-        self._settle(here)
+        _add(self.sightings if obs.seen else self.refutations, here, agent)
+        if here in self.sightings:
+            self._settle(here)
 
     def _settle(self, cell: int) -> None:
         claimants = self.sightings.get(cell, set()) - self.excluded
@@ -203,11 +201,7 @@ class MapReplica:
         if obs.round > self.last_round[agent]:
             self.last_round[agent] = obs.round
         self.visited[here] = 1
-        visitors = self.visitors.get(here)
-        if visitors is None:
-            self.visitors[here] = {agent}
-        else:
-            visitors.add(agent)
+        _add(self.visitors, here, agent)
         if obs.blocked:
             self._learn_obstacles(here, obs.blocked)
         marks = self.marks
@@ -217,6 +211,15 @@ class MapReplica:
                 marks[cell] = value
         if obs.seen:
             self.sightings.setdefault(here, set()).add(agent)
+
+
+def _add(sets: dict[int, set[int]], cell: int, agent: int) -> None:
+    """sets[cell].add(agent), without building a set to throw away when cell has one (setdefault would)."""
+    members = sets.get(cell)
+    if members is None:
+        sets[cell] = {agent}
+    else:
+        members.add(agent)
 
 
 class AgentMind:
