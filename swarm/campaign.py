@@ -1,7 +1,8 @@
 """Campaigns of trials: seeded trial specs, parallel runs, summary statistics and result files.
 
 Trial i of an environment uses the same world (obstacles, target) and the same agent seeds in
-every situation, so A, B and C are compared on paired trials. All seeds derive from the master
+every situation and under every protocol, so A, A-f, B and C (and the protocols) are compared on
+paired trials; `comparisons` gives the paper's figures (B against A) beside B against A-f. All seeds derive from the master
 seed through `derive_seed`, so a campaign is reproducible byte for byte, whatever `jobs` is.
 """
 
