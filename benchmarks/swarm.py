@@ -8,7 +8,8 @@ seed 0: 180 trials) run by `--baseline` (default: the commit before the speed-up
 `git archive` into a temporary folder) and by the working tree, each in its own Python process
 (`python -c`, from that tree), alternately `--repeat` times, so both see the same machine and load.
 Each line gives the wall time, the CPU seconds of the process and its pool workers, the load
-average, and a digest of every trial's result row and of the summary table: `identical` says
+average, and a digest of every trial's result row (less the `rules` field, newer than the baseline)
+and of the summary table: `identical` says
 whether the working tree reproduced the baseline's figures byte for byte. A last line runs the
 default replication of today (A, A-f, B, C: 240 trials) on the working tree alone.
 """
@@ -48,7 +49,8 @@ situations, jobs = sys.argv[1].split(","), (int(sys.argv[2]) if sys.argv[2] != "
 started = time.perf_counter()
 results = run_trials(trial_specs(TrialSpec(), 30, ("open", "obstacles"), situations, 0), jobs)
 wall = time.perf_counter() - started
-rows = json.dumps([r.row() for r in results], sort_keys=True).encode()
+# Each row without its "rules" field, which rows gained after the baseline (there: "hotstuff" in every row).
+rows = json.dumps([{k: v for k, v in r.row().items() if k != "rules"} for r in results], sort_keys=True).encode()
 print(json.dumps({"trials": len(results), "inner_wall_seconds": round(wall, 2), "swarm": swarm.__file__,
                   "rows_sha256": hashlib.sha256(rows).hexdigest()[:16],
                   "table_sha256": hashlib.sha256(format_table(summarize(results)).encode()).hexdigest()[:16],
