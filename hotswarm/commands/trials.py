@@ -176,9 +176,14 @@ def register(subparsers) -> None:
     parser.set_defaults(handler=handle)
 
 
+def file_label(rules: str) -> str:
+    """A rules name or reference as a file or folder name."""
+    return rules.replace("/", "_").replace(":", "_")
+
+
 def violations_folder(rules: str, protocols: list[str]) -> Path:
     """Where a trial's violation schedule goes: violations/, or violations/RULES when several protocols run."""
-    return Path("violations") if len(protocols) == 1 else Path("violations") / rules.replace("/", "_").replace(":", "_")
+    return Path("violations") if len(protocols) == 1 else Path("violations") / file_label(rules)
 
 
 def print_stopped_trials(stop: Stopped, total: int, out: Path, seconds: float) -> None:
@@ -249,7 +254,8 @@ def handle(args: argparse.Namespace) -> int:
         figure = box_plot(results, directory / f"rounds.{args.format or 'png'}", format=args.format, dpi=args.dpi,
                           title=f"n={base.n}, k={parameters['k']}, {parameters['grid']}, {args.trials} trials, seed {args.seed}")
         flights = [r.to_flight() for r in results]
-        names = [f"{r.environment}-{r.situation}-{r.index:03d}" for r in results]
+        names = [("" if len(protocols) == 1 else f"{file_label(r.rules)}-") + f"{r.environment}-{r.situation}-{r.index:03d}"
+                 for r in results]
     elapsed = time.perf_counter() - started
     print(table)
     if compared:
