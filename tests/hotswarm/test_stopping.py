@@ -26,7 +26,7 @@ GROUP_GONE_WITHIN_SECONDS = 3.0
 # command line, workers to wait for, partial summary expected on stdout ({signal} is SIGINT or SIGTERM)
 LONG_RUNS = {
     "trials": (["trials", "--jobs", "2", "--n", "7", "--grid", "40x40", "--trials", "30", "--out", "out"], 2,
-               r"STOPPED by {signal} after \d+ of 180 trials in [\d.]+ s; nothing written to out"),
+               r"STOPPED by {signal} after \d+ of 240 trials in [\d.]+ s; nothing written to out"),
     "check": (["check", "--views", "6"], 0,
               r"STOPPED by {signal} after [\d,]+ distinct states, [\d,]+ transitions, [\d,]+ at the bound, depth \d+"),
     "fuzz": (["fuzz", "--runs", "1000000", "--seed", "1"], 0,
