@@ -148,7 +148,7 @@ def comparisons(results: Sequence[TrialResult]) -> list[dict]:
 
 
 def _ratio(mean: dict[str, float], top: str, bottom: str) -> float | None:
-    return round(mean[top] / mean[bottom], 3) if top in mean and bottom in mean else None
+    return round(mean[top] / mean[bottom], 4) if top in mean and bottom in mean else None  # 4 digits: printed to 2 without double rounding
 
 
 COMPARISONS = {"b_below_a_max": "B<max A", "b_over_a": "B/A", "a_f_over_a": "A-f/A", "b_over_a_f": "B/A-f"}

@@ -93,7 +93,7 @@ def test_explore_hands_its_flight_to_mavlink_output(tmp_path, capsys):
 
 A_F_OPEN, A_F_OBSTACLES = 129.067, 149.067
 # Per environment: share of B trials below A's slowest, B / A, A-f / A, B / A-f (mean rounds).
-COMPARED = {"open": (0.7333, 1.566, 1.295, 1.209), "obstacles": (0.8667, 1.527, 1.076, 1.419)}
+COMPARED = {"open": (0.7333, 1.5657, 1.2954, 1.2087), "obstacles": (0.8667, 1.5267, 1.0755, 1.4195)}
 
 
 @pytest.mark.slow
