@@ -38,7 +38,9 @@ class MapReplica:
     def __init__(self, geometry: tuple[tuple[int | None, ...], ...], width: int, home: int, agents: int, f: int, validating: bool):
         self.geometry = geometry
         self.width = width
+        self.height = len(geometry) // width
         self.home = home
+        self.home_row, self.home_col = divmod(home, width)
         self.f = f
         self.validating = validating
         self.agents = agents
@@ -74,13 +76,14 @@ class MapReplica:
         return divmod(index, self.width)
 
     def index_of(self, row: int, col: int) -> int | None:
-        if 0 <= col < self.width and 0 <= row < len(self.geometry) // self.width:
-            return row * self.width + col
+        width = self.width
+        if 0 <= col < width and 0 <= row < self.height:
+            return row * width + col
         return None
 
     def manhattan_from_home(self, index: int) -> int:
-        (r, c), (hr, hc) = self.cell_of(index), self.cell_of(self.home)
-        return abs(r - hr) + abs(c - hc)
+        r, c = divmod(index, self.width)
+        return abs(r - self.home_row) + abs(c - self.home_col)
 
     def c_mark(self, index: int, extra: dict[int, int] | None = None) -> int:
         """The c-marking rewrite of `index`: 0 at home, else 1 + the least marked neighbour."""
@@ -105,14 +108,15 @@ class MapReplica:
 
     # -- writing
 
-    def apply(self, command: object) -> None:
-        """Apply one (committed or heard) command. When it proves an agent Byzantine, the replica
-        is rebuilt from its log without that agent's reports: a liar's earlier marks (cells it
-        claimed to have explored) are withdrawn, so the others go and explore them."""
+    def apply(self, command: object, observation: Observation | None = None) -> None:
+        """Apply one (committed or heard) command; `observation`, when the caller has it, is
+        `decode(command)` already (it saves parsing what the trial has just encoded). When it proves an
+        agent Byzantine, the replica is rebuilt from its log without that agent's reports: a liar's
+        earlier marks (cells it claimed to have explored) are withdrawn, so the others go and explore them."""
         self.applied += 1
         self.log.append(command)
         excluded = len(self.excluded)
-        self._apply_one(command)
+        self._apply_one(command, observation)
         while len(self.excluded) > excluded:
             excluded = len(self.excluded)
             self._reset()
@@ -121,13 +125,14 @@ class MapReplica:
                 self._apply_one(logged)
             self._replaying = False
 
-    def _apply_one(self, command: object) -> None:
-        try:
-            observation = decode(command)
-        except MalformedObservation as error:
-            if not self._replaying:
-                self.rejected.append((-1, str(error)))
-            return
+    def _apply_one(self, command: object, observation: Observation | None = None) -> None:
+        if observation is None:
+            try:
+                observation = decode(command)
+            except MalformedObservation as error:
+                if not self._replaying:
+                    self.rejected.append((-1, str(error)))
+                return
         if not 0 <= observation.agent < len(self.positions):
             if not self._replaying:
                 self.rejected.append((-1, f"observation of unknown agent {observation.agent}"))
@@ -149,30 +154,28 @@ class MapReplica:
         here = self.index_of(*obs.position)
         if here is None:
             return self._reject(agent, f"agent {agent} reported position {obs.position} off the grid")
-        previous = self.positions[agent]
-        (r0, c0), (r1, c1) = self.cell_of(previous), obs.position
+        (r0, c0), (r1, c1) = divmod(self.positions[agent], self.width), obs.position
         if abs(r1 - r0) + abs(c1 - c0) > obs.round - self.last_round[agent]:
             return self._reject(agent, f"agent {agent} jumped from {(r0, c0)} to {obs.position} in {obs.round - self.last_round[agent]} round(s)")
         if self.obstacle[here]:
             return self._reject(agent, f"agent {agent} reported position {obs.position} inside a known obstacle")
         for row, col, value in obs.marks:
-            if (row, col) != obs.position:
+            if row != r1 or col != c1:
                 return self._reject(agent, f"agent {agent} wrote a mark on {(row, col)} while reporting position {obs.position}")
-            if value < self.manhattan_from_home(here):
+            if value < abs(r1 - self.home_row) + abs(c1 - self.home_col):  # the Manhattan distance from home
                 return self._reject(agent, f"agent {agent} wrote mark {value} on {obs.position}, below its distance from home")
         self.positions[agent] = here
         self.last_round[agent] = obs.round
         self.visited[here] = 1
-        self.visitors.setdefault(here, set()).add(agent)
-        self._learn_obstacles(here, obs.blocked)
+        _add(self.visitors, here, agent)
+        if obs.blocked:
+            self._learn_obstacles(here, obs.blocked)
         if obs.marks:
             mark = self.c_mark(here)
             self.marks[here] = mark if mark != UNMARKED else obs.marks[0][2]
-        if obs.seen:
-            self.sightings.setdefault(here, set()).add(agent)
-        else:
-            self.refutations.setdefault(here, set()).add(agent)
-        self._settle(here)
+        _add(self.sightings if obs.seen else self.refutations, here, agent)
+        if here in self.sightings:
+            self._settle(here)
 
     def _settle(self, cell: int) -> None:
         claimants = self.sightings.get(cell, set()) - self.excluded
@@ -193,17 +196,30 @@ class MapReplica:
         here = self.index_of(*obs.position)
         if here is None:
             return
-        self.positions[obs.agent] = here
-        self.last_round[obs.agent] = max(self.last_round[obs.agent], obs.round)
+        agent = obs.agent
+        self.positions[agent] = here
+        if obs.round > self.last_round[agent]:
+            self.last_round[agent] = obs.round
         self.visited[here] = 1
-        self.visitors.setdefault(here, set()).add(obs.agent)
-        self._learn_obstacles(here, obs.blocked)
+        _add(self.visitors, here, agent)
+        if obs.blocked:
+            self._learn_obstacles(here, obs.blocked)
+        marks = self.marks
         for row, col, value in obs.marks:
             cell = self.index_of(row, col)
             if cell is not None:
-                self.marks[cell] = value
+                marks[cell] = value
         if obs.seen:
-            self.sightings.setdefault(here, set()).add(obs.agent)
+            self.sightings.setdefault(here, set()).add(agent)
+
+
+def _add(sets: dict[int, set[int]], cell: int, agent: int) -> None:
+    """sets[cell].add(agent), without building a set to throw away when cell has one (setdefault would)."""
+    members = sets.get(cell)
+    if members is None:
+        sets[cell] = {agent}
+    else:
+        members.add(agent)
 
 
 class AgentMind:
