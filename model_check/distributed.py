@@ -69,7 +69,7 @@ def stable_digest(value: object) -> bytes:
     known = _DIGEST_CACHE.get(value)
     if known is not None:
         return known
-    if kind is tuple:
+    if isinstance(value, tuple):  # a NamedTuple equals the plain tuple of its fields, and digests alike
         raw = b"(" + _framed_all(stable_digest(item) for item in value)
     elif kind is frozenset:
         raw = b"{" + _framed_all(sorted(stable_digest(item) for item in value))

@@ -1,0 +1,952 @@
+"""Partitioned breadth-first search: states owned by fingerprint, successors exchanged in batches, the serial engine's result.
+
+`parallel_check(reference, workers=N)` runs the BFS of `engine.check` in N worker processes (or,
+with `model_check.distributed.DaskPartitions`, on N Dask workers: the same search, another
+transport). Every state belongs to one partition, chosen from a process-stable fingerprint of
+the state (or of the model's `fingerprint(state)`); each partition keeps its part of the visited
+set (the states in exact mode, 64-bit fingerprints in a `FingerprintSet` with "64"), a parent
+link per state (the parent's partition and number, and which of its actions led here) and its
+part of the frontier. One level is one round: every partition expands its frontier and buckets
+the successors by owner, the buckets move (one pickle per bucket, numpy arrays of ints where the
+states are ints), and every owner keeps the new ones and checks them.
+
+Identical results. Within a level the serial engine meets the successors in the order (rank of
+the parent in its level, index of the action), and numbers new states in that order. Here every
+successor carries that pair as one int, its *key*; an owner keeps, of the copies of a state it is
+sent, the one with the smallest key: the serial engine's first occurrence, so its parent (hence
+every trace) is the serial one. The coordinator merges the partitions' sorted keys into the next
+level's ranks. So the first event of the level in the serial order is the smallest key: a stop
+at a violation or deadlock, a `max_states` cut (before the expansion of the first parent after
+the one whose successor reached the bound) and every count up to it (distinct states,
+transitions, boundary states, states left on the queue, the symmetric successors, the witnesses
+found) are those of `engine.check(model, "bfs", ...)`. Counterexamples are rebuilt as TLC does:
+parent links from partition to partition back to an initial state, then the actions re-executed.
+
+What a model must satisfy to run in parallel (checked where it can be, else a ModelError):
+- it is named by a reference (`package.module:ATTR`, `path/to/file.py:ATTR`) that every worker
+  imports and resolves to an equal model: no closures travel, and construction is deterministic;
+- its states and actions pickle (they travel between processes);
+- a state's fingerprint means the same in every process: ints, and tuples and frozensets of
+  ints, floats and bools, are hashed by Python alike everywhere; anything else (strings, None,
+  enums, dataclasses) is partitioned by `distributed.stable_digest`, slower. A model whose states
+  are numbers handed out per process (the packed HotStuff model) says `portable_states = False`
+  and runs in one process only;
+- `canonical`, `is_terminal`, `within_bounds` and the properties are functions of the state alone.
+"""
+
+from __future__ import annotations
+
+import pickle
+import time
+import traceback
+from array import array
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+from operator import itemgetter
+
+import numpy as np
+
+from infrastructure.stopping import handing_back
+
+from .distributed import partition_of, stable_digest
+from .engine import (
+    ALWAYS,
+    DEADLOCK,
+    SOMETIMES,
+    CheckResult,
+    ProgressLines,
+    Trace,
+    Violation,
+    resident_memory_mb,
+)
+from .fingerprints import INT_MODULUS, SPREAD, FingerprintSet, collision_report, spread
+from .user_models import ModelError, load_model
+
+ACTION_BITS = 20  # a key is rank << ACTION_BITS | action index
+DEADLOCK_INDEX = (1 << ACTION_BITS) - 1  # a deadlock's key: after every action of its state
+LOCAL_BITS = 40  # a parent link is partition << LOCAL_BITS | the parent's number there
+FRONTIER, BOUNDARY, DEPTH_CUT = 0, 1, 2  # what became of a new state
+TRANSITION_EVENT, VISIT_EVENT = 0, 1  # at one key the serial engine checks the step before the state
+CHECK_EVERY = 1024  # states expanded between progress reports and memory checks
+
+
+class ParallelError(RuntimeError):
+    """A worker failed (its traceback is the message) or died."""
+
+
+# ----------------------------------------------------------------------------- fingerprints
+
+
+def hash_stable(value: object) -> bool:
+    """Whether Python's `hash` of `value` is the same in every process: ints, floats and bools,
+    and tuples (NamedTuples too) and frozensets of them. Not str or bytes (salted per process),
+    nor None before Python 3.12 (hashed by address), nor enums (hashed by their name)."""
+    kind = type(value)
+    if kind in (int, bool, float):
+        return True
+    if isinstance(value, tuple) and kind.__hash__ is tuple.__hash__ or kind is frozenset:
+        return all(hash_stable(item) for item in value)
+    return False
+
+
+def owner_mode(key: Hashable) -> str:
+    """How the partitions agree on a key's owner, chosen from a sample key: "int" (the engine's
+    int hash, modulo a 63-bit prime), "hash" (Python's, stable for these types) or "digest"
+    (distributed.stable_digest); ModelError when there is none."""
+    if type(key) is int:
+        return "int"
+    if hash_stable(key):
+        return "hash"
+    try:
+        stable_digest(key)
+    except TypeError as error:
+        raise ModelError(f"cannot run in parallel: {error}") from None
+    return "digest"
+
+
+def owners_of(fingerprints: np.ndarray, partitions: int) -> np.ndarray:
+    """The owner of each (spread, uint64) fingerprint: its range among `partitions` equal ranges
+    of the top 32 bits (multiplication by the odd spread constant mixes into the top bits)."""
+    return ((fingerprints >> np.uint64(32)) * np.uint64(partitions)) >> np.uint64(32)
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """What every partition is told: the model's reference and the search's settings."""
+
+    reference: str
+    partitions: int
+    fingerprint: str = "exact"
+    max_depth: int | None = None
+    deadlock: bool = False
+    canonical: bool = False  # use the model's `canonical(state)`
+    stop_at_first: bool = True
+    owner_mode: str = "hash"
+    memory_mb: float | None = None  # per partition: a partition past it stops expanding
+
+
+def _key_function(model) -> Callable | None:
+    key = getattr(model, "portable_fingerprint", None)
+    return key if key is not None else getattr(model, "fingerprint", None)
+
+
+# ----------------------------------------------------------------------------- one partition
+
+
+class Partition:
+    """One partition's part of the search: its visited set, parent links and frontier, and the
+    level being discovered (kept until the next expansion, for a stop's tally)."""
+
+    def __init__(self, spec: SearchSpec, index: int, model=None, report: Callable | None = None):
+        self.spec, self.index = spec, index
+        self.model = model = load_model(spec.reference) if model is None else model
+        self.report = report  # report(states expanded, successors generated) during an expansion
+        properties = list(model.properties())
+        self.state_always = [(i, p) for i, p in enumerate(properties) if p.expectation == ALWAYS and p.over == "state"]
+        self.transition_always = [(i, p) for i, p in enumerate(properties) if p.expectation == ALWAYS and p.over == "transition"]
+        self.sometimes = [(i, p) for i, p in enumerate(properties) if p.expectation == SOMETIMES]
+        self.within = getattr(model, "within_bounds", None)
+        self.is_terminal = getattr(model, "is_terminal", None)
+        self.canonical = getattr(model, "canonical", None) if spec.canonical else None
+        self.model_key = _key_function(model)
+        self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
+        self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
+        self.successor = model.successor if self.all_hold_on_step is not None else None
+        self.exact = spec.fingerprint == "exact"
+        self.hasher: Callable = INT_MODULUS.__rmod__ if spec.owner_mode == "int" else hash
+        self.ids: dict = {}
+        self.store = FingerprintSet()
+        self.parents = array("q")  # per local number: the parent's link, -1 for an initial state
+        self.action_index = array("I")
+        self.initial: dict[int, Hashable] = {}
+        # the level last discovered here, in key order
+        self.new_keys = np.empty(0, dtype=np.int64)
+        self.new_kinds = np.empty(0, dtype=np.uint8)
+        self.new_fingerprints = np.empty(0, dtype=np.uint64)
+        self.frontier_at = np.empty(0, dtype=np.int64)  # positions of the expandable ones among them
+        self.frontier_states: list | np.ndarray = []
+        self.frontier_ids = np.empty(0, dtype=np.int64)
+        self.visit_events: list[tuple] = []
+        self.witnesses: dict[int, tuple] = {}  # property index -> (key, local number), this level
+        # the expansion last made here
+        self.frontier_ranks = np.empty(0, dtype=np.int64)
+        self.candidate_keys = np.empty(0, dtype=np.int64)
+        self.symmetric_keys = np.empty(0, dtype=np.int64)
+        self.expand_events: list[tuple] = []
+        self.own_bucket: dict | None = None
+
+    # -- the initial states (checked by the coordinator)
+
+    def seed(self, ranks: list[int], states: list, kinds: list[int]) -> None:
+        base = len(self.parents)
+        for offset, state in enumerate(states):
+            self.initial[base + offset] = state
+            self.parents.append(-1)
+            self.action_index.append(0)
+            if self.exact:
+                self.ids[self._key(state)] = base + offset
+        fingerprints = self._fingerprints(states)
+        if not self.exact:
+            self.store.add(np.unique(fingerprints))
+        self._new_level(np.array(ranks, dtype=np.int64), np.array(kinds, dtype=np.uint8), fingerprints, states, base)
+
+    def _key(self, state):
+        return state if self.model_key is None else self.model_key(state)
+
+    def _fingerprints(self, states) -> np.ndarray:
+        """The engine's 64-bit fingerprints of `states` (what fingerprint mode stores)."""
+        if isinstance(states, np.ndarray):
+            values = states % np.uint64(INT_MODULUS)
+            values *= SPREAD
+            return values
+        keys = states if self.model_key is None else map(self.model_key, states)
+        return spread(list(map(self.hasher, keys)))
+
+    def _new_level(self, keys: np.ndarray, kinds: np.ndarray, fingerprints, states, base: int) -> None:
+        self.new_keys, self.new_kinds, self.new_fingerprints = keys, kinds, fingerprints
+        self.frontier_at = np.flatnonzero(kinds == FRONTIER)
+        if isinstance(states, np.ndarray):
+            self.frontier_states = states[self.frontier_at]
+        else:
+            self.frontier_states = [states[i] for i in self.frontier_at.tolist()]
+        self.frontier_ids = self.frontier_at + base
+
+    # -- expanding
+
+    def expand(self, ranks: np.ndarray) -> tuple[dict, list]:
+        """Expand the frontier, whose states have these ranks in their level (given for every state
+        of the level discovered here); returns the summary and, per other partition, its bucket
+        of successors (pickled; None for this one, kept as `own_bucket`)."""
+        self.frontier_ranks = ranks = ranks[self.frontier_at]
+        states = self.frontier_states
+        if isinstance(states, np.ndarray):
+            states = states.tolist()
+        self.visit_events, self.witnesses = [], {}
+        keys: list[int] = []
+        afters: list = []
+        counts = array("q")
+        symmetric: list[int] = []
+        events: list[tuple] = []
+        self.expand_events = events
+        model, deadlock, is_terminal, stop_at_first = self.model, self.spec.deadlock, self.is_terminal, self.spec.stop_at_first
+        actions_of, next_state, successor = model.actions, model.next_state, self.successor
+        transition_always, all_hold_on_step, canonical = self.transition_always, self.all_hold_on_step, self.canonical
+        add_key, add_after = keys.append, afters.append
+        plain = successor is None and not transition_always and canonical is None
+        memory_mb, report = self.spec.memory_mb, self.report
+        memory = False
+        change = None
+        expanded = 0
+        for j, (state, rank) in enumerate(zip(states, ranks.tolist())):
+            base = rank << ACTION_BITS
+            before = len(keys)
+            cut = False
+            if plain:
+                for index, action in enumerate(actions_of(state)):
+                    after = next_state(state, action)
+                    if after is not None:
+                        add_after(after)
+                        add_key(base | index)
+            else:
+                for index, action in enumerate(actions_of(state)):
+                    if successor is None:
+                        after = next_state(state, action)
+                    else:
+                        after, change = successor(state, action)
+                    if after is None:
+                        continue
+                    key = base | index
+                    if all_hold_on_step is None or not all_hold_on_step(state, after, change):
+                        for i, prop in transition_always:
+                            if not prop.condition(state, after):
+                                events.append((key, TRANSITION_EVENT, i, prop.reason(state, after), j, action, after))
+                                cut = True
+                    if canonical is not None:
+                        representative = canonical(after)
+                        if representative is not after:
+                            symmetric.append(key)
+                        after = representative
+                    add_after(after)
+                    add_key(key)
+                    if cut and stop_at_first:
+                        break
+            produced = len(keys) - before
+            if produced and keys[-1] & DEADLOCK_INDEX == DEADLOCK_INDEX:
+                raise ModelError(f"cannot run in parallel: a state has more than {DEADLOCK_INDEX} actions")
+            counts.append(produced)
+            expanded = j + 1
+            if not produced and deadlock and (is_terminal is None or not is_terminal(state)):
+                events.append((base | DEADLOCK_INDEX, TRANSITION_EVENT, None, DEADLOCK.reason(state), j, None, None))
+                cut = True
+            if cut and stop_at_first:
+                break
+            if not expanded % CHECK_EVERY:
+                if report is not None:
+                    report(expanded, len(keys))
+                if memory_mb is not None and resident_memory_mb() > memory_mb:
+                    memory = True
+                    break
+        for position, event in enumerate(events):  # the parent's local number, for its trace
+            events[position] = event[:4] + (int(self.frontier_ids[event[4]]),) + event[5:]
+        self.candidate_keys = np.array(keys, dtype=np.int64)
+        self.symmetric_keys = np.array(symmetric, dtype=np.int64)
+        links = np.repeat(self.frontier_ids[:expanded] | (self.index << LOCAL_BITS), np.frombuffer(counts, dtype=np.int64))
+        summary = {"candidates": len(keys), "symmetric": len(symmetric), "expanded": expanded, "memory": memory,
+                   "event": min((e[:2] for e in events), default=None)}
+        return summary, self._buckets(afters, links)
+
+    def _buckets(self, afters: list, links: np.ndarray) -> list:
+        """Split the successors by owner: pickled buckets for the others, this one's kept."""
+        partitions, keys = self.spec.partitions, self.candidate_keys
+        states: list | np.ndarray = afters
+        fingerprints = None
+        mode = self.spec.owner_mode
+        if mode == "int" and self.model_key is None:
+            try:
+                states = np.array(afters, dtype=np.uint64)
+            except (OverflowError, TypeError, ValueError):  # ints beyond 64 bits: hashed one at a time
+                states = afters
+        if mode != "digest":
+            fingerprints = self._fingerprints(states)
+            owners = owners_of(fingerprints, partitions) if partitions > 1 else None
+        else:
+            owners = np.fromiter((partition_of(self._key(s), partitions) for s in afters), dtype=np.int64,
+                                 count=len(afters)) if partitions > 1 else None
+        buckets: list = []
+        for owner in range(partitions):
+            if owners is None:
+                picked = None
+                bucket = {"keys": keys, "links": links, "fingerprints": fingerprints, "states": states}
+            else:
+                picked = np.flatnonzero(owners == owner)
+                bucket = {"keys": keys[picked], "links": links[picked],
+                          "fingerprints": None if fingerprints is None else fingerprints[picked],
+                          "states": states[picked] if isinstance(states, np.ndarray) else _pick(states, picked)}
+            if owner == self.index:
+                self.own_bucket = bucket
+                buckets.append(None)
+            else:
+                buckets.append(pickle.dumps(bucket, protocol=pickle.HIGHEST_PROTOCOL))
+        return buckets
+
+    # -- absorbing
+
+    def absorb(self, incoming: list, pending: frozenset, depth: int) -> dict:
+        """Keep the new states among the successors sent here (this partition's own bucket and
+        the pickled ones), each with its smallest key, and check them; returns the summary."""
+        parts = [self.own_bucket] + [pickle.loads(raw) for raw in incoming if raw is not None]
+        self.own_bucket = None
+        keys = np.concatenate([p["keys"] for p in parts])
+        links = np.concatenate([p["links"] for p in parts])
+        arrays = all(isinstance(p["states"], np.ndarray) for p in parts)
+        if arrays:
+            states = np.concatenate([p["states"] for p in parts])
+        else:
+            states = [s for p in parts for s in (p["states"].tolist() if isinstance(p["states"], np.ndarray) else p["states"])]
+        order = np.argsort(keys, kind="stable")
+        base = len(self.parents)
+        if self.exact:
+            ids, model_key, fresh = self.ids, self.model_key, []
+            listed = states.tolist() if arrays else states
+            for i in order.tolist():
+                state = listed[i]
+                key = state if model_key is None else model_key(state)
+                if key not in ids:
+                    ids[key] = base + len(fresh)
+                    fresh.append(i)
+            chosen = np.array(fresh, dtype=np.int64)
+            fingerprints = np.empty(0, dtype=np.uint64)
+        else:
+            if any(p["fingerprints"] is None for p in parts):
+                all_fingerprints = self._fingerprints(states)
+            else:
+                all_fingerprints = np.concatenate([p["fingerprints"] for p in parts])
+            in_order = all_fingerprints[order]
+            unique, first = np.unique(in_order, return_index=True)
+            absent = self.store.absent(unique)
+            picked = np.sort(first[absent])
+            chosen = order[picked]
+            fingerprints = in_order[picked]
+            self.store.add(unique[absent])
+        new_keys = keys[chosen]
+        self.parents.frombytes(links[chosen].astype(np.int64).tobytes())
+        self.action_index.frombytes((new_keys & DEADLOCK_INDEX).astype(np.uint32).tobytes())
+        new_states = states[chosen] if arrays else _pick(states, chosen)
+        kinds = self._visit(new_states.tolist() if arrays else new_states, new_keys, base, pending, depth)
+        self._new_level(new_keys, kinds, fingerprints, new_states, base)
+        return {"new": len(new_keys), "keys": new_keys, "frontier": int(np.count_nonzero(kinds == FRONTIER)),
+                "boundary": int(np.count_nonzero(kinds == BOUNDARY)), "depth_cut": int(np.count_nonzero(kinds == DEPTH_CUT)),
+                "event": min((e[:2] for e in self.visit_events), default=None),
+                "witnesses": dict(self.witnesses)}
+
+    def _visit(self, states: list, keys: np.ndarray, base: int, pending: frozenset, depth: int) -> np.ndarray:
+        """Check the new states in key order (up to the first violation, with stop_at_first);
+        returns what became of each: FRONTIER, BOUNDARY or DEPTH_CUT."""
+        kinds = np.zeros(len(states), dtype=np.uint8)
+        all_hold_in, state_always, within, max_depth = self.all_hold_in, self.state_always, self.within, self.spec.max_depth
+        waiting = [(i, p) for i, p in self.sometimes if i in pending]
+        events, stop_at_first = self.visit_events, self.spec.stop_at_first
+        cut = max_depth is not None and depth >= max_depth
+        for position, (state, key) in enumerate(zip(states, keys.tolist())):
+            if all_hold_in is None or not all_hold_in(state):
+                for i, prop in state_always:
+                    if not prop.condition(state):
+                        events.append((key, VISIT_EVENT, i, prop.reason(state), base + position))
+            if waiting:
+                for i, prop in [w for w in waiting if w[1].condition(state)]:
+                    self.witnesses[i] = (key, base + position)
+                    waiting.remove((i, prop))
+            if within is not None and not within(state):
+                kinds[position] = BOUNDARY
+            elif cut:
+                kinds[position] = DEPTH_CUT
+            if events and stop_at_first:
+                break
+        return kinds
+
+    # -- what the coordinator asks at the end
+
+    def tally(self, key: int) -> dict:
+        """The counts of the level up to `key` (inclusive) in the serial order: where the serial
+        search stopped; and the events at `key` itself."""
+        new = int(np.searchsorted(self.new_keys, key, side="right"))
+        kinds = self.new_kinds[:new]
+        rank = key >> ACTION_BITS
+        events = [e for e in self.expand_events if e[0] == key] + [e for e in self.visit_events if e[0] == key]
+        return {"new": new, "frontier": int(np.count_nonzero(kinds == FRONTIER)),
+                "boundary": int(np.count_nonzero(kinds == BOUNDARY)), "depth_cut": int(np.count_nonzero(kinds == DEPTH_CUT)),
+                "candidates": int(np.searchsorted(self.candidate_keys, key, side="right")),
+                "symmetric": int(np.searchsorted(self.symmetric_keys, key, side="right")),
+                "frontier_left": int(np.count_nonzero(self.frontier_ranks > rank)),
+                "events": [(self.index,) + event for event in events],
+                "witnesses": {i: found for i, found in self.witnesses.items() if found[0] <= key}}
+
+    def links(self, numbers: list[int]) -> list[tuple]:
+        """Per local number: ("initial", state) or ("step", the parent's link, action index)."""
+        return [("initial", self.initial[n]) if self.parents[n] < 0 else ("step", self.parents[n], self.action_index[n])
+                for n in numbers]
+
+    def fingerprints(self, key: int | None = None) -> np.ndarray:
+        """The fingerprints stored here (those of the states counted up to `key`, at a stop)."""
+        stored = self.store.compact()
+        if key is not None:
+            beyond = self.new_fingerprints[self.new_keys > key]
+            stored = stored[~np.isin(stored, beyond)]
+        return stored
+
+
+def _pick(items: list, positions: np.ndarray) -> list:
+    """items[i] for i in positions, without a Python loop."""
+    if len(positions) == 0:
+        return []
+    if len(positions) == 1:
+        return [items[int(positions[0])]]
+    return list(itemgetter(*positions.tolist())(items))
+
+
+# ----------------------------------------------------------------------------- the coordinator
+
+
+def check_parallel_ready(model, reference: str) -> str:
+    """The owner mode for `model`'s states, or ModelError saying why it cannot run in parallel."""
+    if getattr(model, "portable_states", True) is False:
+        raise ModelError(f"cannot run {reference} in parallel: its states are numbers handed out per process "
+                         "(portable_states = False); use --workers 1")
+    if ":" not in reference:
+        raise ModelError(f"cannot run in parallel: workers import the model, so give it as package.module:ATTR, got {reference!r}")
+    initial = list(model.initial_states())
+    if not initial:
+        return "hash"
+    key_of = _key_function(model)
+    sample = initial[0] if key_of is None else key_of(initial[0])
+    try:
+        pickle.dumps((initial[0], list(model.actions(initial[0]))[:1]), protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as error:  # any pickling failure is the model's: say which
+        raise ModelError(f"cannot run in parallel: its states or actions do not pickle ({type(error).__name__}: {error})") from None
+    return owner_mode(sample)
+
+
+class PartitionedSearch:
+    """The coordinator of one partitioned BFS over a transport (`LocalProcesses`, or Dask's),
+    which runs a `Partition` per partition and answers `call_all`, `call` and `level`."""
+
+    def __init__(self, model, spec: SearchSpec, transport, max_states: int | None = None, max_memory_mb: float | None = None,
+                 progress=None, quiet: bool = True):
+        self.model, self.spec, self.transport = model, spec, transport
+        self.max_states, self.max_memory_mb = max_states, max_memory_mb
+        self.properties = list(model.properties())
+        self.progress = progress if progress is not None else ProgressLines(quiet)
+        self.result = CheckResult(witnesses={p.name: None for p in self.properties if p.expectation == SOMETIMES})
+        self.pending = frozenset(i for i, p in enumerate(self.properties) if p.expectation == SOMETIMES)
+        self.canonical = getattr(model, "canonical", None) if spec.canonical else None
+        self.started = time.perf_counter()
+        self.distinct = self.transitions = self.generated_initial = self.symmetric = 0
+        self.frontier = 0  # states of the current level to expand
+        self.depth = 0
+        self.depth_cut = False
+        self.ranks: list[np.ndarray] = []
+        self.stop_key: int | None = None  # where a stop inside a level cut it (serial order)
+        transport.on_progress = self.level_progress
+
+    def level_progress(self, expanded: int, generated: int) -> None:
+        """A progress line while a level is expanded (the workers report every half second)."""
+        self.progress.update(self.distinct, self.frontier - expanded, self.depth,
+                             self.generated_initial + self.transitions + generated)
+
+    # -- running
+
+    def run(self) -> CheckResult:
+        with handing_back(self.interrupted):
+            return self.search()
+
+    def interrupted(self) -> CheckResult:
+        """A stop from outside: what the completed levels counted, incomplete."""
+        result = self.result
+        result.complete, result.stopped = False, "interrupted"
+        result.queue = self.frontier
+        return self._close(collisions=False)
+
+    def search(self) -> CheckResult:
+        if self._start():
+            return self._close()
+        result, spec = self.result, self.spec
+        while self.frontier:
+            if self.max_states is not None and self.distinct >= self.max_states:  # the initial states alone reach it
+                result.complete, result.stopped, result.queue = False, "max_states", self.frontier
+                break
+            expanded, absorbed = self.transport.level(self.ranks, self.pending, self.depth + 1)
+            if any(s["memory"] for s in expanded):
+                self.stop_key = -1  # the fingerprints of the level half made are not counted
+                result.complete, result.stopped, result.queue = False, "memory", self.frontier
+                break
+            stop = self._stop_key(expanded, absorbed)
+            if stop is not None:
+                self._stop_at(*stop)
+                break
+            self.result.max_depth = self.depth
+            self.depth += 1
+            self.transitions += sum(s["candidates"] for s in expanded)
+            self.symmetric += sum(s["symmetric"] for s in expanded)
+            self.distinct += sum(s["new"] for s in absorbed)
+            result.boundary_states += sum(s["boundary"] for s in absorbed)
+            if any(s["depth_cut"] for s in absorbed):
+                self._depth_cut()
+            self._witnesses(absorbed, None)
+            self.frontier = sum(s["frontier"] for s in absorbed)
+            self.ranks = merged_ranks([s["keys"] for s in absorbed])
+            self.progress.update(self.distinct, self.frontier, self.depth, self.generated_initial + self.transitions)
+            if self.max_memory_mb is not None and self.transport.memory_mb() > self.max_memory_mb:
+                result.complete, result.stopped, result.queue = False, "memory", self.frontier
+                break
+        if spec.stop_at_first and result.violations:
+            result.complete, result.stopped = False, result.stopped or "violation"
+        return self._close()
+
+    def _start(self) -> bool:
+        """Check the initial states here, in the serial order, and hand them to their owners;
+        returns whether the search stopped at one."""
+        model, result, canonical = self.model, self.result, self.canonical
+        key_of = _key_function(model)
+        within, max_depth = getattr(model, "within_bounds", None), self.spec.max_depth
+        seen: set = set()
+        chosen: list[tuple] = []
+        state_always = [p for p in self.properties if p.expectation == ALWAYS and p.over == "state"]
+        stopped = False
+        for state in model.initial_states():
+            self.generated_initial += 1
+            if canonical is not None:
+                state = canonical(state)
+            key = state if key_of is None else key_of(state)
+            if key in seen:
+                continue
+            seen.add(key)
+            rank = len(chosen)
+            for prop in state_always:
+                if not prop.condition(state):
+                    result.violations.append(Violation(prop, prop.reason(state), Trace([state], [])))
+                    stopped = stopped or self.spec.stop_at_first
+            for index in [i for i in self.pending if self.properties[i].condition(state)]:
+                result.witnesses[self.properties[index].name] = Trace([state], [])
+                self.pending = self.pending - {index}
+            if within is not None and not within(state):
+                kind = BOUNDARY
+                result.boundary_states += 1
+            elif max_depth is not None and max_depth <= 0:
+                kind = DEPTH_CUT
+                self._depth_cut()
+            else:
+                kind = FRONTIER
+            chosen.append((rank, state, kind, key))
+            if stopped:
+                break
+        self.distinct = len(chosen)
+        self.frontier = sum(1 for entry in chosen if entry[2] == FRONTIER)
+        if stopped:
+            result.complete, result.stopped, result.queue = False, result.stopped or "violation", self.frontier
+            return True
+        owners = self._owners_of([entry[3] for entry in chosen])
+        per_partition: list[list] = [[] for _ in range(self.spec.partitions)]
+        for entry, owner in zip(chosen, owners):
+            per_partition[owner].append(entry)
+        self.transport.call_all("seed", [([e[0] for e in part], [e[1] for e in part], [e[2] for e in part])
+                                         for part in per_partition])
+        self.ranks = [np.array([e[0] for e in part], dtype=np.int64) for part in per_partition]
+        return False
+
+    def _owners_of(self, keys: list) -> list[int]:
+        partitions, mode = self.spec.partitions, self.spec.owner_mode
+        if partitions == 1 or not keys:
+            return [0] * len(keys)
+        if mode == "digest":
+            return [partition_of(key, partitions) for key in keys]
+        hasher = INT_MODULUS.__rmod__ if mode == "int" else hash
+        return owners_of(spread([hasher(key) for key in keys]), partitions).tolist()
+
+    def _depth_cut(self) -> None:
+        self.depth_cut = True
+        self.result.complete = False
+        self.result.stopped = self.result.stopped or "max_depth"
+
+    # -- stopping inside a level
+
+    def _stop_key(self, expanded: list[dict], absorbed: list[dict]) -> tuple[int, bool] | None:
+        """(key, whether it is a violation) of the serial search's stop in this level, or None."""
+        events = [s["event"] for s in expanded + absorbed if s["event"] is not None] if self.spec.stop_at_first else []
+        first = min(events)[0] if events else None
+        cut = None
+        new = sum(s["new"] for s in absorbed)
+        if self.max_states is not None and self.distinct + new >= self.max_states:
+            # the serial search checks the bound before each expansion: it stops before the first
+            # parent after the one whose successor is the (max_states - distinct)-th new state
+            keys = np.sort(np.concatenate([s["keys"] for s in absorbed]))
+            parent = int(keys[self.max_states - self.distinct - 1]) >> ACTION_BITS
+            cut = parent << ACTION_BITS | DEADLOCK_INDEX
+        if first is not None and (cut is None or first <= cut):
+            return first, True
+        return (cut, False) if cut is not None else None
+
+    def _stop_at(self, key: int, violation: bool) -> None:
+        result = self.result
+        tallies = self.transport.call_all("tally", [(key,)] * self.spec.partitions)
+        self.result.max_depth = self.depth
+        self.transitions += sum(t["candidates"] for t in tallies)
+        self.symmetric += sum(t["symmetric"] for t in tallies)
+        self.distinct += sum(t["new"] for t in tallies)
+        result.boundary_states += sum(t["boundary"] for t in tallies)
+        if any(t["depth_cut"] for t in tallies):
+            self._depth_cut()
+        result.queue = sum(t["frontier_left"] + t["frontier"] for t in tallies)
+        self.frontier = 0
+        self.stop_key = key
+        if violation:
+            events = sorted((event for t in tallies for event in t["events"]), key=lambda e: (e[2], -1 if e[3] is None else e[3]))
+            for owner, _, kind, index, reason, number, *step in events:
+                trace = self.trace_to(owner << LOCAL_BITS | number)
+                if kind == TRANSITION_EVENT and index is not None:
+                    trace.states.append(step[1])
+                    trace.actions.append(step[0])
+                result.violations.append(Violation(DEADLOCK if index is None else self.properties[index], reason, trace))
+        else:
+            result.complete, result.stopped = False, "max_states"
+        self._witnesses(tallies, key)
+
+    def _witnesses(self, summaries: list[dict], key: int | None) -> None:
+        """Record the first witness of each pending `sometimes` property found in the level."""
+        firsts: dict[int, tuple] = {}  # property index -> (key, link)
+        for owner, summary in enumerate(summaries):
+            for index, (found_key, number) in summary["witnesses"].items():
+                if index in self.pending and (index not in firsts or found_key < firsts[index][0]):
+                    firsts[index] = (found_key, owner << LOCAL_BITS | number)
+        for index, (_, link) in firsts.items():
+            self.result.witnesses[self.properties[index].name] = self.trace_to(link)
+        self.pending = self.pending - set(firsts)
+
+    # -- traces
+
+    def trace_to(self, link: int) -> Trace:
+        """Parent links back to an initial state, then the actions re-executed (as TLC does)."""
+        indices = []
+        while True:
+            owner, number = link >> LOCAL_BITS, link & ((1 << LOCAL_BITS) - 1)
+            [answer] = self.transport.call(owner, "links", [number])
+            if answer[0] == "initial":
+                root = answer[1]
+                break
+            _, link, index = answer
+            indices.append(index)
+        state, states, actions = root, [root], []
+        model, canonical = self.model, self.canonical
+        for index in reversed(indices):
+            action = list(model.actions(state))[index]
+            state = model.next_state(state, action)
+            if canonical is not None:  # the search stored representatives; so does the trace
+                state = canonical(state)
+            states.append(state)
+            actions.append(action)
+        return Trace(states, actions)
+
+    # -- the result
+
+    def _close(self, collisions: bool = True) -> CheckResult:
+        result = self.result
+        self.progress.close()
+        result.transitions = self.transitions
+        result.generated = self.generated_initial + self.transitions
+        result.distinct_states = self.distinct
+        if self.canonical is not None:
+            result.pruned["symmetric"] = self.symmetric
+        if self.spec.fingerprint == "64":
+            store = None
+            if collisions:
+                parts = self.transport.call_all("fingerprints", [(self.stop_key,)] * self.spec.partitions)
+                store = FingerprintSet()
+                merged = np.concatenate(parts) if parts else np.empty(0, dtype=np.uint64)
+                merged.sort()
+                store.add(merged)
+            report = collision_report(result.distinct_states, result.generated, store)
+            if store is None:
+                report = {"fingerprint": "64", "collision_probability": None}
+            result.fingerprint, result.collision_probability = report["fingerprint"], report["collision_probability"]
+        result.seconds = time.perf_counter() - self.started
+        return result
+
+
+def merged_ranks(keys: list[np.ndarray]) -> list[np.ndarray]:
+    """Per partition, the rank of each of its (sorted, globally distinct) keys among all of them."""
+    ranks = []
+    for q, own in enumerate(keys):
+        rank = np.arange(len(own), dtype=np.int64)
+        for p, other in enumerate(keys):
+            if p != q and len(other):
+                rank += np.searchsorted(other, own)
+        ranks.append(rank)
+    return ranks
+
+
+# ----------------------------------------------------------------------------- local worker processes
+
+
+def serve(descriptor: int) -> None:
+    """A worker process (`python -c` from `LocalProcesses`): on the socket `descriptor`, receive
+    the search's spec, this partition's index and the coordinator's sys.path, build the partition
+    (importing the model), then answer requests until told to close."""
+    import sys
+    from multiprocessing.connection import Connection
+
+    from infrastructure.stopping import ignore_stop_signals_in_worker
+
+    ignore_stop_signals_in_worker()
+    connection = Connection(descriptor)
+    last = [time.monotonic()]
+
+    def report(expanded: int, generated: int) -> None:
+        now = time.monotonic()
+        if now - last[0] >= 0.5:
+            last[0] = now
+            connection.send(("progress", expanded, generated))
+
+    try:
+        spec, index, path = connection.recv()
+        sys.path[:] = path  # modules the coordinator can import, this worker can
+        partition = Partition(spec, index, report=report)
+        connection.send(("ok", None))
+    except BaseException as error:  # noqa: BLE001 - reported to the coordinator, which raises it
+        connection.send(("error", _failure(error)))
+        return
+    while True:
+        try:
+            method, args = connection.recv()
+        except EOFError:
+            return
+        if method == "close":
+            return
+        try:
+            connection.send(("ok", getattr(partition, method)(*args)))
+        except BaseException as error:  # noqa: BLE001
+            connection.send(("error", _failure(error)))
+
+
+def _failure(error: BaseException) -> tuple[str, str]:
+    kind = "model" if isinstance(error, ModelError) else "crash"
+    return kind, str(error) if kind == "model" else "".join(traceback.format_exception(error))
+
+
+class LocalProcesses:
+    """The transport of one machine: a worker process per partition (a fresh interpreter, which
+    imports the model itself: nothing of the caller's `__main__` is re-run), a socket to each;
+    buckets travel through the coordinator as the bytes the partitions pickled."""
+
+    def __init__(self, spec: SearchSpec):
+        import os
+        import socket
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
+        from pathlib import Path
+
+        from infrastructure.stopping import signals_blocked
+
+        self.connections: list = []
+        self.processes: list = []
+        self.on_progress: Callable | None = None
+        self.reported: dict[int, tuple[int, int]] = {}
+        root = str(Path(__file__).resolve().parents[1])  # where model_check imports from, installed or not
+        environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+        try:
+            with signals_blocked():  # a Ctrl-C now must not reach a worker before it ignores SIGINT
+                for _ in range(spec.partitions):
+                    mine, theirs = socket.socketpair()
+                    code = f"from model_check.parallel import serve; serve({theirs.fileno()})"
+                    self.processes.append(subprocess.Popen([sys.executable, "-c", code], pass_fds=[theirs.fileno()], env=environment))
+                    theirs.close()
+                    self.connections.append(Connection(mine.detach()))
+            for index, connection in enumerate(self.connections):
+                connection.send((spec, index, list(sys.path)))
+            self._gather(range(spec.partitions))  # each says it has built its partition
+        except BaseException:
+            self.close(abort=True)
+            raise
+
+    def _gather(self, indices) -> dict[int, object]:
+        from multiprocessing.connection import wait
+
+        waiting = {self.connections[i]: i for i in indices}
+        answers: dict[int, object] = {}
+        while waiting:
+            for connection in wait(list(waiting)):
+                index = waiting[connection]
+                try:
+                    message = connection.recv()
+                except EOFError:
+                    raise ParallelError(f"partition {index}'s worker died (exit code {self.processes[index].wait()})") from None
+                if message[0] == "progress":
+                    self.reported[index] = message[1:]
+                    if self.on_progress is not None:
+                        self.on_progress(sum(r[0] for r in self.reported.values()), sum(r[1] for r in self.reported.values()))
+                    continue
+                del waiting[connection]
+                if message[0] == "error":
+                    kind, text = message[1]
+                    raise (ModelError if kind == "model" else ParallelError)(text)
+                answers[index] = message[1]
+        return answers
+
+    def call_all(self, method: str, arguments: list[tuple]) -> list:
+        for connection, args in zip(self.connections, arguments):
+            connection.send((method, args))
+        answers = self._gather(range(len(self.connections)))
+        return [answers[i] for i in range(len(self.connections))]
+
+    def call(self, index: int, method: str, *args):
+        self.connections[index].send((method, args))
+        return self._gather([index])[index]
+
+    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+        """One level: every partition expands, the buckets move to their owners, every owner absorbs."""
+        self.reported = {}
+        expanded = self.call_all("expand", [(r,) for r in ranks])
+        count = len(self.connections)
+        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
+                                            for q in range(count)])
+        return [e[0] for e in expanded], absorbed
+
+    def memory_mb(self) -> float:
+        """The resident memory of the coordinator and its workers together."""
+        import psutil
+
+        total = resident_memory_mb()
+        for process in self.processes:
+            try:
+                total += psutil.Process(process.pid).memory_info().rss / 2**20
+            except (psutil.Error, ValueError):  # gone
+                pass
+        return total
+
+    def close(self, abort: bool = False) -> None:
+        """Tell the workers to leave and wait for them; on a stop or failure, end them at once."""
+        import contextlib
+        import subprocess
+
+        from infrastructure.stopping import END_GRACE_SECONDS, end_processes, requested
+
+        if abort or requested() is not None:
+            end_processes(self.processes, grace=0.2)
+        else:
+            for connection in self.connections:
+                try:
+                    connection.send(("close", ()))
+                except (OSError, ValueError):  # a worker already gone
+                    pass
+            for process in self.processes:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    process.wait(timeout=END_GRACE_SECONDS)
+            end_processes([p for p in self.processes if p.poll() is None])
+        for connection in self.connections:
+            connection.close()
+
+
+class InProcess:
+    """The partitions in this process, buckets still pickled: the partitioned search without
+    worker processes (for debugging a model, and for tests of the search itself)."""
+
+    def __init__(self, spec: SearchSpec, model=None):
+        self.partitions = [Partition(spec, index, model) for index in range(spec.partitions)]
+        self.on_progress: Callable | None = None
+
+    def call_all(self, method: str, arguments: list[tuple]) -> list:
+        return [getattr(partition, method)(*args) for partition, args in zip(self.partitions, arguments)]
+
+    def call(self, index: int, method: str, *args):
+        return getattr(self.partitions[index], method)(*args)
+
+    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+        expanded = self.call_all("expand", [(r,) for r in ranks])
+        count = len(self.partitions)
+        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
+                                            for q in range(count)])
+        return [e[0] for e in expanded], absorbed
+
+    def memory_mb(self) -> float:
+        return resident_memory_mb()
+
+    def close(self, abort: bool = False) -> None:
+        self.partitions = []
+
+
+def default_workers() -> int:
+    """All the cores this process may run on."""
+    from infrastructure.executors import default_jobs
+
+    return default_jobs()
+
+
+def parallel_check(reference: str, workers: int | None = None, *, model=None, max_depth: int | None = None,
+                   max_states: int | None = None, max_memory_mb: float | None = None, deadlock: bool = False,
+                   fingerprint: str = "exact", canonical: bool = False, stop_at_first: bool = True, progress=None,
+                   quiet: bool = True, transport: Callable | None = None) -> CheckResult:
+    """`engine.check(model, "bfs", ...)` over `workers` partitions (default: all cores), with the
+    same result: counts, verdicts, violations and their traces, witnesses, `complete`; `seconds`
+    is the wall time. `reference` names the model (`package.module:ATTR`), which every worker
+    imports; `model` is the coordinator's copy (default: loaded from the reference). `canonical`
+    uses the model's `canonical(state)`. `transport(spec)` makes the partitions' transport
+    (default `LocalProcesses`; `InProcess`, or `distributed.DaskPartitions.factory(client)`).
+    Raises ModelError when the model cannot run in parallel (see the module docstring)."""
+    from .engine import FINGERPRINT_MODES
+
+    if fingerprint not in FINGERPRINT_MODES:
+        raise ValueError(f"fingerprint must be 'exact' or '64', got {fingerprint!r}")
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers must be at least 1, got {workers}")
+    model = load_model(reference) if model is None else model
+    spec = SearchSpec(reference, workers, fingerprint, max_depth, deadlock, canonical and getattr(model, "canonical", None) is not None,
+                      stop_at_first, check_parallel_ready(model, reference),
+                      None if max_memory_mb is None else max_memory_mb / workers)
+    opened = (transport or LocalProcesses)(spec)
+    aborted = True
+    try:
+        result = PartitionedSearch(model, spec, opened, max_states, max_memory_mb, progress, quiet).run()
+        aborted = False
+        return result
+    finally:
+        opened.close(abort=aborted)
