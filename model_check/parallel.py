@@ -48,7 +48,6 @@ import numpy as np
 
 from infrastructure.stopping import handing_back
 
-from .distributed import partition_of, stable_digest
 from .engine import (
     ALWAYS,
     DEADLOCK,
@@ -97,6 +96,8 @@ def owner_mode(key: Hashable) -> str:
         return "int"
     if hash_stable(key):
         return "hash"
+    from .distributed import stable_digest  # imported only for such models: it brings the spec's encoding
+
     try:
         stable_digest(key)
     except TypeError as error:
@@ -310,6 +311,8 @@ class Partition:
             fingerprints = self._fingerprints(states)
             owners = owners_of(fingerprints, partitions) if partitions > 1 else None
         else:
+            from .distributed import partition_of
+
             owners = np.fromiter((partition_of(self._key(s), partitions) for s in afters), dtype=np.int64,
                                  count=len(afters)) if partitions > 1 else None
         buckets: list = []
@@ -598,6 +601,8 @@ class PartitionedSearch:
         if partitions == 1 or not keys:
             return [0] * len(keys)
         if mode == "digest":
+            from .distributed import partition_of
+
             return [partition_of(key, partitions) for key in keys]
         hasher = INT_MODULUS.__rmod__ if mode == "int" else hash
         return owners_of(spread([hasher(key) for key in keys]), partitions).tolist()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from infrastructure.stopping import Stopped, on_stop
+
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
 from .check import memory_limit
 from .common import input_errors_as_usage, positive, write_json
@@ -32,6 +34,9 @@ def register(subparsers) -> None:
     parser.add_argument("--no-deadlock", action="store_true",
                         help="do not report states without successors (a model's is_terminal(state) marks the legitimate ones)")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON (the keys of `hotswarm check --json`, and more)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="BFS in N worker processes, states partitioned by fingerprint, with the result of one process "
+                             "(default: all cores; 1: this process alone; DFS runs in one process)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     parser.add_argument("--progress-every", type=float, default=3.0, metavar="SECONDS", help="seconds between progress lines (default 3)")
     parser.set_defaults(handler=handle)
@@ -78,15 +83,55 @@ def collision_line(result) -> str:
         estimates["optimistic"], "n/a" if actual is None else f"{actual:.2g}"))
 
 
+def workers_for(args: argparse.Namespace, model) -> tuple[int, str | None]:
+    """How many worker processes, and why one when more were the default (None: as asked).
+    --workers N asks for N (a model that cannot run in parallel is then an error); without it,
+    BFS uses every core when the model can run in parallel, else this process."""
+    from model_check.parallel import check_parallel_ready, default_workers
+
+    if args.workers is not None:
+        positive("--workers", args.workers)
+        if args.workers > 1 and args.strategy != "bfs":
+            raise UsageError("--workers runs the BFS: drop --strategy dfs or use --workers 1")
+        if args.workers > 1:
+            with input_errors_as_usage():
+                check_parallel_ready(model, args.model)
+        return args.workers, None
+    workers = default_workers() if args.strategy == "bfs" else 1
+    if workers > 1:
+        try:
+            check_parallel_ready(model, args.model)
+        except ValueError as error:  # ModelError: say why, and search in this process
+            return 1, str(error)
+    return workers, None
+
+
+def print_stopped(stop: Stopped) -> None:
+    """The partial summary of a search stopped by a signal."""
+    from model_check.engine import CheckResult, progress_line
+
+    result = stop.partial
+    if not isinstance(result, CheckResult):
+        print(f"STOPPED by {stop.name} before a count of the states explored was made; no verdict", flush=True)
+        return
+    print(f"STOPPED by {stop.name}; no violation in the states explored, and no verdict")
+    print(progress_line(result.generated, result.distinct_states, result.queue, result.max_depth, result.states_per_second,
+                        lead=f"stopped after {result.seconds:.2f} s: {result.transitions:,} transitions, ") + "  [INCOMPLETE]",
+          flush=True)
+
+
 def handle(args: argparse.Namespace) -> int:
     from model_check.engine import ProgressLines, check, progress_line
     from model_check.fingerprints import seed_dependent
+    from model_check.parallel import parallel_check
     from model_check.trace_view import concrete_trace, render_trace
     from model_check.user_models import check_canonical, load_model
 
     for name in ("max_states", "max_depth"):
         if getattr(args, name) is not None:
             positive("--" + name.replace("_", "-"), getattr(args, name))
+    if args.workers is not None:
+        positive("--workers", args.workers)
     if args.progress_every < 0:
         raise UsageError(f"--progress-every must not be negative, got {args.progress_every:g}")
     max_memory = memory_limit(args.max_memory)
@@ -94,17 +139,27 @@ def handle(args: argparse.Namespace) -> int:
         model = load_model(args.model)
         canonical = getattr(model, "canonical", None)
         checked = check_canonical(model, canonical) if canonical is not None else None
+    workers, serial_because = workers_for(args, model)
     eventual = [p.name for p in model.properties() if p.expectation == "eventually"]
     print(f"model {args.model}: {_short(model)}")
     print(f"strategy {args.strategy}, fingerprints {args.fingerprint}, deadlock check {'off' if args.no_deadlock else 'on'}"
-          + ("" if checked is None else f", canonical checked on {checked} states"))
+          + ("" if checked is None else f", canonical checked on {checked} states")
+          + f", {workers} worker{'s' if workers > 1 else ''}")
+    if serial_because:
+        print(f"note: one process: {serial_because}")
     if eventual:
         print(f"not checked here (eventually properties need the liveness pass): {', '.join(eventual)}")
     sys.stdout.flush()
     progress = ProgressLines(args.quiet, interval=args.progress_every)
-    result = check(model, strategy=args.strategy, max_depth=args.max_depth, max_states=args.max_states, quiet=args.quiet,
-                   canonical=canonical, max_memory_mb=max_memory, deadlock=not args.no_deadlock, fingerprint=args.fingerprint,
-                   progress=progress)
+    with on_stop(print_stopped), input_errors_as_usage():
+        if workers > 1:
+            result = parallel_check(args.model, workers, model=model, max_depth=args.max_depth, max_states=args.max_states,
+                                    max_memory_mb=max_memory, deadlock=not args.no_deadlock, fingerprint=args.fingerprint,
+                                    canonical=canonical is not None, progress=progress)
+        else:
+            result = check(model, strategy=args.strategy, max_depth=args.max_depth, max_states=args.max_states,
+                           quiet=args.quiet, canonical=canonical, max_memory_mb=max_memory, deadlock=not args.no_deadlock,
+                           fingerprint=args.fingerprint, progress=progress)
     decode, decode_action = getattr(model, "decode", None), getattr(model, "decode_action", None)
     status = EXIT_OK
     if result.violations:
