@@ -473,9 +473,10 @@ class PartitionedSearch:
     """The coordinator of one partitioned BFS over a transport (`LocalProcesses`, or Dask's),
     which runs a `Partition` per partition and answers `call_all`, `call` and `level`."""
 
-    def __init__(self, model, spec: SearchSpec, transport, max_states: int | None = None, max_memory_mb: float | None = None,
-                 progress=None, quiet: bool = True):
-        self.model, self.spec, self.transport = model, spec, transport
+    def __init__(self, model, spec: SearchSpec, transport: Callable, max_states: int | None = None,
+                 max_memory_mb: float | None = None, progress=None, quiet: bool = True):
+        self.model, self.spec, self.open_transport = model, spec, transport
+        self.transport = None
         self.max_states, self.max_memory_mb = max_states, max_memory_mb
         self.properties = list(model.properties())
         self.progress = progress if progress is not None else ProgressLines(quiet)
@@ -489,7 +490,6 @@ class PartitionedSearch:
         self.depth_cut = False
         self.ranks: list[np.ndarray] = []
         self.stop_key: int | None = None  # where a stop inside a level cut it (serial order)
-        transport.on_progress = self.level_progress
 
     def level_progress(self, expanded: int, generated: int) -> None:
         """A progress line while a level is expanded (the workers report every half second)."""
@@ -499,8 +499,19 @@ class PartitionedSearch:
     # -- running
 
     def run(self) -> CheckResult:
+        """Start the partitions, search, end them. A stop from outside (Ctrl-C, SIGTERM) ends the
+        workers at once and propagates with the result so far as its `partial`."""
+        finished = False
         with handing_back(self.interrupted):
-            return self.search()
+            try:
+                self.transport = self.open_transport(self.spec)
+                self.transport.on_progress = self.level_progress
+                result = self.search()
+                finished = True
+                return result
+            finally:
+                if self.transport is not None:
+                    self.transport.close(abort=not finished)
 
     def interrupted(self) -> CheckResult:
         """A stop from outside: what the completed levels counted, incomplete."""
@@ -766,9 +777,13 @@ def serve(descriptor: int) -> None:
         if method == "close":
             return
         try:
-            connection.send(("ok", getattr(partition, method)(*args)))
+            answer = ("ok", getattr(partition, method)(*args))
         except BaseException as error:  # noqa: BLE001
-            connection.send(("error", _failure(error)))
+            answer = ("error", _failure(error))
+        try:
+            connection.send(answer)
+        except OSError:  # the coordinator is gone (it stopped): nothing to tell
+            return
 
 
 def _failure(error: BaseException) -> tuple[str, str]:
@@ -947,11 +962,4 @@ def parallel_check(reference: str, workers: int | None = None, *, model=None, ma
     spec = SearchSpec(reference, workers, fingerprint, max_depth, deadlock, canonical and getattr(model, "canonical", None) is not None,
                       stop_at_first, check_parallel_ready(model, reference),
                       None if max_memory_mb is None else max_memory_mb / workers)
-    opened = (transport or LocalProcesses)(spec)
-    aborted = True
-    try:
-        result = PartitionedSearch(model, spec, opened, max_states, max_memory_mb, progress, quiet).run()
-        aborted = False
-        return result
-    finally:
-        opened.close(abort=aborted)
+    return PartitionedSearch(model, spec, transport or LocalProcesses, max_states, max_memory_mb, progress, quiet).run()

@@ -15,6 +15,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import psutil
 import pytest
@@ -22,6 +23,7 @@ import pytest
 STOP_WITHIN_SECONDS = 5.0  # the aim is 2 s; the margin is for a loaded test machine
 START_WITHIN_SECONDS = 60.0
 GROUP_GONE_WITHIN_SECONDS = 3.0
+VOTING = Path(__file__).resolve().parents[2] / "examples" / "byzantine_voting.py"
 
 # command line, workers to wait for, partial summary expected on stdout ({signal} is SIGINT or SIGTERM)
 LONG_RUNS = {
@@ -31,6 +33,9 @@ LONG_RUNS = {
               r"STOPPED by {signal} after [\d,]+ distinct states, [\d,]+ transitions, [\d,]+ at the bound, depth \d+"),
     "fuzz": (["fuzz", "--runs", "1000000", "--seed", "1"], 0,
              r"STOPPED by {signal} after \d+ runs \(\d+ steps\) in [\d.]+ s.*\nno violation in the runs done"),
+    "model-check": (["model-check", f"{VOTING}:ByzantineVoting", "--workers", "2"], 2,
+                    r"STOPPED by {signal}; no violation in the states explored, and no verdict\n.*stopped after [\d.]+ s: "
+                    r"[\d,]+ transitions, [\d,]+ generated, [\d,]+ distinct, [\d,]+ left on queue, depth \d+"),
     "twins": (["twins", "--jobs", "2"], 2,
               r"STOPPED by {signal} after \d+ scenarios \(classes of 1502936, shard 0/1\) in [\d.]+ s.*unsafe 0, not live 0"),
 }
