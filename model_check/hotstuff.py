@@ -165,6 +165,8 @@ class HotStuffModel:
     """Engine adapter over `scenario.model()`: actions are `enabled_events`, the successor is
     `apply` (no copy of the protocol lives here)."""
 
+    portable_states = False  # `fingerprint` numbers node states per process: model_check/parallel.py runs it in one process
+
     def __init__(self, scenario: Scenario, bounds: Bounds = Bounds(), properties: Sequence[SpecProperty] | None = None,
                  memoize: bool = True):
         self.scenario = scenario

@@ -107,6 +107,8 @@ class PackedHotStuffModel:
     Same interface as `HotStuffModel`; `decode`, `decode_action` and `decode_trace` turn what the
     engine returns back into the spec's SystemState and SystemEvent objects."""
 
+    portable_states = False  # numbers handed out in this process: model_check/parallel.py runs it in one process
+
     def __init__(self, scenario, bounds: Bounds | None = None, properties: Sequence[SpecProperty] | None = None):
         self.scenario = scenario
         self.bounds = bounds = Bounds() if bounds is None else bounds

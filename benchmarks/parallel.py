@@ -1,0 +1,158 @@
+"""`--workers N` against one worker and against the serial engine, on the same model in one run: JSON lines.
+
+Run: python benchmarks/parallel.py [--quick] [--repeat R] [--workers 1,2] [--dask]. Per model and
+fingerprint mode, the serial engine in this process (`engine`) and the partitioned search with
+each number of worker processes (`workers-N`) are interleaved R times; each line gives the best
+wall seconds, and the CPU seconds of that run (this process plus its reaped workers), with the
+speed-up over one worker (`baseline: workers-1`). The goal: `workers-2` at least 1.8 times
+`workers-1` in wall time. On a shared machine wall time measures the others' load too, so the
+line also gives `cpu_vs_one_worker` (CPU seconds of the run over those of one worker: the price
+of partitioning, about 1 when it costs nothing) and the load average before the run. The start
+of the workers (a fresh interpreter each, importing numpy and the model) is measured apart.
+
+With --dask, the same partitioned search on a Dask LocalCluster of N single-threaded workers
+(`dask-N`, baseline `workers-N`: the goal is at least 0.8 times the local processes).
+
+Models: examples/byzantine_voting.py n=4 f=1 (184,329 states; --quick: n=3 f=0, 10,639 states).
+The packed HotStuff model numbers its states per process (`portable_states = False`), so it runs
+in one process only: its line says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# benchmarks/adversaries.py would shadow the adversaries package when this file runs as a script
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+sys.path.insert(0, str(ROOT))
+
+from model_check.engine import check  # noqa: E402
+from model_check.parallel import LocalProcesses, SearchSpec, check_parallel_ready, parallel_check  # noqa: E402
+from model_check.user_models import ModelError, load_model  # noqa: E402
+
+
+def small_voting():
+    """n = 3, f = 0: the --quick model (a zero-argument factory, so workers can import it)."""
+    from examples.byzantine_voting import ByzantineVoting
+
+    return ByzantineVoting(3, 0)
+
+
+def packed_hotstuff():
+    from adversaries.scenario import Scenario
+    from model_check.hotstuff import Bounds
+    from model_check.packed import PackedHotStuffModel
+
+    return PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2))
+
+
+def models(quick: bool) -> dict[str, str]:
+    if quick:
+        return {"byzantine-voting-n3-f0": f"{Path(__file__).resolve()}:small_voting"}
+    return {"byzantine-voting-n4-f1": "examples.byzantine_voting:ByzantineVoting"}
+
+
+def cpu_seconds() -> float:
+    """CPU seconds of this process and of its children reaped so far."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def measured(run) -> tuple[float, float, object]:
+    wall, cpu = time.perf_counter(), cpu_seconds()
+    result = run()
+    return time.perf_counter() - wall, cpu_seconds() - cpu, result
+
+
+def dask_transport(client):
+    from model_check.distributed import DaskPartitions
+
+    return DaskPartitions.factory(client)
+
+
+def runs(reference: str, fingerprint: str, workers: list[int], client) -> dict:
+    model = load_model(reference)
+    chosen = {"engine": lambda: check(model, fingerprint=fingerprint)}
+    for count in workers:
+        chosen[f"workers-{count}"] = lambda count=count: parallel_check(reference, count, model=model, fingerprint=fingerprint)
+        if client is not None:
+            chosen[f"dask-{count}"] = lambda count=count: parallel_check(reference, count, model=model, fingerprint=fingerprint,
+                                                                         transport=dask_transport(client))
+    return chosen
+
+
+def startup_seconds(reference: str, workers: int) -> float:
+    """Wall seconds to start `workers` worker processes (each importing the model) and end them."""
+    model = load_model(reference)
+    spec = SearchSpec(reference, workers, owner_mode=check_parallel_ready(model, reference))
+    started = time.perf_counter()
+    LocalProcesses(spec).close()
+    return time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="the small model (seconds)")
+    parser.add_argument("--repeat", type=int, default=3, help="interleaved runs per search (the best wall time kept)")
+    parser.add_argument("--workers", default="1,2", help="worker counts to run (default 1,2)")
+    parser.add_argument("--fingerprint", default="exact,64", help="fingerprint modes (default exact,64)")
+    parser.add_argument("--dask", action="store_true", help="also the same search on a Dask LocalCluster of as many workers")
+    args = parser.parse_args()
+    workers = [int(w) for w in args.workers.split(",")]
+    os.chdir(ROOT)  # examples.* imports from here, in this process and in the workers
+    client = cluster = None
+    if args.dask:
+        from distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=max(workers), threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        for name, reference in models(args.quick).items():
+            for count in workers:
+                print(json.dumps({"benchmark": "parallel-startup", "model": name, "workers": count,
+                                  "wall_seconds": round(startup_seconds(reference, count), 3)}), flush=True)
+            for fingerprint in args.fingerprint.split(","):
+                chosen = runs(reference, fingerprint, workers, client)
+                best: dict[str, tuple] = {}
+                for _ in range(args.repeat):
+                    for how, run in chosen.items():
+                        load = os.getloadavg()[0]
+                        wall, cpu, result = measured(run)
+                        if how not in best or wall < best[how][0]:
+                            best[how] = (wall, cpu, result, load)
+                figures = {(r.distinct_states, r.transitions, r.ok, r.complete) for _, _, r, _ in best.values()}
+                assert len(figures) == 1, figures  # the same search, every way
+                one = best.get("workers-1")
+                for how, (wall, cpu, result, load) in best.items():
+                    line = {"benchmark": "parallel", "model": name, "fingerprint": fingerprint, "search": how,
+                            "distinct_states": result.distinct_states, "transitions": result.transitions,
+                            "best_wall_seconds": round(wall, 3), "cpu_seconds": round(cpu, 3),
+                            "states_per_wall_second": round(result.distinct_states / wall),
+                            "load_average_before": round(load, 2), "repeat": args.repeat}
+                    baseline = f"workers-{how.split('-')[1]}" if how.startswith("dask-") else "workers-1"
+                    if how not in ("engine", baseline) and baseline in best:
+                        line["baseline"] = baseline
+                        line["speedup"] = round(best[baseline][0] / wall, 3)
+                        line["cpu_vs_baseline"] = round(cpu / best[baseline][1], 3)
+                    if how != "engine" and one is not None:
+                        line["vs_engine_wall"] = round(best["engine"][0] / wall, 3)
+                    print(json.dumps(line), flush=True)
+        try:
+            check_parallel_ready(packed_hotstuff(), f"{Path(__file__).resolve()}:packed_hotstuff")
+        except ModelError as error:
+            print(json.dumps({"benchmark": "parallel", "model": "hotstuff-packed-n4-views2", "skipped": str(error)}), flush=True)
+    finally:
+        if client is not None:
+            client.close()
+            cluster.close()
+
+
+if __name__ == "__main__":
+    main()
