@@ -581,3 +581,101 @@ def _violation_traces(run: _Run, records: list[tuple]) -> list[Trace]:
             trace.states.append(record[6])
             trace.actions.append(record[5])
     return traces
+
+
+# ----------------------------------------------------------------------------- the partitioned search's Dask transport
+
+# model_check.parallel.Partition objects held by this process (a Dask worker), by (run id, partition index).
+_SEARCH_PARTITIONS: dict = {}
+
+
+def _build_partition(run: str, index: int, spec, path: list[str], model) -> None:
+    import sys
+
+    from .parallel import Partition
+
+    sys.path.extend(p for p in path if p not in sys.path)  # modules the client imports, this worker can
+    _SEARCH_PARTITIONS[(run, index)] = Partition(spec, index, model)
+
+
+def _call_partition(run: str, index: int, method: str, args: tuple):
+    return getattr(_SEARCH_PARTITIONS[(run, index)], method)(*args)
+
+
+def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, *buckets: bytes) -> dict:
+    return _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
+
+
+def _drop_partition(run: str, index: int) -> None:
+    _SEARCH_PARTITIONS.pop((run, index), None)
+
+
+class DaskPartitions:
+    """The transport of `model_check.parallel.PartitionedSearch` on a Dask cluster: the same
+    partitioned search as on local processes, across machines. Partition q lives on worker q
+    (round-robin in address order), in that worker's memory, built there by importing the model
+    from its reference (or from `model`, shipped by cloudpickle); a level is one graph of tasks:
+    every partition expands, each bucket is sliced on the worker that made it and moves straight
+    to its owner's absorb, and the client gathers only the summaries."""
+
+    @staticmethod
+    def factory(client, model=None):
+        """`transport` for `parallel_check`: a DaskPartitions on `client` (a Client or a DaskExecutor)."""
+        return lambda spec: DaskPartitions(client, spec, model)
+
+    def __init__(self, client, spec, model=None):
+        import sys
+
+        self.client = _client_of(client)
+        workers = sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+        if not workers:
+            raise ValueError("the Dask cluster has no workers")
+        self.homes = tuple(workers[i % len(workers)] for i in range(spec.partitions))
+        self.run = uuid.uuid4().hex
+        self.on_progress = None  # Dask workers do not report inside a level
+        shipped = None
+        if model is not None:
+            [shipped] = self.client.scatter([_for_workers(model)], broadcast=True, hash=False)
+        self.client.gather([self._submit(_build_partition, i, spec, list(sys.path), shipped) for i in range(spec.partitions)])
+
+    def _submit(self, function, index: int, *args):
+        return self.client.submit(function, self.run, index, *args, workers=[self.homes[index]],
+                                  allow_other_workers=False, pure=False)
+
+    def call_all(self, method: str, arguments: list[tuple]) -> list:
+        return self.client.gather([self._submit(_call_partition, i, method, args) for i, args in enumerate(arguments)])
+
+    def call(self, index: int, method: str, *args):
+        return self._submit(_call_partition, index, method, args).result()
+
+    def level(self, ranks: list, pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+        count = len(self.homes)
+        expanded = [self._submit(_call_partition, p, "expand", (ranks[p],)) for p in range(count)]
+
+        def piece(p: int, *path: int):
+            return self.client.submit(_item, expanded[p], *path, workers=[self.homes[p]], allow_other_workers=False, pure=False)
+
+        summaries = [piece(p, 0) for p in range(count)]
+        absorbed = [self._submit(_absorb_buckets, q, pending, depth, *[piece(p, 1, q) for p in range(count) if p != q])
+                    for q in range(count)]
+        results = self.client.gather(summaries + absorbed)
+        return results[:count], results[count:]
+
+    def memory_mb(self) -> float:
+        """The client's resident memory and that of the cluster's workers, as the scheduler last heard."""
+        from .engine import resident_memory_mb
+
+        workers = self.client.scheduler_info(n_workers=-1)["workers"].values()
+        return resident_memory_mb() + sum(w.get("metrics", {}).get("memory", 0) for w in workers) / 2**20
+
+    def close(self, abort: bool = False) -> None:
+        """Drop the partitions from the workers' memory (on a stop, without waiting for them)."""
+        futures = [self._submit(_drop_partition, i) for i in range(len(self.homes))]
+        if not abort:
+            self.client.gather(futures)
+
+
+def _item(value, *path: int):
+    for index in path:
+        value = value[index]
+    return value
