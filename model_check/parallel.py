@@ -955,6 +955,8 @@ def parallel_check(reference: str, workers: int | None = None, *, model=None, ma
 
     if fingerprint not in FINGERPRINT_MODES:
         raise ValueError(f"fingerprint must be 'exact' or '64', got {fingerprint!r}")
+    if not stop_at_first:
+        raise ValueError("the partitioned search stops at its first violation (stop_at_first=True); use engine.check for all")
     workers = default_workers() if workers is None else workers
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
