@@ -318,3 +318,22 @@ def test_stable_digest_is_process_independent():
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                              env={**__import__("os").environ, "PYTHONHASHSEED": seed}).stdout
         assert out.strip() == str(here)
+
+
+@pytest.mark.parametrize("fingerprint", ["exact", "64"])
+def test_the_partitioned_search_on_dask_gives_the_serial_result(dask_executor, fingerprint, monkeypatch):
+    """model_check.parallel's search with the Dask transport: the serial engine's result, deadlock and trace included."""
+    from model_check.distributed import DaskPartitions
+    from model_check.engine import check
+    from model_check.parallel import parallel_check
+    from model_check.user_models import load_model
+
+    monkeypatch.chdir(ROOT)  # the workers import the model by its reference, as the client does
+    reference = "examples.two_phase_commit:TwoPhaseCommit"
+    model = load_model(reference)
+    serial = check(model, fingerprint=fingerprint, deadlock=True)
+    together = parallel_check(reference, 2, model=model, fingerprint=fingerprint, deadlock=True,
+                              transport=DaskPartitions.factory(dask_executor))
+    assert (serial.distinct_states, serial.transitions, serial.queue) == (131, 337, 49)
+    assert serial.violations[0].property.name == "Deadlock" and len(serial.violations[0].trace) == 4
+    assert _outcome(together) == _outcome(serial) and together.queue == serial.queue
