@@ -350,6 +350,9 @@ class Partition:
         base = len(self.parents)
         if self.exact:
             ids, model_key, fresh = self.ids, self.model_key, []
+            if arrays:  # int states: the copies of a state dropped in numpy, the first (smallest key) kept
+                _, first = np.unique(states[order], return_index=True)
+                order = order[np.sort(first)]
             listed = states.tolist() if arrays else states
             for i in order.tolist():
                 state = listed[i]
