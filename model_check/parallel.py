@@ -794,7 +794,24 @@ def _failure(error: BaseException) -> tuple[str, str]:
     return kind, str(error) if kind == "model" else "".join(traceback.format_exception(error))
 
 
-class LocalProcesses:
+class Transport:
+    """What a transport of the partitioned search answers, `level` built on `call_all`: every
+    partition expands, the buckets go to their owners, every owner absorbs."""
+
+    on_progress: Callable | None = None
+
+    def call_all(self, method: str, arguments: list[tuple]) -> list:
+        raise NotImplementedError
+
+    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+        expanded = self.call_all("expand", [(r,) for r in ranks])
+        count = len(expanded)
+        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
+                                            for q in range(count)])
+        return [e[0] for e in expanded], absorbed
+
+
+class LocalProcesses(Transport):
     """The transport of one machine: a worker process per partition (a fresh interpreter, which
     imports the model itself: nothing of the caller's `__main__` is re-run), a socket to each;
     buckets travel through the coordinator as the bytes the partitions pickled."""
@@ -811,7 +828,6 @@ class LocalProcesses:
 
         self.connections: list = []
         self.processes: list = []
-        self.on_progress: Callable | None = None
         self.reported: dict[int, tuple[int, int]] = {}
         root = str(Path(__file__).resolve().parents[1])  # where model_check imports from, installed or not
         environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
@@ -865,13 +881,8 @@ class LocalProcesses:
         return self._gather([index])[index]
 
     def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
-        """One level: every partition expands, the buckets move to their owners, every owner absorbs."""
-        self.reported = {}
-        expanded = self.call_all("expand", [(r,) for r in ranks])
-        count = len(self.connections)
-        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
-                                            for q in range(count)])
-        return [e[0] for e in expanded], absorbed
+        self.reported = {}  # the workers' progress within this level
+        return super().level(ranks, pending, depth)
 
     def memory_mb(self) -> float:
         """The resident memory of the coordinator and its workers together."""
@@ -908,26 +919,18 @@ class LocalProcesses:
             connection.close()
 
 
-class InProcess:
+class InProcess(Transport):
     """The partitions in this process, buckets still pickled: the partitioned search without
     worker processes (for debugging a model, and for tests of the search itself)."""
 
     def __init__(self, spec: SearchSpec, model=None):
         self.partitions = [Partition(spec, index, model) for index in range(spec.partitions)]
-        self.on_progress: Callable | None = None
 
     def call_all(self, method: str, arguments: list[tuple]) -> list:
         return [getattr(partition, method)(*args) for partition, args in zip(self.partitions, arguments)]
 
     def call(self, index: int, method: str, *args):
         return getattr(self.partitions[index], method)(*args)
-
-    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
-        expanded = self.call_all("expand", [(r,) for r in ranks])
-        count = len(self.partitions)
-        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
-                                            for q in range(count)])
-        return [e[0] for e in expanded], absorbed
 
     def memory_mb(self) -> float:
         return resident_memory_mb()
