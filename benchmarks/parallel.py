@@ -6,9 +6,13 @@ each number of worker processes (`workers-N`) are interleaved R times; each line
 wall seconds, and the CPU seconds of that run (this process plus its reaped workers), with the
 speed-up over one worker (`baseline: workers-1`). The goal: `workers-2` at least 1.8 times
 `workers-1` in wall time. On a shared machine wall time measures the others' load too, so the
-line also gives `cpu_vs_one_worker` (CPU seconds of the run over those of one worker: the price
-of partitioning, about 1 when it costs nothing) and the load average before the run. The start
-of the workers (a fresh interpreter each, importing numpy and the model) is measured apart.
+line also gives `cpu_vs_baseline` (CPU seconds of the run over those of one worker: the price
+of partitioning, about 1 when it costs nothing), the load average before the run, each worker
+run's CPU seconds (the busiest worker's, all workers', the coordinator's: the lowest of the
+repeats) and `critical_path_speedup`, one worker's (worker + coordinator) CPU over N workers'
+(busiest worker + coordinator): the speed-up on idle cores if waiting at the level barrier
+cost nothing, an estimate that the load does not move much. The start of the workers (a fresh
+interpreter each, importing numpy and the model) is measured apart.
 
 With --dask, the same partitioned search on a Dask LocalCluster of N single-threaded workers
 (`dask-N`, baseline `workers-N`: the goal is at least 0.8 times the local processes).
@@ -59,16 +63,36 @@ def models(quick: bool) -> dict[str, str]:
     return {"byzantine-voting-n4-f1": "examples.byzantine_voting:ByzantineVoting"}
 
 
-def cpu_seconds() -> float:
-    """CPU seconds of this process and of its children reaped so far."""
-    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+def own_cpu_seconds() -> float:
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
 
 
-def measured(run) -> tuple[float, float, object]:
-    wall, cpu = time.perf_counter(), cpu_seconds()
+def cpu_seconds(client=None) -> float:
+    """CPU seconds of this process and of its children reaped so far, and of the Dask workers
+    (not our children: their nannies'), when there is a cluster."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    total = own_cpu_seconds() + children.ru_utime + children.ru_stime
+    if client is not None:
+        total += sum(client.run(own_cpu_seconds).values())
+    return total
+
+
+def measured(run, client=None) -> tuple[float, float, object]:
+    wall, cpu = time.perf_counter(), cpu_seconds(client)
     result = run()
-    return time.perf_counter() - wall, cpu_seconds() - cpu, result
+    return time.perf_counter() - wall, cpu_seconds(client) - cpu, result
+
+
+class MeteredProcesses(LocalProcesses):
+    """Local worker processes that say, before they leave, how much CPU each spent."""
+
+    worker_cpu: list[float] = []
+
+    def close(self, abort: bool = False) -> None:
+        if not abort:
+            MeteredProcesses.worker_cpu = self.call_all("cpu_seconds", [()] * len(self.connections))
+        super().close(abort)
 
 
 def dask_transport(client):
@@ -81,7 +105,8 @@ def runs(reference: str, fingerprint: str, workers: list[int], client) -> dict:
     model = load_model(reference)
     chosen = {"engine": lambda: check(model, fingerprint=fingerprint)}
     for count in workers:
-        chosen[f"workers-{count}"] = lambda count=count: parallel_check(reference, count, model=model, fingerprint=fingerprint)
+        chosen[f"workers-{count}"] = lambda count=count: parallel_check(reference, count, model=model, fingerprint=fingerprint,
+                                                                        transport=MeteredProcesses)
         if client is not None:
             chosen[f"dask-{count}"] = lambda count=count: parallel_check(reference, count, model=model, fingerprint=fingerprint,
                                                                          transport=dask_transport(client))
@@ -121,12 +146,18 @@ def main() -> None:
             for fingerprint in args.fingerprint.split(","):
                 chosen = runs(reference, fingerprint, workers, client)
                 best: dict[str, tuple] = {}
+                critical: dict[str, tuple] = {}  # workers-N -> (busiest worker's, all workers', coordinator's CPU s)
                 for _ in range(args.repeat):
                     for how, run in chosen.items():
                         load = os.getloadavg()[0]
-                        wall, cpu, result = measured(run)
+                        coordinator = own_cpu_seconds()
+                        wall, cpu, result = measured(run, client)
+                        coordinator = own_cpu_seconds() - coordinator
                         if how not in best or wall < best[how][0]:
                             best[how] = (wall, cpu, result, load)
+                        if how.startswith("workers-"):  # CPU on the critical path: the busiest worker, and the coordinator
+                            path = (max(MeteredProcesses.worker_cpu), sum(MeteredProcesses.worker_cpu), coordinator)
+                            critical[how] = min(critical.get(how, path), path)
                 figures = {(r.distinct_states, r.transitions, r.ok, r.complete) for _, _, r, _ in best.values()}
                 assert len(figures) == 1, figures  # the same search, every way
                 one = best.get("workers-1")
@@ -143,6 +174,14 @@ def main() -> None:
                         line["cpu_vs_baseline"] = round(cpu / best[baseline][1], 3)
                     if how != "engine" and one is not None:
                         line["vs_engine_wall"] = round(best["engine"][0] / wall, 3)
+                    if how in critical:
+                        busiest, workers_cpu, coordinator = critical[how]
+                        line.update(busiest_worker_cpu_seconds=round(busiest, 3), workers_cpu_seconds=round(workers_cpu, 3),
+                                    coordinator_cpu_seconds=round(coordinator, 3))
+                        if how != "workers-1" and "workers-1" in critical:
+                            # on idle cores the wall time is about the CPU of the busiest worker plus the coordinator's
+                            one_path = critical["workers-1"][0] + critical["workers-1"][2]
+                            line["critical_path_speedup"] = round(one_path / (busiest + coordinator), 3)
                     print(json.dumps(line), flush=True)
         try:
             check_parallel_ready(packed_hotstuff(), f"{Path(__file__).resolve()}:packed_hotstuff")

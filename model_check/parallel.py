@@ -28,7 +28,7 @@ What a model must satisfy to run in parallel (checked where it can be, else a Mo
 - its states and actions pickle (they travel between processes);
 - a state's fingerprint means the same in every process: ints, and tuples and frozensets of
   ints, floats and bools, are hashed by Python alike everywhere; anything else (strings, None,
-  enums, dataclasses) is partitioned by `distributed.stable_digest`, slower. A model whose states
+  enums, dataclasses) is partitioned by `digests.stable_digest`, slower. A model whose states
   are numbers handed out per process (the packed HotStuff model) says `portable_states = False`
   and runs in one process only;
 - `canonical`, `is_terminal`, `within_bounds` and the properties are functions of the state alone.
@@ -91,12 +91,12 @@ def hash_stable(value: object) -> bool:
 def owner_mode(key: Hashable) -> str:
     """How the partitions agree on a key's owner, chosen from a sample key: "int" (the engine's
     int hash, modulo a 63-bit prime), "hash" (Python's, stable for these types) or "digest"
-    (distributed.stable_digest); ModelError when there is none."""
+    (digests.stable_digest); ModelError when there is none."""
     if type(key) is int:
         return "int"
     if hash_stable(key):
         return "hash"
-    from .distributed import stable_digest  # imported only for such models: it brings the spec's encoding
+    from .digests import stable_digest  # imported only for such models: it brings the spec's encoding
 
     try:
         stable_digest(key)
@@ -124,11 +124,33 @@ class SearchSpec:
     stop_at_first: bool = True
     owner_mode: str = "hash"
     memory_mb: float | None = None  # per partition: a partition past it stops expanding
+    model_fingerprint: bool = True  # key the visited set by the model's `fingerprint(state)` (else by the state)
 
 
-def _key_function(model) -> Callable | None:
+@dataclass(frozen=True)
+class Hooks:
+    """What `engine.check` takes as functions rather than from the model (shipped by cloudpickle,
+    so only on Dask): symmetry, partial-order reduction, an observer of every visited state."""
+
+    canonical: Callable | None = None
+    reduction: Callable | None = None
+    observe: Callable | None = None
+
+
+NO_HOOKS = Hooks()
+
+
+def _key_function(model, model_fingerprint: bool = True) -> Callable | None:
     key = getattr(model, "portable_fingerprint", None)
-    return key if key is not None else getattr(model, "fingerprint", None)
+    if key is not None or not model_fingerprint:
+        return key
+    return getattr(model, "fingerprint", None)
+
+
+def _canonical_of(model, spec: SearchSpec, hooks: Hooks) -> Callable | None:
+    if hooks.canonical is not None:
+        return hooks.canonical
+    return getattr(model, "canonical", None) if spec.canonical else None
 
 
 # ----------------------------------------------------------------------------- one partition
@@ -138,7 +160,7 @@ class Partition:
     """One partition's part of the search: its visited set, parent links and frontier, and the
     level being discovered (kept until the next expansion, for a stop's tally)."""
 
-    def __init__(self, spec: SearchSpec, index: int, model=None, report: Callable | None = None):
+    def __init__(self, spec: SearchSpec, index: int, model=None, report: Callable | None = None, hooks: Hooks = NO_HOOKS):
         self.spec, self.index = spec, index
         self.model = model = load_model(spec.reference) if model is None else model
         self.report = report  # report(states expanded, successors generated) during an expansion
@@ -148,8 +170,9 @@ class Partition:
         self.sometimes = [(i, p) for i, p in enumerate(properties) if p.expectation == SOMETIMES]
         self.within = getattr(model, "within_bounds", None)
         self.is_terminal = getattr(model, "is_terminal", None)
-        self.canonical = getattr(model, "canonical", None) if spec.canonical else None
-        self.model_key = _key_function(model)
+        self.canonical = _canonical_of(model, spec, hooks)
+        self.reduction, self.observe = hooks.reduction, hooks.observe
+        self.model_key = _key_function(model, spec.model_fingerprint)
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
         self.successor = model.successor if self.all_hold_on_step is not None else None
@@ -169,10 +192,12 @@ class Partition:
         self.frontier_ids = np.empty(0, dtype=np.int64)
         self.visit_events: list[tuple] = []
         self.witnesses: dict[int, tuple] = {}  # property index -> (key, local number), this level
+        self.outcomes: list[tuple] = []  # (key, observe(state)) of this level's new states, when observing
         # the expansion last made here
         self.frontier_ranks = np.empty(0, dtype=np.int64)
         self.candidate_keys = np.empty(0, dtype=np.int64)
         self.symmetric_keys = np.empty(0, dtype=np.int64)
+        self.pruned = np.empty(0, dtype=np.int64)  # per state expanded: actions the reduction removed
         self.expand_events: list[tuple] = []
         self.own_bucket: dict | None = None
 
@@ -222,18 +247,20 @@ class Partition:
         states = self.frontier_states
         if isinstance(states, np.ndarray):
             states = states.tolist()
-        self.visit_events, self.witnesses = [], {}
+        self.visit_events, self.witnesses, self.outcomes = [], {}, []
         keys: list[int] = []
         afters: list = []
         counts = array("q")
+        pruned = array("q")
         symmetric: list[int] = []
         events: list[tuple] = []
         self.expand_events = events
         model, deadlock, is_terminal, stop_at_first = self.model, self.spec.deadlock, self.is_terminal, self.spec.stop_at_first
         actions_of, next_state, successor = model.actions, model.next_state, self.successor
         transition_always, all_hold_on_step, canonical = self.transition_always, self.all_hold_on_step, self.canonical
+        reduction = self.reduction
         add_key, add_after = keys.append, afters.append
-        plain = successor is None and not transition_always and canonical is None
+        plain = successor is None and not transition_always and canonical is None and reduction is None
         memory_mb, report = self.spec.memory_mb, self.report
         memory = False
         change = None
@@ -249,7 +276,12 @@ class Partition:
                         add_after(after)
                         add_key(base | index)
             else:
-                for index, action in enumerate(actions_of(state)):
+                actions = list(actions_of(state))
+                if reduction is not None:
+                    reduced = reduction(state, actions)
+                    pruned.append(len(actions) - len(reduced))
+                    actions = reduced
+                for index, action in enumerate(actions):
                     if successor is None:
                         after = next_state(state, action)
                     else:
@@ -291,9 +323,11 @@ class Partition:
             events[position] = event[:4] + (int(self.frontier_ids[event[4]]),) + event[5:]
         self.candidate_keys = np.array(keys, dtype=np.int64)
         self.symmetric_keys = np.array(symmetric, dtype=np.int64)
+        self.pruned = np.frombuffer(pruned, dtype=np.int64).copy() if reduction is not None else np.empty(0, dtype=np.int64)
         links = np.repeat(self.frontier_ids[:expanded] | (self.index << LOCAL_BITS), np.frombuffer(counts, dtype=np.int64))
-        summary = {"candidates": len(keys), "symmetric": len(symmetric), "expanded": expanded, "memory": memory,
-                   "event": min((e[:2] for e in events), default=None)}
+        summary = {"candidates": len(keys), "symmetric": len(symmetric), "pruned": int(self.pruned.sum()), "expanded": expanded,
+                   "memory": memory, "event": min((e[:2] for e in events), default=None),
+                   "events": [] if stop_at_first else [(self.index,) + e for e in events]}
         return summary, self._buckets(afters, links)
 
     def _buckets(self, afters: list, links: np.ndarray) -> list:
@@ -311,7 +345,7 @@ class Partition:
             fingerprints = self._fingerprints(states)
             owners = owners_of(fingerprints, partitions) if partitions > 1 else None
         else:
-            from .distributed import partition_of
+            from .digests import partition_of
 
             owners = np.fromiter((partition_of(self._key(s), partitions) for s in afters), dtype=np.int64,
                                  count=len(afters)) if partitions > 1 else None
@@ -383,7 +417,8 @@ class Partition:
         return {"new": len(new_keys), "keys": new_keys, "frontier": int(np.count_nonzero(kinds == FRONTIER)),
                 "boundary": int(np.count_nonzero(kinds == BOUNDARY)), "depth_cut": int(np.count_nonzero(kinds == DEPTH_CUT)),
                 "event": min((e[:2] for e in self.visit_events), default=None),
-                "witnesses": dict(self.witnesses)}
+                "events": [] if self.spec.stop_at_first else [(self.index,) + e for e in self.visit_events],
+                "witnesses": dict(self.witnesses), "outcomes": {outcome for _, outcome in self.outcomes}}
 
     def _visit(self, states: list, keys: np.ndarray, base: int, pending: frozenset, depth: int) -> np.ndarray:
         """Check the new states in key order (up to the first violation, with stop_at_first);
@@ -393,7 +428,10 @@ class Partition:
         waiting = [(i, p) for i, p in self.sometimes if i in pending]
         events, stop_at_first = self.visit_events, self.spec.stop_at_first
         cut = max_depth is not None and depth >= max_depth
+        observe, outcomes = self.observe, self.outcomes
         for position, (state, key) in enumerate(zip(states, keys.tolist())):
+            if observe is not None:
+                outcomes.append((key, observe(state)))
             if all_hold_in is None or not all_hold_in(state):
                 for i, prop in state_always:
                     if not prop.condition(state):
@@ -418,12 +456,16 @@ class Partition:
         new = int(np.searchsorted(self.new_keys, key, side="right"))
         kinds = self.new_kinds[:new]
         rank = key >> ACTION_BITS
-        events = [e for e in self.expand_events if e[0] == key] + [e for e in self.visit_events if e[0] == key]
+        # every event up to the key (with stop_at_first, each partition stopped at its first: only those at the key)
+        events = [e for e in self.expand_events if e[0] <= key] + [e for e in self.visit_events if e[0] <= key]
+        expanded = self.frontier_ranks[:len(self.pruned)]
         return {"new": new, "frontier": int(np.count_nonzero(kinds == FRONTIER)),
                 "boundary": int(np.count_nonzero(kinds == BOUNDARY)), "depth_cut": int(np.count_nonzero(kinds == DEPTH_CUT)),
                 "candidates": int(np.searchsorted(self.candidate_keys, key, side="right")),
                 "symmetric": int(np.searchsorted(self.symmetric_keys, key, side="right")),
                 "frontier_left": int(np.count_nonzero(self.frontier_ranks > rank)),
+                "pruned": int(self.pruned[expanded <= rank].sum()),
+                "outcomes": {outcome for found, outcome in self.outcomes if found <= key},
                 "events": [(self.index,) + event for event in events],
                 "witnesses": {i: found for i, found in self.witnesses.items() if found[0] <= key}}
 
@@ -431,6 +473,13 @@ class Partition:
         """Per local number: ("initial", state) or ("step", the parent's link, action index)."""
         return [("initial", self.initial[n]) if self.parents[n] < 0 else ("step", self.parents[n], self.action_index[n])
                 for n in numbers]
+
+    def cpu_seconds(self) -> float:
+        """The CPU seconds of the process holding this partition (for benchmarks/parallel.py)."""
+        import resource
+
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        return usage.ru_utime + usage.ru_stime
 
     def fingerprints(self, key: int | None = None) -> np.ndarray:
         """The fingerprints stored here (those of the states counted up to `key`, at a stop)."""
@@ -477,7 +526,7 @@ class PartitionedSearch:
     which runs a `Partition` per partition and answers `call_all`, `call` and `level`."""
 
     def __init__(self, model, spec: SearchSpec, transport: Callable, max_states: int | None = None,
-                 max_memory_mb: float | None = None, progress=None, quiet: bool = True):
+                 max_memory_mb: float | None = None, progress=None, quiet: bool = True, hooks: Hooks = NO_HOOKS):
         self.model, self.spec, self.open_transport = model, spec, transport
         self.transport = None
         self.max_states, self.max_memory_mb = max_states, max_memory_mb
@@ -485,9 +534,10 @@ class PartitionedSearch:
         self.progress = progress if progress is not None else ProgressLines(quiet)
         self.result = CheckResult(witnesses={p.name: None for p in self.properties if p.expectation == SOMETIMES})
         self.pending = frozenset(i for i, p in enumerate(self.properties) if p.expectation == SOMETIMES)
-        self.canonical = getattr(model, "canonical", None) if spec.canonical else None
+        self.canonical = _canonical_of(model, spec, hooks)
+        self.reduction, self.observe = hooks.reduction, hooks.observe
         self.started = time.perf_counter()
-        self.distinct = self.transitions = self.generated_initial = self.symmetric = 0
+        self.distinct = self.transitions = self.generated_initial = self.symmetric = self.pruned = 0
         self.frontier = 0  # states of the current level to expand
         self.depth = 0
         self.depth_cut = False
@@ -544,6 +594,10 @@ class PartitionedSearch:
             self.depth += 1
             self.transitions += sum(s["candidates"] for s in expanded)
             self.symmetric += sum(s["symmetric"] for s in expanded)
+            self.pruned += sum(s["pruned"] for s in expanded)
+            self._record_events([event for s in expanded + absorbed for event in s["events"]])
+            for s in absorbed:
+                result.outcomes |= s["outcomes"]
             self.distinct += sum(s["new"] for s in absorbed)
             result.boundary_states += sum(s["boundary"] for s in absorbed)
             if any(s["depth_cut"] for s in absorbed):
@@ -563,7 +617,7 @@ class PartitionedSearch:
         """Check the initial states here, in the serial order, and hand them to their owners;
         returns whether the search stopped at one."""
         model, result, canonical = self.model, self.result, self.canonical
-        key_of = _key_function(model)
+        key_of = _key_function(model, self.spec.model_fingerprint)
         within, max_depth = getattr(model, "within_bounds", None), self.spec.max_depth
         seen: set = set()
         chosen: list[tuple] = []
@@ -578,6 +632,8 @@ class PartitionedSearch:
                 continue
             seen.add(key)
             rank = len(chosen)
+            if self.observe is not None:
+                result.outcomes.add(self.observe(state))
             for prop in state_always:
                 if not prop.condition(state):
                     result.violations.append(Violation(prop, prop.reason(state), Trace([state], [])))
@@ -615,7 +671,7 @@ class PartitionedSearch:
         if partitions == 1 or not keys:
             return [0] * len(keys)
         if mode == "digest":
-            from .distributed import partition_of
+            from .digests import partition_of
 
             return [partition_of(key, partitions) for key in keys]
         hasher = INT_MODULUS.__rmod__ if mode == "int" else hash
@@ -650,6 +706,9 @@ class PartitionedSearch:
         self.result.max_depth = self.depth
         self.transitions += sum(t["candidates"] for t in tallies)
         self.symmetric += sum(t["symmetric"] for t in tallies)
+        self.pruned += sum(t["pruned"] for t in tallies)
+        for t in tallies:
+            result.outcomes |= t["outcomes"]
         self.distinct += sum(t["new"] for t in tallies)
         result.boundary_states += sum(t["boundary"] for t in tallies)
         if any(t["depth_cut"] for t in tallies):
@@ -657,17 +716,21 @@ class PartitionedSearch:
         result.queue = sum(t["frontier_left"] + t["frontier"] for t in tallies)
         self.frontier = 0
         self.stop_key = key
-        if violation:
-            events = sorted((event for t in tallies for event in t["events"]), key=lambda e: (e[2], -1 if e[3] is None else e[3]))
-            for owner, _, kind, index, reason, number, *step in events:
-                trace = self.trace_to(owner << LOCAL_BITS | number)
-                if kind == TRANSITION_EVENT and index is not None:
-                    trace.states.append(step[1])
-                    trace.actions.append(step[0])
-                result.violations.append(Violation(DEADLOCK if index is None else self.properties[index], reason, trace))
-        else:
+        self._record_events([event for t in tallies for event in t["events"]])
+        if not violation:
             result.complete, result.stopped = False, "max_states"
         self._witnesses(tallies, key)
+
+    def _record_events(self, events: list[tuple]) -> None:
+        """The violations of a level (`events` from every partition), in the serial order: by key,
+        the step's before the state's, each by property."""
+        events = sorted(events, key=lambda e: (e[1], e[2], -1 if e[3] is None else e[3]))
+        traces = self.traces_to([owner << LOCAL_BITS | number for owner, _, _, _, _, number, *_ in events])
+        for (_, _, kind, index, reason, _, *step), trace in zip(events, traces):
+            if kind == TRANSITION_EVENT and index is not None:
+                trace.states.append(step[1])
+                trace.actions.append(step[0])
+            self.result.violations.append(Violation(DEADLOCK if index is None else self.properties[index], reason, trace))
 
     def _witnesses(self, summaries: list[dict], key: int | None) -> None:
         """Record the first witness of each pending `sometimes` property found in the level."""
@@ -676,27 +739,40 @@ class PartitionedSearch:
             for index, (found_key, number) in summary["witnesses"].items():
                 if index in self.pending and (index not in firsts or found_key < firsts[index][0]):
                     firsts[index] = (found_key, owner << LOCAL_BITS | number)
-        for index, (_, link) in firsts.items():
-            self.result.witnesses[self.properties[index].name] = self.trace_to(link)
+        for index, trace in zip(firsts, self.traces_to([link for _, link in firsts.values()])):
+            self.result.witnesses[self.properties[index].name] = trace
         self.pending = self.pending - set(firsts)
 
     # -- traces
 
-    def trace_to(self, link: int) -> Trace:
-        """Parent links back to an initial state, then the actions re-executed (as TLC does)."""
-        indices = []
-        while True:
-            owner, number = link >> LOCAL_BITS, link & ((1 << LOCAL_BITS) - 1)
-            [answer] = self.transport.call(owner, "links", [number])
-            if answer[0] == "initial":
-                root = answer[1]
-                break
-            _, link, index = answer
-            indices.append(index)
+    def traces_to(self, links: list[int]) -> list[Trace]:
+        """Parent links back to an initial state (one round of questions per step back, each
+        partition answering for its states), then the actions re-executed, as TLC does."""
+        paths: list[list[int]] = [[] for _ in links]  # action indices, last first
+        roots: list = [None] * len(links)
+        current = dict(enumerate(links))
+        mask = (1 << LOCAL_BITS) - 1
+        while current:
+            asked: list[list[int]] = [[] for _ in range(self.spec.partitions)]
+            for i, link in current.items():
+                asked[link >> LOCAL_BITS].append(i)
+            answers = self.transport.call_all("links", [([current[i] & mask for i in part],) for part in asked])
+            for part, answered in zip(asked, answers):
+                for i, answer in zip(part, answered):
+                    if answer[0] == "initial":
+                        roots[i] = answer[1]
+                        del current[i]
+                    else:
+                        paths[i].append(answer[2])
+                        current[i] = answer[1]
+        return [self._replay(root, list(reversed(path))) for root, path in zip(roots, paths)]
+
+    def _replay(self, root, indices: list[int]) -> Trace:
         state, states, actions = root, [root], []
-        model, canonical = self.model, self.canonical
-        for index in reversed(indices):
-            action = list(model.actions(state))[index]
+        model, canonical, reduction = self.model, self.canonical, self.reduction
+        for index in indices:
+            enabled = list(model.actions(state))
+            action = (enabled if reduction is None else reduction(state, enabled))[index]
             state = model.next_state(state, action)
             if canonical is not None:  # the search stored representatives; so does the trace
                 state = canonical(state)
@@ -712,6 +788,8 @@ class PartitionedSearch:
         result.transitions = self.transitions
         result.generated = self.generated_initial + self.transitions
         result.distinct_states = self.distinct
+        if self.reduction is not None:
+            result.pruned["actions"] = self.pruned
         if self.canonical is not None:
             result.pruned["symmetric"] = self.symmetric
         if self.spec.fingerprint == "64":
@@ -961,8 +1039,6 @@ def parallel_check(reference: str, workers: int | None = None, *, model=None, ma
 
     if fingerprint not in FINGERPRINT_MODES:
         raise ValueError(f"fingerprint must be 'exact' or '64', got {fingerprint!r}")
-    if not stop_at_first:
-        raise ValueError("the partitioned search stops at its first violation (stop_at_first=True); use engine.check for all")
     workers = default_workers() if workers is None else workers
     if workers < 1:
         raise ValueError(f"workers must be at least 1, got {workers}")
