@@ -9,9 +9,10 @@ speed-up over one worker (`baseline: workers-1`). The goal: `workers-2` at least
 line also gives `cpu_vs_baseline` (CPU seconds of the run over those of one worker: the price
 of partitioning, about 1 when it costs nothing), the load average before the run, each worker
 run's CPU seconds (the busiest worker's, all workers', the coordinator's: the lowest of the
-repeats) and `critical_path_speedup`, one worker's (worker + coordinator) CPU over N workers'
-(busiest worker + coordinator): the speed-up on idle cores if waiting at the level barrier
-cost nothing, an estimate that the load does not move much. The start of the workers (a fresh
+repeats; a worker's counted from when its partition was built, start-up apart) and
+`critical_path_speedup`, one worker's (worker + coordinator) CPU over N workers' (busiest
+worker + coordinator): the speed-up on idle cores, start-up apart, if waiting at the level
+barrier cost nothing, an estimate that the load does not move much. The start of the workers (a fresh
 interpreter each, importing numpy and the model) is measured apart.
 
 With --dask, the same partitioned search on a Dask LocalCluster of N single-threaded workers

@@ -200,6 +200,7 @@ class Partition:
         self.pruned = np.empty(0, dtype=np.int64)  # per state expanded: actions the reduction removed
         self.expand_events: list[tuple] = []
         self.own_bucket: dict | None = None
+        self.built_at = time.process_time()
 
     # -- the initial states (checked by the coordinator)
 
@@ -475,11 +476,9 @@ class Partition:
                 for n in numbers]
 
     def cpu_seconds(self) -> float:
-        """The CPU seconds of the process holding this partition (for benchmarks/parallel.py)."""
-        import resource
-
-        usage = resource.getrusage(resource.RUSAGE_SELF)
-        return usage.ru_utime + usage.ru_stime
+        """The CPU seconds of this process since the partition was built (the search's, not the
+        start-up's: for benchmarks/parallel.py)."""
+        return time.process_time() - self.built_at
 
     def fingerprints(self, key: int | None = None) -> np.ndarray:
         """The fingerprints stored here (those of the states counted up to `key`, at a stop)."""
