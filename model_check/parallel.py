@@ -589,18 +589,9 @@ class PartitionedSearch:
             if stop is not None:
                 self._stop_at(*stop)
                 break
-            self.result.max_depth = self.depth
+            self._count(expanded, absorbed)
             self.depth += 1
-            self.transitions += sum(s["candidates"] for s in expanded)
-            self.symmetric += sum(s["symmetric"] for s in expanded)
-            self.pruned += sum(s["pruned"] for s in expanded)
             self._record_events([event for s in expanded + absorbed for event in s["events"]])
-            for s in absorbed:
-                result.outcomes |= s["outcomes"]
-            self.distinct += sum(s["new"] for s in absorbed)
-            result.boundary_states += sum(s["boundary"] for s in absorbed)
-            if any(s["depth_cut"] for s in absorbed):
-                self._depth_cut()
             self._witnesses(absorbed, None)
             self.frontier = sum(s["frontier"] for s in absorbed)
             self.ranks = merged_ranks([s["keys"] for s in absorbed])
@@ -676,6 +667,21 @@ class PartitionedSearch:
         hasher = INT_MODULUS.__rmod__ if mode == "int" else hash
         return owners_of(spread([hasher(key) for key in keys]), partitions).tolist()
 
+    def _count(self, steps: list[dict], states: list[dict]) -> None:
+        """Add up a level expanded: what the partitions' expansions made (`steps`: successors,
+        symmetric ones, pruned actions) and what became of the new states (`states`)."""
+        result = self.result
+        result.max_depth = self.depth
+        self.transitions += sum(s["candidates"] for s in steps)
+        self.symmetric += sum(s["symmetric"] for s in steps)
+        self.pruned += sum(s["pruned"] for s in steps)
+        self.distinct += sum(s["new"] for s in states)
+        result.boundary_states += sum(s["boundary"] for s in states)
+        for s in states:
+            result.outcomes |= s["outcomes"]
+        if any(s["depth_cut"] for s in states):
+            self._depth_cut()
+
     def _depth_cut(self) -> None:
         self.depth_cut = True
         self.result.complete = False
@@ -702,16 +708,7 @@ class PartitionedSearch:
     def _stop_at(self, key: int, violation: bool) -> None:
         result = self.result
         tallies = self.transport.call_all("tally", [(key,)] * self.spec.partitions)
-        self.result.max_depth = self.depth
-        self.transitions += sum(t["candidates"] for t in tallies)
-        self.symmetric += sum(t["symmetric"] for t in tallies)
-        self.pruned += sum(t["pruned"] for t in tallies)
-        for t in tallies:
-            result.outcomes |= t["outcomes"]
-        self.distinct += sum(t["new"] for t in tallies)
-        result.boundary_states += sum(t["boundary"] for t in tallies)
-        if any(t["depth_cut"] for t in tallies):
-            self._depth_cut()
+        self._count(tallies, tallies)
         result.queue = sum(t["frontier_left"] + t["frontier"] for t in tallies)
         self.frontier = 0
         self.stop_key = key
