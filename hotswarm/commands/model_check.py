@@ -99,15 +99,20 @@ def workers_for(args: argparse.Namespace, model) -> tuple[int, str | None]:
     BFS uses every core when the model can run in parallel, else this process."""
     from model_check.parallel import check_parallel_ready, default_workers
 
+    spilling = args.spill_at is not None or args.spill_dir is not None
     if args.workers is not None:
         positive("--workers", args.workers)
         if args.workers > 1 and args.strategy != "bfs":
             raise UsageError("--workers runs the BFS: drop --strategy dfs or use --workers 1")
+        if args.workers > 1 and spilling:
+            raise UsageError("--spill-at and --spill-dir are the one-process search's: drop them or use --workers 1")
         if args.workers > 1:
             with input_errors_as_usage():
                 check_parallel_ready(model, args.model)
         return args.workers, None
     workers = default_workers() if args.strategy == "bfs" else 1
+    if workers > 1 and spilling:  # asked for the disk-backed queue, which only the one-process search has
+        return 1, "--spill-at and --spill-dir are the one-process search's"
     if workers > 1:
         try:
             check_parallel_ready(model, args.model)

@@ -73,7 +73,7 @@ def test_bad_input_exits_2(tmp_path, capsys):
 def test_mutants_lists_the_corpus(capsys):
     assert main(["mutants", "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert len(rows) == 13 and {r["name"] for r in rows if r["caught_by"]} >= {"quorum-2f", "no-timeout-view-change", "two-chain-no-tc"}
+    assert len(rows) == 14 and {r["name"] for r in rows if r["caught_by"]} >= {"quorum-2f", "no-timeout-view-change", "two-chain-no-tc"}
 
 
 def test_replay_accepts_the_fuzzers_schedules(capsys):
