@@ -25,6 +25,7 @@ deadlocks), else "ok" (or "undecided" when the step budget ran out first).
 
 from __future__ import annotations
 
+import json
 import os
 import random
 import time
@@ -39,7 +40,7 @@ from .fastcheck import Judge
 from .mutants import resolve_rules
 from .network import message_view, semantics
 from .scenario import Scenario, ScenarioError, Schedule, replay
-from .shrinking import Candidate, shortest_schedule, simpler_scenarios
+from .shrinking import Candidate, roles_of, shortest_schedule, simpler_scenarios, transplanted
 from .strategies import STRATEGIES
 from .twins import TwinsSpace, execute
 
@@ -374,7 +375,7 @@ def simpler_plans(plan: Plan, window: bool = False) -> Iterator[tuple[str, Plan]
 
 
 def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000,
-           max_states: int = 5000, max_judgements: int = 100, simplify: bool = True) -> Shrunk:
+           max_states: int = 5000, max_judgements: int = 100, simplify: bool = True, beam_width: int = 3, patience: int = 3) -> Shrunk:
     """Shrink a counterexample in three steps, each candidate judged by re-executing it
     (`execute_plan` with the candidate as script: events no longer enabled are skipped, and a
     liveness verdict is decided by the synchronous continuation):
@@ -424,44 +425,77 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         return evaluations >= max_evaluations or time.monotonic() - start > budget_seconds
 
     simplified: list[str] = []
-    rejected: set[str] = set()
     best = fails(plan, models_of(plan), keys) or Candidate(keys, len(keys))
     original, raw = plan, best
 
-    def simplify_scenario(lookahead: bool) -> bool:
-        """One greedy pass over `simpler_plans`; with `lookahead`, a plan that keeps the verdict
-        but not the size is delta-debugged before it is judged (a new leader schedule or
-        workload renames every block, so the old script no longer applies as it is)."""
-        nonlocal plan, best
-        changed = False
-        progress = True
-        rejected.clear()
-        while progress and simplify:
-            progress = False
-            for description, candidate in simpler_plans(plan, window=guarded or plan.progress):
-                if description in rejected:
-                    continue
-                if spent():
-                    return changed
-                try:
-                    models = models_of(candidate)
-                except ScenarioError:
-                    rejected.add(description)
-                    continue
-                found = fails(candidate, models, best.keys)
-                if lookahead and found is not None and found.rank > best.rank:
-                    found = _delta_debug(found, judged_on(candidate, models), spent)
-                if found is not None and found.rank <= best.rank and not (plan.progress and not guarded and _reference_stalls(candidate)):
-                    plan, best, progress, changed = candidate, found, True, True
-                    simplified.append(description)
-                    rejected.clear()  # a simpler plan may admit what the previous one did not
-                    break
-                rejected.add(description)
-        return changed
+    def carried_over(before: Plan, before_model: SystemModel, events: list, after: Plan,
+                     models: tuple[SystemModel, SystemModel], candidate: Candidate) -> Candidate | None:
+        """The candidate judged on a simpler plan, the better of two scripts: its keys as they
+        are; its events' roles (`shrinking.role_key`) played on the new model, views shifted when
+        the plan lost its first views and a removed twin's events given to its replica (a new
+        leader schedule or workload renames every block, so the keys alone mostly no longer
+        apply); failing both, no script at all: the new plan's own synchronous run. `events`:
+        the candidate's scripted events on `before`."""
+        shift = len(before.scenario.leaders) - len(after.scenario.leaders)
+        roles = transplanted(models[0], roles_of(before_model, events, max(shift, 0), _renaming(before, after)))
+        found = None
+        for script in _distinct([candidate.keys, roles]):
+            moved = fails(after, models, script)
+            if moved is not None and (found is None or moved.rank < found.rank):
+                found = moved
+        return found if found is not None or not candidate.keys else fails(after, models, [])
 
-    simplify_scenario(lookahead=False)
-    best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
-    while simplify_scenario(lookahead=True) and not spent():
+    def simplify_scenario() -> None:
+        """A beam search over `simpler_plans`: each level keeps the `beam_width` plans whose
+        carried-over schedule ranks first (the simpler on a tie), each plan visited once, and
+        the search ends after `patience` levels without a better schedule. The simplest plan of
+        the best schedule seen at any level becomes the plan: a simpler plan may pass through a
+        larger schedule on its way to a smaller one (a silent leader of view 1 needs its views
+        dropped). Per level, the smallest schedule that grew is delta-debugged before it is
+        ranked (a scenario that keeps the verdict by another route, say its own synchronous run,
+        starts long)."""
+        nonlocal plan, best, simplified
+        beam = [(best, plan, models_of(plan), ())]
+        seen = {_fingerprint(plan)}
+        found_best, idle = beam[0], 0
+        while beam and simplify and idle < patience and not spent():
+            children, grown = [], []
+            for candidate, parent, parent_models, made in beam:
+                events = _events_of(parent, parent_models[0], candidate.keys, liveness)
+                for description, child in simpler_plans(parent, window=guarded or plan.progress):
+                    if spent():
+                        break
+                    fingerprint = _fingerprint(child)
+                    if fingerprint in seen:
+                        continue
+                    seen.add(fingerprint)
+                    try:
+                        models = models_of(child)
+                    except ScenarioError:
+                        continue
+                    found = carried_over(parent, parent_models[0], events, child, models, candidate)
+                    if found is None or (plan.progress and not guarded and _reference_stalls(child)):
+                        continue
+                    entry = [found, len(children), child, models, made + (description,)]
+                    children.append(entry)
+                    if found.rank > candidate.rank:
+                        grown.append(entry)
+            if grown and not spent():
+                entry = min(grown, key=lambda entry: (entry[0].rank, entry[1]))
+                entry[0] = _delta_debug(entry[0], judged_on(entry[2], entry[3]), spent)
+            children.sort(key=lambda entry: (entry[0].rank, entry[1]))
+            beam = [(found, child, models, made) for found, _, child, models, made in children[:beam_width]]
+            idle += 1
+            if beam and beam[0][0].rank <= found_best[0].rank:
+                idle = 0 if beam[0][0].rank < found_best[0].rank else idle
+                found_best = beam[0]
+        best, plan = found_best[0], found_best[1]
+        simplified = simplified + list(found_best[3])
+
+    rank = None
+    while best.rank != rank and not spent():  # until a round of both steps finds nothing smaller
+        rank = best.rank
+        simplify_scenario()
         best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
     if simplified and not spent():
         # a greedy simplification can lead delta debugging astray: keep the original scenario's
@@ -482,6 +516,28 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
             best = search.schedule
     return Shrunk(_events_of(plan, model, best.keys, liveness), len(keys), evaluations, time.monotonic() - start,
                   plan, delta_debugged, tuple(simplified), best.size)
+
+
+def _renaming(before: Plan, after: Plan) -> Callable[[int], int]:
+    """Node indices of `before` as `after` names them: a removed node (a twin) becomes the first
+    node of its identity, the nodes after it move down one."""
+    old, new = before.scenario.nodes, after.scenario.nodes
+    if len(old) == len(new) or not old:
+        return lambda index: index
+    removed = next((i for i in range(len(new)) if old[i].identity != new[i].identity), len(new))
+    first = next(i for i, spec in enumerate(new) if spec.identity == old[removed].identity) if any(
+        spec.identity == old[removed].identity for spec in new) else removed
+    return lambda index: first if index == removed else index - (index > removed)
+
+
+def _distinct(scripts: list[list]) -> list[list]:
+    """The scripts without repeats, in order."""
+    return [script for i, script in enumerate(scripts) if script not in scripts[:i]]
+
+
+def _fingerprint(plan: Plan) -> str:
+    """A plan's identity for the beam's visited set (scenarios hold dicts, so they do not hash)."""
+    return json.dumps([plan.scenario.to_json(), plan.adversarial_views, plan.sync_views], sort_keys=True)
 
 
 def _delta_debug(best: Candidate, fails: Callable[[list], Candidate | None], spent: Callable[[], bool]) -> Candidate:

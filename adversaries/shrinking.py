@@ -38,6 +38,7 @@ from hotstuff_spec import SAFETY, Deliver, Drop, FireTimeout, SystemModel, Syste
 from hotstuff_spec.safety_rules import byzantine_quorum
 from hotstuff_spec.system import Outcome, event_key, message_key
 
+from .network import message_view
 from .scenario import NodeSpec, Scenario
 
 SIMPLE_FAULTS = (("drop_rate", 0.0), ("delay_rate", 0.0), ("early_timeouts", False), ("timers", None))
@@ -51,6 +52,11 @@ def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
     adversary = scenario.adversary
     if adversary:
         yield "no network adversary", replace(scenario, adversary=None)
+    elif scenario.network.get("lossy"):
+        # without an adversary to say which, a lossy network may drop any message (and the
+        # synchronous driver drops every one it may)
+        yield "reliable network", replace(scenario, network={**scenario.network, "lossy": False})
+    if adversary:
         params = dict(adversary.get("params") or {})
 
         def faults(**changes) -> Scenario:
@@ -73,6 +79,12 @@ def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
     for index, node in enumerate(nodes):
         if index >= scenario.n and not (adversary or {}).get("params", {}).get("timers"):
             yield f"no twin of {node.identity}", _without_node(scenario, index)
+            if nodes[node.identity].strategy == "honest":
+                # one node fewer: a Byzantine replica that equivocates when it leads, as its twin pair could
+                equivocating = NodeSpec(node.identity, "equivocating-leader")
+                single = _without_node(scenario, index)
+                yield f"twin of {node.identity} as an equivocating leader", replace(
+                    single, nodes=single.nodes[:node.identity] + (equivocating,) + single.nodes[node.identity + 1:])
         if node.strategy == "honest":
             continue
         yield f"node {index} honest", replace(scenario, nodes=tuple(nodes[:index] + [NodeSpec(node.identity)] + nodes[index + 1:]))
@@ -127,6 +139,54 @@ def content_key(model: SystemModel, state: SystemState, event) -> Hashable:
     if isinstance(event, FireTimeout):
         return ("timeout", event.node, model.behaviours[event.node].timer_view(state.nodes[event.node]))
     return event_key(event)
+
+
+def role_key(model: SystemModel, state: SystemState, event, shift: int = 0, node=None) -> Hashable | None:
+    """What an event does with its blocks unnamed, so that it survives a scenario change that
+    renames them (a shorter workload, a new leader schedule): a delivery or drop by its channel,
+    message type and view, a timeout by its node and view, others by `event_key`. Views move
+    `shift` earlier (the scenario lost its first `shift` views) and nodes are renamed by `node`
+    (a twin's events become its replica's when the twin is gone); None for an event of a lost view."""
+    rename = node or (lambda index: index)
+    if isinstance(event, (Deliver, Drop)):
+        envelope = event.envelope
+        view = message_view(envelope.message) - shift
+        if view < 1 and shift:
+            return None
+        return (type(event).__name__, rename(envelope.dst), rename(envelope.src), type(envelope.message).__name__, view)
+    if isinstance(event, FireTimeout):
+        view = model.behaviours[event.node].timer_view(state.nodes[event.node])
+        if view is not None and view - shift < 1 and shift:
+            return None
+        return ("timeout", rename(event.node), None if view is None else view - shift)
+    return event_key(event)
+
+
+def roles_of(model: SystemModel, events: Sequence, shift: int = 0, node=None) -> list:
+    """The `role_key` of every event of a run of `model` (views shifted, nodes renamed), those of
+    lost views left out."""
+    state, roles = model.initial_state(), []
+    for event in events:
+        role = role_key(model, state, event, shift, node)
+        if role is not None:
+            roles.append(role)
+        state, _ = model.apply(state, event)
+    return roles
+
+
+def transplanted(model: SystemModel, roles: Sequence) -> list:
+    """Event keys of a run of `model` that plays `roles` in order: each the first enabled event
+    with that role that changes the state, a role no event plays skipped."""
+    state, keys = model.initial_state(), []
+    for role in roles:
+        for event in model.enabled_events(state):
+            if role_key(model, state, event) == role:
+                after, outcome = model.apply(state, event)
+                if outcome.changed:
+                    keys.append(event_key(event))
+                    state = after
+                    break
+    return keys
 
 
 class _SafetyCheck:
