@@ -380,10 +380,12 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     (`execute_plan` with the candidate as script: events no longer enabled are skipped, and a
     liveness verdict is decided by the synchronous continuation):
 
-    1. scenario: greedily take the first of `simpler_plans` under which the schedule keeps its
-       verdict and gets no longer, until none does (a rejected simplification is retried only
-       once another one has changed the plan);
+    1. scenario: a beam search over `simpler_plans` (`beam_width` plans a level, ended by
+       `patience` levels without a smaller schedule), each simpler plan judged with the schedule
+       carried over to it (its keys, or its events' roles on the new model, or its own
+       synchronous run), the simplest plan of the smallest schedule kept;
     2. events: delta debugging, removing chunks (halving their size down to single events);
+       steps 1 and 2 repeat until a round of both finds nothing smaller;
     3. if a simplification was made: delta debugging on the original scenario too, the smaller
        schedule kept (a greedy simplification can lead delta debugging astray);
     4. a breadth-first search over every enabled event of the simplified scenario's model
@@ -394,8 +396,9 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     the stem, and the synchronous continuation the replay regenerates from it, the loop; both
     count (`Shrunk.replayed`), the prefix breaking ties. A liveness verdict keeps only
     simplifications under which the unmutated spec still commits (and only then may the window
-    shrink). Deterministic: no clock decides which candidate wins, the budget only stops the
-    search early."""
+    shrink). Every step counts its re-executions against `max_evaluations` (4,000 by default;
+    the beam spends most of them). Deterministic: no clock decides which candidate wins, the
+    budget only stops the search early."""
     keys = [event_key(e) for e in events]
     start = time.monotonic()
     evaluations = 0
@@ -449,9 +452,10 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         """A beam search over `simpler_plans`: each level keeps the `beam_width` plans whose
         carried-over schedule ranks first (the simpler on a tie), each plan visited once, and
         the search ends after `patience` levels without a better schedule. The simplest plan of
-        the best schedule seen at any level becomes the plan: a simpler plan may pass through a
-        larger schedule on its way to a smaller one (a silent leader of view 1 needs its views
-        dropped). Per level, the smallest schedule that grew is delta-debugged before it is
+        the best schedule seen at any level becomes the plan. Ranking every simplification of a
+        level, not taking the first that does not grow the schedule, is what finds a silent
+        leader of view 1 for no-timeout-view-change (first fit took "node 2 honest"); the beam
+        keeps the runners-up, since a simpler plan may pass through a larger schedule. Per level, the smallest schedule that grew is delta-debugged before it is
         ranked (a scenario that keeps the verdict by another route, say its own synchronous run,
         starts long)."""
         nonlocal plan, best, simplified

@@ -2,8 +2,11 @@
 
 `simpler_scenarios` lists the ways a failing scenario can be made simpler (no network adversary, or
 fewer of its faults; its first view dropped; honest or silent nodes instead of Byzantine ones,
-fewer strategy parameters; no twin; fewer workload commands; an earlier GST), for the fuzz
-shrinker to try greedily, each judged by the fuzz's own re-execution.
+fewer strategy parameters; no twin; fewer workload commands; an earlier GST; a reliable network
+once no adversary decides the drops), for the fuzz shrinker's beam search, each judged by the
+fuzz's own re-execution. A schedule moves to a simpler scenario by its events' roles
+(`role_key`: a delivery by channel, message type and view, not by block id; `transplanted` plays
+them on the new model), since a new leader schedule or workload renames every block.
 
 A schedule's size is what its replay executes (`Candidate.size`): a safety schedule's events; a
 liveness schedule's scripted prefix (the stem) plus the synchronous continuation the replay
@@ -46,7 +49,7 @@ SIMPLE_FAULTS = (("drop_rate", 0.0), ("delay_rate", 0.0), ("early_timeouts", Fal
 
 def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
     """One-step simplifications of `scenario`, each with a stable description, simplest first:
-    no network adversary, then one fault fewer (a rate or early timeouts off, no timer restriction,
+    no network adversary (or, with none, a reliable network instead of a lossy one), then one fault fewer (a rate or early timeouts off, no timer restriction,
     one view's partition healed, GST one view earlier); per Byzantine node honest, silent, or one
     strategy parameter back to its default; a twin removed; the last workload command removed."""
     adversary = scenario.adversary

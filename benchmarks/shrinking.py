@@ -5,11 +5,12 @@
 
 For every corpus mutant: the raw counterexample `hotswarm fuzz --seed S --mutant NAME` finds (its
 own campaign, every kind), its size after delta debugging alone on the fuzz's own scenario
-(`simplify=False, max_states=0`, the in-run baseline), after scenario simplification and delta
-debugging, and final (after the bounded BFS over the simplified scenario's model too:
+(`simplify=False, max_states=0`, the in-run baseline), after scenario simplification (a beam
+search) and delta debugging, and final (after the bounded BFS over the simplified scenario's model too:
 `adversaries.fuzz.shrink`); the model checker's BFS-shortest (model_check/corpus.py: for liveness
 its lasso, stem + cycle); the final/BFS-shortest ratio; the CPU seconds of the baseline and of the
-shrinker; the simplifications made. For commit-no-consecutive-check also the Twins path (the first
+shrinker, and the shrinker's re-executions (`evaluations`, bounded by `max_evaluations`); the
+simplifications made. For commit-no-consecutive-check also the Twins path (the first
 counterexample of `hotswarm twins --views 7 --restrict forks`). Each final schedule is checked to
 replay (`shows_violation`).
 
@@ -59,7 +60,7 @@ def table_row(path: str, mutant: str, plan: Plan, events: list, verdict: str, bu
     return {"mutant": mutant, "path": path, "property": verdict, "raw": len(events), "old_delta_debugged": old.replayed,
             "delta_debugged": final.delta_debugged, "final": final.replayed, "prefix": len(final.events),
             "sync_views": final.plan.sync_views, "bfs_shortest": bfs_shortest, "ratio": ratio, "old_cpu_s": round(old_seconds, 2),
-            "cpu_s": round(new_seconds, 2), "replays": replays, "simplified": list(final.simplified)}
+            "cpu_s": round(new_seconds, 2), "evaluations": final.evaluations, "replays": replays, "simplified": list(final.simplified)}
 
 
 def twins_counterexample(mutant: str, views: int = 7):

@@ -33,12 +33,14 @@ def test_campaign_is_independent_of_batching():
 
 
 @pytest.mark.parametrize("mutant, index, prop, raw, shrunk", [
+    # shrunk lengths since the beam over scenario simplifications (issue 14): vote-twice 19 -> 12,
+    # never-update-qc-high 46 -> 24, no-timeout-view-change 7 -> 0, commit-two-chain 26 -> 24
     ("quorum-2f", 0, "QuorumIntegrity", 57, 4),
-    ("vote-twice", 27, "VoteOncePerView", 28, 19),
+    ("vote-twice", 27, "VoteOncePerView", 28, 12),
     ("twin-votes-per-node", 2, "QuorumIntegrity", 16, 6),
-    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 46),
-    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 7),
-    ("commit-two-chain", 170, "Agreement", 39, 26),
+    ("never-update-qc-high", 0, "EveryHonestCommits", 146, 24),
+    ("no-timeout-view-change", 0, "EveryHonestCommits", 11, 0),
+    ("commit-two-chain", 170, "Agreement", 39, 24),
 ])
 def test_walk_finds_and_shrinks_mutant(mutant, index, prop, raw, shrunk):
     report = campaign(["walk"], mutant, 1, runs=400)

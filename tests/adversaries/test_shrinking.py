@@ -8,7 +8,7 @@ from adversaries import fuzz
 from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
 from adversaries.fuzz import _live as live_at
 from adversaries.scenario import Scenario
-from adversaries.shrinking import Candidate, content_key, shortest_schedule, simpler_scenarios
+from adversaries.shrinking import Candidate, content_key, roles_of, shortest_schedule, simpler_scenarios, transplanted
 from hotstuff_spec.safety_rules import Rules
 from hotstuff_spec.system import event_key
 from hotstuff_spec.types import extends
@@ -94,19 +94,23 @@ def test_simpler_scenarios_heal_faults_calm_byzantine_nodes_and_trim_the_workloa
 def test_the_shrunk_safety_counterexample_runs_on_the_simplified_scenario_and_is_bfs_short():
     plan, result = run_one("walk", "quorum-2f", 1, 0)
     small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
-    assert (len(result.events), small.delta_debugged, len(small.events)) == (57, 12, 4)
-    assert small.plan.scenario.adversary is None and "node 2 honest" in small.simplified
+    # delta debugging on the beam's simplified scenario already reaches the BFS-shortest (before the beam: 12)
+    assert (len(result.events), small.delta_debugged, len(small.events)) == (57, 4, 4)
+    assert small.plan.scenario.adversary is None and "no network adversary" in small.simplified
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
 
 
 def test_a_liveness_schedule_is_the_prefix_and_the_replay_regenerates_the_continuation():
     plan, result = run_one("walk", "no-timeout-view-change", 1, 0)
     small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
-    # no prefix: the partition and drops of view 1 starve the leader of view 2 of votes, and the
-    # mutant's timeouts never leave view 1; 7 events in all (14 before the window shrank)
-    assert (len(small.events), small.replayed) == (0, 7)
+    # no prefix and no continuation: node 2 silent and two views dropped make it the leader of view 1,
+    # and the mutant's timeouts change nothing, so the run is stuck at once (the model checker's 3
+    # are those timeouts). The first-fit shrinker took the first simplification that did not grow
+    # the schedule, "node 2 honest", and stopped at 7 (14 before the window shrank).
+    assert (len(small.events), small.replayed) == (0, 0)
+    assert "node 2 silent" in small.simplified and small.plan.scenario.leaders[0] == 2
     ok, how = shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))
-    assert ok and how == "replay ends in EveryHonestCommits after 0 of 0 recorded events and 7 of the synchronous continuation"
+    assert ok and how == "replay ends in EveryHonestCommits after 0 of 0 recorded events and 0 of the synchronous continuation"
     # the unmutated spec commits on the simplified plan: the verdict is the mutant's, not the scenario's
     assert execute_plan(fuzz._reference(small.plan), script=[]).verdict == "ok"
 
@@ -131,6 +135,34 @@ def test_a_view_dropped_shifts_the_leaders_partitions_timers_and_gst():
     assert "view 1 dropped" not in dict(simpler_scenarios(Scenario.make(4)))  # round-robin: nothing to drop
 
 
+def test_a_schedule_carried_over_a_dropped_view_plays_the_same_roles_one_view_earlier():
+    plan, result = run_one("walk", "vote-twice", 1, 27)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED, simplify=False, max_states=0)
+    earlier = dict(simpler_scenarios(plan.scenario))["view 1 dropped"]
+    before, after = plan.scenario.model(), earlier.model()
+    keys = transplanted(after, roles_of(before, small.events, shift=1))
+    # view 1's six events are gone; every other event is replayed one view earlier
+    assert len(small.events) == 19 and len(keys) == 19 - 6
+    moved = execute_plan(replace(plan, scenario=earlier), script=keys, model=after)
+    assert moved.verdict == "VoteOncePerView" and moved.scripted == len(keys)
+    assert roles_of(after, moved.events) == roles_of(before, small.events, shift=1)
+
+
+def test_a_twin_pair_can_become_one_equivocating_leader():
+    scenario = Scenario.make(4, twins=(0,), leaders=(0, 0, 1))
+    single = dict(simpler_scenarios(scenario))["twin of 0 as an equivocating leader"]
+    assert [(node.identity, node.strategy) for node in single.nodes] == [
+        (0, "equivocating-leader"), (1, "honest"), (2, "honest"), (3, "honest")]
+    assert single.model().node_count == 4
+
+
+def test_a_lossy_network_without_an_adversary_can_become_reliable():
+    lossy = Scenario.make(4, network={"lossy": True, "timeouts": "always"})
+    assert dict(simpler_scenarios(lossy))["reliable network"].network == {"lossy": False, "timeouts": "always"}
+    adversary = replace(lossy, adversary={"name": "faulty", "params": {"gst": 2}})
+    assert "reliable network" not in dict(simpler_scenarios(adversary))  # the adversary decides the drops
+
+
 def test_a_saved_shrunk_liveness_schedule_reproduces_under_hotswarm_replay(tmp_path, capsys):
     plan, result = run_one("walk", "never-update-qc-high", 1, 0)
     small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
@@ -152,5 +184,5 @@ def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus():
     plan, result = run_one("walk", "tests.adversaries.test_shrinking:LOOSE_LOCK", 1, 284)
     assert (result.verdict, len(result.events)) == ("Agreement", 86)
     small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
-    assert small.replayed == len(small.events) == 58  # the CLI's shrinker before this change: 61
+    assert small.replayed == len(small.events) == 50  # greedy simplification: 58; the CLI's shrinker before it: 61
     assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
