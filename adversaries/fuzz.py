@@ -380,6 +380,11 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     (`execute_plan` with the candidate as script: events no longer enabled are skipped, and a
     liveness verdict is decided by the synchronous continuation):
 
+    0. a quick result: the first of `simpler_plans` under which the schedule keeps its verdict
+       and does not grow, until none does, then delta debugging (step 2); kept if steps 1 and 2,
+       which start afresh from the raw schedule, do not beat it (a wall-clock budget may stop
+       them early; first fit alone can take a dead end, as "node 2 honest" where a silent
+       leader of view 1 leads to the shortest schedule);
     1. scenario: a beam search over `simpler_plans` (`beam_width` plans a level, ended by
        `patience` levels without a smaller schedule), each simpler plan judged with the schedule
        carried over to it (its keys, or its events' roles on the new model, or its own
@@ -448,6 +453,33 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                 found = moved
         return found if found is not None or not candidate.keys else fails(after, models, [])
 
+    def first_fit() -> None:
+        """Greedily take the first of `simpler_plans` under which the schedule, as it is, keeps
+        its verdict and does not grow, until none does: cheap, so a wall-clock budget that stops
+        the beam search early still leaves a simplified scenario."""
+        nonlocal plan, best, simplified
+        rejected: set[str] = set()
+        progress = True
+        while progress and simplify:
+            progress = False
+            for description, candidate in simpler_plans(plan, window=guarded or plan.progress):
+                if description in rejected:
+                    continue
+                if spent():
+                    return
+                try:
+                    models = models_of(candidate)
+                except ScenarioError:
+                    rejected.add(description)
+                    continue
+                found = fails(candidate, models, best.keys)
+                if found is not None and found.rank <= best.rank and not (plan.progress and not guarded and _reference_stalls(candidate)):
+                    plan, best, progress = candidate, found, True
+                    simplified.append(description)
+                    rejected.clear()  # a simpler plan may admit what the previous one did not
+                    break
+                rejected.add(description)
+
     def simplify_scenario() -> None:
         """A beam search over `simpler_plans`: each level keeps the `beam_width` plans whose
         carried-over schedule ranks first (the simpler on a tie), each plan visited once, and
@@ -496,11 +528,17 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         best, plan = found_best[0], found_best[1]
         simplified = simplified + list(found_best[3])
 
+    first_fit()
+    best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
+    quick = plan, best, simplified
+    plan, best, simplified = original, raw, []  # the beam starts afresh: first fit may have taken a dead end
     rank = None
     while best.rank != rank and not spent():  # until a round of both steps finds nothing smaller
         rank = best.rank
         simplify_scenario()
         best = _delta_debug(best, judged_on(plan, models_of(plan)), spent)
+    if quick[1].rank < best.rank:
+        plan, best, simplified = quick
     if simplified and not spent():
         # a greedy simplification can lead delta debugging astray: keep the original scenario's
         # delta-debugged schedule when it is smaller
