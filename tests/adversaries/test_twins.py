@@ -113,5 +113,5 @@ def test_twins_cli_finds_and_saves_mutant(tmp_path, capsys):
     status = main(["twins", "--views", "2", "--mutant", "twin-votes-per-node", "--out", str(tmp_path), "--quiet"])
     out = capsys.readouterr().out
     assert status == 1
-    assert "VIOLATION QuorumIntegrity" in out and "shrunk to 12" in out
+    assert "VIOLATION QuorumIntegrity" in out and "shrunk to 6" in out  # 12 before the beam over scenario simplifications (issue 14)
     assert len(list(tmp_path.glob("*.json"))) == 1
