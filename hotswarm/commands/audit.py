@@ -26,7 +26,7 @@ from ..reports import write_atomically
 def register(subparsers) -> None:
     parser = subparsers.add_parser("audit", help="audit the consensus rules: proofs, bounded checks, mutants, fuzz, Twins, corpus")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="quick", help="how much to check (default quick)")
-    parser.add_argument("--rules", default="hotstuff", help="rules under audit: hotstuff, two-chain, a mutant name, or package.module:ATTRIBUTE")
+    parser.add_argument("--rules", default="hotstuff", help="rules under audit: hotstuff, two-chain, reputation, two-chain-reputation, a mutant name, or package.module:ATTRIBUTE")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fuzz campaign and the Twins sample (default 0)")
     parser.add_argument("--out", default="audit-out", help="directory for counterexample schedules (default audit-out)")
     parser.add_argument("--junit", metavar="FILE", help="write a JUnit XML report (one test case per check)")

@@ -33,7 +33,7 @@ def register(subparsers) -> None:
     parser.add_argument("--twins", type=int, action="append", default=None, metavar="R", help="add a twin node for replica R (repeatable)")
     parser.add_argument("--leaders", metavar="L,L,...", help="explicit leaders of views 1.., then round-robin")
     parser.add_argument("--rules", "--mutant", dest="rules", metavar="REF",
-                        help="rules to check: hotstuff (default), a mutant (alone: its corpus scenario; `hotswarm mutants` "
+                        help="rules to check: hotstuff (default), two-chain, reputation, two-chain-reputation, a mutant (alone: its corpus scenario; `hotswarm mutants` "
                              "lists them) or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--network", metavar="KIND[,KIND]", help=f"network semantics, any of {', '.join(NETWORKS)} (default reliable,reordering)")
     parser.add_argument("--timeouts", choices=("always", "when_idle", "never"), help="when timers may fire (default when_idle)")

@@ -25,7 +25,7 @@ def register(subparsers) -> None:
     limit.add_argument("--budget", type=float, default=None, metavar="SECONDS", help="stop after this long (default 60 s)")
     limit.add_argument("--runs", type=int, default=None, metavar="N", help="stop after N runs (reproducible output)")
     parser.add_argument("--rules", "--mutant", dest="rules", default="hotstuff", metavar="REF",
-                        help="rules to fuzz: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
+                        help="rules to fuzz: hotstuff (default), two-chain, reputation, two-chain-reputation, a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--strategy", action="append", default=None, metavar="NAME",
                         help="Byzantine strategy a walk may draw (repeatable; 'none' and 'twin' included by default)")
     parser.add_argument("--campaign", default="walk,byzzfuzz,twins,rotation",

@@ -18,7 +18,7 @@ def register(subparsers) -> None:
     parser = subparsers.add_parser("replay", help="re-execute a hotswarm-schedule/1 file and report the violation it shows")
     parser.add_argument("file", metavar="FILE", help="schedule written by `hotswarm check` or a fuzzer")
     parser.add_argument("--rules", metavar="REF", default=None,
-                        help="replay with these rules instead of the schedule's: hotstuff, a mutant name or package.module:ATTRIBUTE")
+                        help="replay with these rules instead of the schedule's: hotstuff, two-chain, reputation, two-chain-reputation, a mutant name or package.module:ATTRIBUTE")
     parser.add_argument("--chart", action="store_true", help="print the message-sequence chart")
     parser.add_argument("--figure", metavar="FILE", help="draw the message-sequence chart into FILE (format: --format, else FILE's suffix)")
     parser.add_argument("--svg", metavar="FILE", help="the same as --figure FILE --format svg")

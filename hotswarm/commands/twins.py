@@ -42,7 +42,7 @@ def register(subparsers) -> None:
     parser.add_argument("--limit", type=int, default=None, metavar="N", help="run at most N scenarios")
     parser.add_argument("--budget", type=float, default=None, metavar="SECONDS", help="stop after this long")
     parser.add_argument("--rules", "--mutant", dest="rules", default="hotstuff", metavar="REF",
-                        help="rules: hotstuff (default), a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
+                        help="rules: hotstuff (default), two-chain, reputation, two-chain-reputation, a mutant name or package.module:ATTRIBUTE; --mutant is an alias")
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
     parser.add_argument("--stepping", choices=STEPPINGS, default="auto",
