@@ -116,7 +116,13 @@ def markdown(outcomes: list[CheckOutcome], changes: list[Change] | None, summary
     failed = [o for o in outcomes if not o.passed]
     passed = [o for o in outcomes if o.passed]
     out = summary.get("out")
-    head = "✅ audit passed" if not failed else f"❌ audit failed: {len(failed)} of {len(outcomes)} checks"
+    changed = len({c.key for c in changes or ()})
+    if failed:
+        head = f"❌ audit failed: {len(failed)} of {len(outcomes)} checks"
+    elif changed and not summary.get("changes_accepted"):  # the run fails on it (exit 1), so must its headline
+        head = f"❌ reachable behaviour changed against the baseline in {changed} checks (all {len(outcomes)} checks pass)"
+    else:
+        head = "✅ audit passed" + (f"; behaviour changed in {changed} checks, accepted" if changed else "")
     lines = [f"## hotswarm audit ({summary.get('profile')}): {head}", ""]
     lines.append(f"spec digest `{summary.get('spec_digest', '')[:16]}`, rules digest `{summary.get('rules_digest', '')[:16]}`, "
                  f"{summary.get('seconds', 0):.1f} s")
@@ -154,7 +160,8 @@ def markdown(outcomes: list[CheckOutcome], changes: list[Change] | None, summary
             lines.append(summary.get("diff_verdict", ""))
             lines += ["", "| check | what | before | after | detail |", "|---|---|---|---|---|"]
             for change in changes:
-                lines.append(f"| `{change.key}` | {change.what} | {change.before} | {change.after} | {change.detail} |")
+                lines.append(f"| `{change.key}` | {_cell(change.what)} | {_cell(str(change.before))} | {_cell(str(change.after))} "
+                             f"| {_cell(change.detail)} |")
     return "\n".join(lines) + "\n"
 
 

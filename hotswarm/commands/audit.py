@@ -93,6 +93,7 @@ def handle(args: argparse.Namespace) -> int:
             summary["diff_verdict"] = (f"Reachable behaviour changed in {len({c.key for c in changes})} checks"
                                        + (" (accepted with --accept-changes)." if args.accept_changes else "."))
         summary["behaviour_changed"] = bool(changes)
+        summary["changes_accepted"] = bool(changes) and args.accept_changes
     print(terminal_table(outcomes) if args.quiet else terminal_footer(outcomes))
     if changes is not None:
         print(summary["diff_verdict"])

@@ -113,3 +113,18 @@ def test_a_schedule_that_cannot_be_replayed_still_fails_the_check_with_a_reason(
     broken = tmp_path / "broken.json"
     broken.write_text("{}")
     assert audit.evidence_of(str(broken))["explanation"].startswith(f"cannot replay {broken}: ScenarioError")
+
+
+def test_the_markdown_headline_fails_on_a_behaviour_change_it_does_not_accept():
+    """The run exits 1 on an unaccepted change, so its headline must not read "passed"; outcome
+    signatures hold `|`, which the table escapes."""
+    from model_check.audit_reports import Change
+
+    outcomes = [CheckOutcome("exhaustive", "silent replica n=4 v<=2", True, 0.8, "19806 states")]
+    changes = [Change("exhaustive/silent replica n=4 v<=2", "outcomes", "1 items", "2 items", "new: -|-|1")]
+    failing = markdown(outcomes, changes, {"profile": "quick"})
+    assert failing.startswith("## hotswarm audit (quick): ❌ reachable behaviour changed against the baseline in 1 checks")
+    assert "new: -\\|-\\|1" in failing
+    accepted = markdown(outcomes, changes, {"profile": "quick", "changes_accepted": True})
+    assert accepted.startswith("## hotswarm audit (quick): ✅ audit passed; behaviour changed in 1 checks, accepted")
+    assert markdown(outcomes, [], {"profile": "quick"}).startswith("## hotswarm audit (quick): ✅ audit passed")
