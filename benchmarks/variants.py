@@ -97,7 +97,7 @@ def situation_row(rules: str, situation: str, n: int, views: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rules", nargs="+", default=["hotstuff", "reputation"], help="registered rules names")
+    parser.add_argument("--rules", nargs="+", default=["hotstuff", "two-chain", "reputation", "two-chain-reputation"], help="registered rules names")
     parser.add_argument("--views", type=int, default=40)
     parser.add_argument("--n", type=int, default=4)
     args = parser.parse_args(argv)
