@@ -4,6 +4,7 @@ import math
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from pyulog import ULog
@@ -25,6 +26,12 @@ def written(tmp_path_factory, helpers):
     paths = write_ulogs(directory, flight, "flight", SETTINGS, lambda system: vehicle_parameters(system, SETTINGS))
     write_tlog(directory / "flight.tlog", flight_packets(flight, SETTINGS), SETTINGS.epoch_us)
     return flight, directory, paths
+
+
+def _installed(tool: str) -> str | None:
+    """The console script `tool` of this interpreter's environment (an unactivated venv too), or on PATH."""
+    beside = Path(sys.executable).parent / tool
+    return str(beside) if beside.is_file() else shutil.which(tool)
 
 
 def test_one_file_per_vehicle_with_the_px4_topics(written):
@@ -101,7 +108,7 @@ def test_parameters_are_the_link_parameters(written):
 @pytest.mark.parametrize("tool", ["ulog_info", "ulog_messages", "ulog_params"])
 def test_pyulog_tools_read_every_file_cleanly(written, tool):
     _, _, paths = written
-    executable = shutil.which(tool) or pytest.fail(f"{tool} is not installed (pyulog)")
+    executable = _installed(tool) or pytest.fail(f"{tool} is not installed (pyulog)")
     for path in paths:
         result = subprocess.run([executable, path], capture_output=True, text=True, timeout=60)
         assert result.returncode == 0 and result.stderr == "" and result.stdout
@@ -109,7 +116,7 @@ def test_pyulog_tools_read_every_file_cleanly(written, tool):
 
 def test_mavlogdump_reads_the_tlog_cleanly(written):
     _, directory, _ = written
-    executable = shutil.which("mavlogdump.py") or pytest.fail("mavlogdump.py is not installed (pymavlink)")
+    executable = _installed("mavlogdump.py") or pytest.fail("mavlogdump.py is not installed (pymavlink)")
     result = subprocess.run([sys.executable, executable, "--show-types", str(directory / "flight.tlog")],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0 and "BAD_DATA" not in result.stdout + result.stderr
