@@ -63,13 +63,15 @@ def test_the_stall_scenario_is_violated_under_hotstuff_with_the_saved_lasso():
 
 @pytest.mark.slow
 def test_the_stall_scenario_has_no_violating_lasso_under_reputation():
-    """No fair lasso where CommitsInWindow fails, in a complete search of the same bounds; 163
-    states beyond the in-flight bound are left unjudged, so the verdict is inconclusive, not ok
-    (a higher --max-in-flight did not fit the time this was measured in)."""
+    """At the saved lasso's bounds (at most 5 messages in flight) a complete search finds no
+    violating lasso but leaves 163 states past the in-flight bound unjudged: inconclusive. Raising
+    the bound judges them all (47, 7 and 1 left at 6, 7 and 8): at 9, CommitsInWindow holds."""
     report = ENTRY.check(rules="reputation")
     assert report.violation is None and report.result.complete
     assert report.verdict == "inconclusive" and "163 states past the bounds" in report.inconclusive
     assert report.result.distinct_states == 490234
+    wider = replace(ENTRY, bounds=replace(ENTRY.bounds, max_in_flight=9)).check(rules="reputation")
+    assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 770431)
 
 
 @pytest.mark.slow
