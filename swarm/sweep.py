@@ -68,29 +68,39 @@ def summarise_sweep(specs: Sequence[TrialSpec], results: Sequence[TrialResult], 
 
 def sweep_plot(rows: Sequence[dict], path: str | Path, format: str | None = None, dpi: int = DEFAULT_DPI) -> Path:
     """Median rounds (with the bootstrap 95% interval of the median) against the Byzantine
-    fraction k/n: one panel per environment, one line per protocol and swarm size (one colour per
-    protocol, one marker per n)."""
+    fraction k/n: small multiples, one panel per environment (rows) and swarm size (columns), one
+    line per protocol in each, nudged sideways so that their intervals do not hide each other, and
+    one legend for the figure."""
     plt = pyplot()
     environments = list(dict.fromkeys(r["environment"] for r in rows))
-    figure, axes = plt.subplots(1, len(environments), figsize=(5.2 * len(environments), 4.2), squeeze=False, sharey=True)
+    sizes = list(dict.fromkeys(r["n"] for r in rows))
+    protocols = list(dict.fromkeys(r["rules"] for r in rows))
+    figure, axes = plt.subplots(len(environments), len(sizes), figsize=(2.9 * len(sizes) + 0.6, 2.6 * len(environments) + 0.8),
+                                squeeze=False, sharey=True, sharex=True)
     markers = "osD^v<>"
-    lines = list(dict.fromkeys((r["rules"], r["n"]) for r in rows))
-    protocols = list(dict.fromkeys(rules for rules, _ in lines))
-    sizes = list(dict.fromkeys(n for _, n in lines))
     colours = plt.get_cmap("tab10")
-    for axis, environment in zip(axes[0], environments):
-        for rules, n in lines:
-            cells = [r for r in rows if r["environment"] == environment and r["rules"] == rules and r["n"] == n]
-            x = [r["fraction"] for r in cells]
-            y = [r["median"] for r in cells]
-            low = [r["median"] - r["median_ci95"][0] for r in cells]
-            high = [r["median_ci95"][1] - r["median"] for r in cells]
-            axis.errorbar(x, y, yerr=[low, high], marker=markers[sizes.index(n) % len(markers)], capsize=3,
-                          color=colours(protocols.index(rules) % 10), label=f"{rules}, n={n}")
-        axis.set_title(environment)
-        axis.set_xlabel("Byzantine fraction k/n")
-        axis.grid(True, alpha=0.3)
-    axes[0][0].set_ylabel("rounds to complete (median, 95% CI)")
-    axes[0][-1].legend(fontsize=8, loc="upper left")
-    figure.tight_layout()
+    nudge = 0.012  # of k/n between neighbouring protocols: less than the smallest step of k/n (1/13)
+    for row, environment in enumerate(environments):
+        for column, n in enumerate(sizes):
+            axis = axes[row][column]
+            for index, rules in enumerate(protocols):
+                cells = sorted((r for r in rows if r["environment"] == environment and r["rules"] == rules and r["n"] == n),
+                               key=lambda r: r["fraction"])
+                if not cells:
+                    continue
+                offset = (index - (len(protocols) - 1) / 2) * nudge
+                x = [r["fraction"] + offset for r in cells]
+                y = [r["median"] for r in cells]
+                low = [r["median"] - r["median_ci95"][0] for r in cells]
+                high = [r["median_ci95"][1] - r["median"] for r in cells]
+                axis.errorbar(x, y, yerr=[low, high], marker=markers[index % len(markers)], markersize=4, capsize=2,
+                              linewidth=1.2, elinewidth=0.8, color=colours(index % 10), label=rules)
+            axis.set_title(f"{environment}, n={n}", fontsize=9)
+            axis.grid(True, alpha=0.3)
+            if row == len(environments) - 1:
+                axis.set_xlabel("Byzantine fraction k/n", fontsize=8)
+        axes[row][0].set_ylabel("rounds (median, 95% CI)", fontsize=8)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="lower center", ncol=max(1, len(protocols)), fontsize=8, frameon=False)
+    figure.tight_layout(rect=(0, 0.07, 1, 1))
     return save_figure(figure, path, format, dpi)
