@@ -7,6 +7,7 @@ JSON-able values, so the views are tested without a browser.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -160,13 +161,18 @@ def chart_view(schedule: Schedule, title: str = "", verdict=None) -> dict:
     return {"kind": "chart", "svg": chart_svg(verdict.model, verdict.trace, title, verdict.property, verdict.step)}
 
 
+# matplotlib is not thread-safe (its fonts and mathtext caches are shared), and the server answers
+# each request in a thread of its own: one chart is drawn at a time.
+_DRAWING = threading.Lock()
+
+
 def chart_svg(model, trace, title: str, violated: str | None, step: int | None) -> str:
     """The sequence chart of model_check.render as SVG text (each step's row has the id "step-N")."""
     import tempfile
 
     from model_check.render import chart_figure
 
-    with tempfile.TemporaryDirectory(prefix="hotswarm-serve-") as scratch:
+    with _DRAWING, tempfile.TemporaryDirectory(prefix="hotswarm-serve-") as scratch:
         path = chart_figure(model, trace, Path(scratch) / "chart.svg", title, violated, step, format="svg")
         text = path.read_text()
     return text[text.index("<svg"):]  # inline in the page: no XML declaration or doctype
