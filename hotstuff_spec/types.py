@@ -98,6 +98,13 @@ class Proposal:
     block: Block
     tc: TC | None = None
 
+    def __hash__(self) -> int:
+        # Not the generated hash of (block, tc): before Python 3.12 hash(None) is the address of
+        # None, which differs from process to process, and the order of a set of envelopes (and so
+        # a reduced search's state count) must not. Without a TC it is the hash of (block,), as
+        # before TCs existed.
+        return hash((self.block,)) if self.tc is None else hash((self.block, self.tc))
+
 
 @dataclass(frozen=True, slots=True)
 class Vote:
