@@ -457,7 +457,7 @@ def timer_checks(rules: Rules, seed: int, walks: int = 10, steps: int = 80) -> I
 
 
 @dataclass(frozen=True, slots=True)
-class _Replayer:
+class _Replayer(hotstuff_spec.HonestReplica):
     """A Byzantine replica that runs the spec and may re-send, any time, NEW-VIEW(view, qc_high) to
     its view's leader: a replay of a message it has every right to sign. Sent twice while the first
     copy is still in flight, the second changes nothing (the network holds a set of envelopes)."""
@@ -465,21 +465,12 @@ class _Replayer:
     honest: bool = False
     name: str = "replayer"
 
-    def init(self, config, rules, identity):
-        return hotstuff_spec.replica.initial_state(config, rules, identity)
-
-    def receive(self, config, rules, state, event):
-        return hotstuff_spec.replica.step(config, rules, state, event)
-
     def choices(self, config, rules, state):
         return (("replay-new-view",),)
 
     def act(self, config, rules, state, choice):
         message = hotstuff_spec.NewView(state.view, state.qc_high, state.identity)
-        return state, (hotstuff_spec.replica.Send(config.leader(state.view), message),)
-
-    def timer_view(self, state):
-        return state.view
+        return state, (hotstuff_spec.replica.Send(hotstuff_spec.replica.leader(config, rules, state, state.view), message),)
 
 
 def replayed_new_view_problem(model, state) -> str | None:
