@@ -132,6 +132,11 @@ class NewView:
     sender: ReplicaId
     vote: Vote | None = None
 
+    def __hash__(self) -> int:
+        # As Proposal's: without a vote, leave hash(None), an address before Python 3.12, out.
+        fields = (self.view, self.qc, self.sender)
+        return hash(fields) if self.vote is None else hash((*fields, self.vote))
+
 
 Message = Proposal | Vote | NewView
 

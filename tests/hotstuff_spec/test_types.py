@@ -78,15 +78,16 @@ def test_ancestors_walk_to_genesis(tree):
     assert [b.view for b in blocks[-1].ancestors()] == [4, 2, 1, 0]
 
 
-def test_a_proposal_hashes_alike_in_every_process():
+def test_messages_hash_alike_in_every_process():
     """Sets of envelopes iterate in hash order, and a reduced search's state count follows that
-    order: a proposal's hash must not depend on the process (before Python 3.12, hash(None), the
-    default TC, is an address)."""
+    order: a message's hash must not depend on the process (before Python 3.12 hash(None), the
+    default TC of a proposal and the default vote of a NEW-VIEW, is an address)."""
     import subprocess
     import sys
 
-    code = ("from hotstuff_spec import GENESIS, GENESIS_QC, Block, Proposal; "
-            "b = Block(parent=GENESIS, view=1, commands=('a',), justify=GENESIS_QC, proposer=0); print(hash(Proposal(b)))")
+    code = ("from hotstuff_spec import GENESIS, GENESIS_QC, Block, NewView, Proposal, Vote; "
+            "b = Block(parent=GENESIS, view=1, commands=('a',), justify=GENESIS_QC, proposer=0); "
+            "print(hash(Proposal(b)), hash(NewView(2, GENESIS_QC, 1)), hash(NewView(2, GENESIS_QC, 1, Vote(b, 1))))")
     hashes = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                             env={"PYTHONHASHSEED": str(seed)}).stdout for seed in (0, 1)}
+                             env={"PYTHONHASHSEED": str(seed)}).stdout for seed in (0, 1, 2)}
     assert len(hashes) == 1
