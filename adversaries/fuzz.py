@@ -777,6 +777,14 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
 # ----------------------------------------------------------------------------- checking a saved schedule
 
 
+def liveness_run(schedule: Schedule, model: SystemModel) -> RunResult:
+    """The run a fuzzer's liveness schedule stands for: its recorded events, then the synchronous
+    continuation the replay regenerates, judged against its `liveness` record."""
+    bounds = schedule.expect["liveness"]
+    plan = Plan(schedule.scenario, int(bounds["after_view"]), "sync", int(bounds["sync_views"]), progress=bool(bounds.get("progress")))
+    return execute_plan(plan, script=schedule.events, model=model)
+
+
 def shows_violation(schedule: Schedule) -> tuple[bool, str]:
     """Does the schedule still show its recorded violation? Safety: replaying it strictly ends in
     that property's violation at the recorded step. Liveness ("EveryHonestCommits" with a
@@ -790,10 +798,7 @@ def shows_violation(schedule: Schedule) -> tuple[bool, str]:
         step = result.trace.violation[2] + 1 if result.trace.violation else None  # 1-based, as saved
         ok = got == wanted and (expect.get("step") is None or step == expect["step"])
         return ok, f"replay shows {got} at step {step}, expected {wanted} at step {expect.get('step')}"
-    bounds = expect["liveness"]
-    plan = Plan(schedule.scenario, int(bounds["after_view"]), "sync", int(bounds["sync_views"]), progress=bool(bounds.get("progress")))
-    model = schedule.scenario.model()
-    result = execute_plan(plan, script=schedule.events, model=model)
+    result = liveness_run(schedule, schedule.scenario.model())
     ok = result.verdict == LIVENESS and result.scripted == len(schedule.events)
     return ok, (f"replay ends in {result.verdict} after {result.scripted} of {len(schedule.events)} recorded events "
                 f"and {len(result.events) - result.scripted} of the synchronous continuation")

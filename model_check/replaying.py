@@ -53,9 +53,17 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     elif schedule.lasso_start is None and isinstance((schedule.expect or {}).get("liveness"), dict):
         # a fuzzer's liveness schedule: judged by the fuzzer's own criterion (no progress after a
         # view within the recorded synchronous views), which the adversaries package defines
-        from adversaries.fuzz import shows_violation
+        from adversaries.fuzz import liveness_run, shows_violation
 
         shown, how = shows_violation(schedule)
+        # the verdict is about the recorded events and the continuation: show both, so that the
+        # explanation and the chart describe the run that stalled, not its (often empty) prefix
+        states = [run.initial]
+        events = liveness_run(schedule, model).events
+        for event in events:
+            states.append(model.apply(states[-1], event)[0])
+        trace = Trace(states, list(events), None)
+        lines = [describe_event(e, functools.partial(node_name, model)) for e in events]
         if shown:
             violated = EVERY_HONEST_COMMITS.name
             summary = f"VIOLATED {violated} (fuzzer's bounded liveness: {how})"

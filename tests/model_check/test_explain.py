@@ -6,6 +6,7 @@ from adversaries.scenario import Schedule
 from hotswarm.cli import main
 from model_check import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
 from model_check.explain import explain
+from model_check.replaying import replay_schedule
 
 
 def corpus_schedule(name: str) -> Schedule:
@@ -43,3 +44,16 @@ def test_replay_prints_the_explanation(capsys):
     assert main(["replay", "--quiet", str(path)]) == 1
     assert ("honest replica 1 committed the block of view 3 (proposed by replica 0) at step 94 and "
             "honest replica 2 committed the block of view 2 (proposed by replica 0) at step 82.") in capsys.readouterr().out
+
+
+def test_a_fuzzer_liveness_schedule_is_explained_by_its_whole_run_not_its_prefix():
+    """A shrunk liveness schedule may record no event at all: its verdict, its explanation and its
+    chart are about the synchronous continuation the replay regenerates from it."""
+    schedule = corpus_schedule("fuzz/reputation-EveryHonestCommits-rotation-s1-r166.json")
+    verdict = replay_schedule(schedule)
+    assert (len(schedule.events), len(verdict.trace.actions), len(verdict.lines)) == (0, 78, 78)
+    assert explain(schedule, verdict) == (
+        "EveryHonestCommits fails: no commit of a view after 0 within 8 synchronous views: "
+        "honest replica 1 never committed (stalled from view 1, still in view 10); "
+        "honest replica 2 never committed (stalled from view 1, still in view 10); "
+        "honest replica 3 never committed (stalled from view 1, still in view 10).")
