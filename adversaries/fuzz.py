@@ -40,7 +40,15 @@ from .fastcheck import Judge
 from .mutants import resolve_rules
 from .network import message_view, semantics
 from .scenario import Scenario, ScenarioError, Schedule, replay
-from .shrinking import Candidate, roles_of, shortest_schedule, simpler_scenarios, transplanted
+from .shrinking import (
+    Candidate,
+    replaces_twin_pair,
+    roles_of,
+    shorter_leader_schedules,
+    shortest_schedule,
+    simpler_scenarios,
+    transplanted,
+)
 from .strategies import STRATEGIES
 from .twins import TwinsSpace, execute
 
@@ -360,6 +368,7 @@ class Shrunk:
     delta_debugged: int = 0
     simplified: tuple[str, ...] = ()
     replayed: int = 0  # the events the replay executes: `events`, and for liveness the continuation
+    verdict: str = ""  # the property `events` violate: the run's, or with `any_safety` another safety property
 
 
 def simpler_plans(plan: Plan, window: bool = False) -> Iterator[tuple[str, Plan]]:
@@ -375,7 +384,8 @@ def simpler_plans(plan: Plan, window: bool = False) -> Iterator[tuple[str, Plan]
 
 
 def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0, max_evaluations: int = 4000,
-           max_states: int = 5000, max_judgements: int = 100, simplify: bool = True, beam_width: int = 3, patience: int = 3) -> Shrunk:
+           max_states: int = 5000, max_judgements: int = 100, simplify: bool = True, beam_width: int = 3, patience: int = 3,
+           any_safety: bool = True) -> Shrunk:
     """Shrink a counterexample in three steps, each candidate judged by re-executing it
     (`execute_plan` with the candidate as script: events no longer enabled are skipped, and a
     liveness verdict is decided by the synchronous continuation):
@@ -408,6 +418,9 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     start = time.monotonic()
     evaluations = 0
     liveness = verdict == LIVENESS
+    # The shortest evidence of a safety bug, whichever safety property it shows first (the saved
+    # file records which); a liveness verdict stays itself.
+    accepted = {verdict} if liveness or not any_safety else {prop.name for prop in SAFETY}
     # A liveness verdict is the mutant's only where the unmutated spec, given the same prefix,
     # commits: without this guard an empty workload or an idle network "stalls" every spec.
     guarded = liveness and execute_plan(_reference(plan), script=keys).verdict != LIVENESS
@@ -416,12 +429,12 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         nonlocal evaluations
         evaluations += 1
         result = execute_plan(plan, script=candidate, model=models[0])
-        if result.verdict != verdict:
+        if result.verdict not in accepted:
             return None
         found = [event_key(e) for e in (result.prefix if liveness else result.events)]
         if guarded and execute_plan(_reference(plan), script=found, model=models[1]).verdict == LIVENESS:
             return None
-        return Candidate(found, len(result.events))
+        return Candidate(found, len(result.events), result.verdict)
 
     def models_of(plan: Plan) -> tuple[SystemModel, SystemModel]:
         return plan.scenario.model(), _reference(plan).scenario.model()
@@ -433,7 +446,7 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
         return evaluations >= max_evaluations or time.monotonic() - start > budget_seconds
 
     simplified: list[str] = []
-    best = fails(plan, models_of(plan), keys) or Candidate(keys, len(keys))
+    best = fails(plan, models_of(plan), keys) or Candidate(keys, len(keys), verdict)
     original, raw = plan, best
 
     def carried_over(before: Plan, before_model: SystemModel, events: list, after: Plan,
@@ -480,6 +493,31 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                     break
                 rejected.add(description)
 
+    def looked_ahead(child: Plan, views: int, seen: set[str]) -> tuple[Candidate, Plan, tuple[SystemModel, SystemModel], str] | None:
+        """A twin pair become one Byzantine node carries no script over (its messages are the
+        strategy's), and its own run may keep the verdict only once it leads fewer views: the
+        smallest own synchronous run among the child's leader schedules cut short
+        (`shrinking.shorter_leader_schedules`, within the `views` the parent's schedule reaches),
+        with the cut that made it; None if none keeps the verdict. One re-execution per cut; `seen`:
+        the beam's visited plans."""
+        found = None
+        for further, scenario in shorter_leader_schedules(child.scenario, views):
+            if spent():
+                break
+            grandchild = replace(child, scenario=scenario)
+            fingerprint = _fingerprint(grandchild)
+            if fingerprint in seen:
+                continue
+            seen.add(fingerprint)
+            try:
+                models = models_of(grandchild)
+            except ScenarioError:
+                continue
+            own = fails(grandchild, models, [])
+            if own is not None and (found is None or own.rank < found[0].rank):
+                found = (own, grandchild, models, further)
+        return found
+
     def simplify_scenario() -> None:
         """A beam search over `simpler_plans`: each level keeps the `beam_width` plans whose
         carried-over schedule ranks first (the simpler on a tie), each plan visited once, and
@@ -510,9 +548,15 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                     except ScenarioError:
                         continue
                     found = carried_over(parent, parent_models[0], events, child, models, candidate)
+                    steps = (description,)
+                    if found is None and replaces_twin_pair(parent.scenario, child.scenario):
+                        ahead = looked_ahead(child, max(_views_reached(parent_models[0], events), parent.adversarial_views + 1), seen)
+                        if ahead is not None:
+                            found, child, models, further = ahead
+                            steps += (further,)
                     if found is None or (plan.progress and not guarded and _reference_stalls(child)):
                         continue
-                    entry = [found, len(children), child, models, made + (description,)]
+                    entry = [found, len(children), child, models, made + steps]
                     children.append(entry)
                     if found.rank > candidate.rank:
                         grown.append(entry)
@@ -550,14 +594,22 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     model = models[0]
     if max_states and not spent():
         search = shortest_schedule(
-            model, _events_of(plan, model, best.keys, liveness), verdict, judged_on(plan, models),
+            model, _events_of(plan, model, best.keys, liveness), accepted, judged_on(plan, models),
             lambda state: _live(model, state, plan.adversarial_views, plan.progress), liveness=liveness,
             size=best.size, max_states=max_states, max_judgements=max_judgements, deadline=start + budget_seconds,
             any_event=True)
         if search.schedule is not None:
             best = search.schedule
     return Shrunk(_events_of(plan, model, best.keys, liveness), len(keys), evaluations, time.monotonic() - start,
-                  plan, delta_debugged, tuple(simplified), best.size)
+                  plan, delta_debugged, tuple(simplified), best.size, best.verdict)
+
+
+def _views_reached(model: SystemModel, events: list) -> int:
+    """The highest view an honest node is in after `events`."""
+    state = model.initial_state()
+    for event in events:
+        state, _ = model.apply(state, event)
+    return max(state.nodes[i].view for i in model.honest_nodes)
 
 
 def _renaming(before: Plan, after: Plan) -> Callable[[int], int]:
@@ -745,12 +797,13 @@ def reproduce(violation: dict, rules: str, seed: int, strategies: Sequence[str] 
 def save_campaign_counterexample(violation: dict, rules: str, seed: int, path: str, tool: str,
                                  strategies: Sequence[str] = DEFAULT_STRATEGIES, shrink_budget: float = 20.0):
     """Re-execute a campaign's violating run, shrink its events and save them as a Schedule at `path`.
-    Returns the saved path and the Shrunk events."""
+    Returns the saved path and the Shrunk events (`shrunk.verdict`: the property the saved file
+    shows, which for a safety violation may be another, shorter one than the run's)."""
     plan, result = reproduce(violation, rules, seed, strategies)
     shrunk = shrink(plan, result.events, result.verdict, budget_seconds=shrink_budget)
     origin = {"tool": tool, "seed": seed, "campaign": violation["campaign"], "run": violation["index"],
-              "label": violation["label"], "raw_length": shrunk.raw_length}
-    return schedule_of(shrunk.plan, shrunk.events, result.verdict, origin).save(path), shrunk
+              "label": violation["label"], "raw_length": shrunk.raw_length, "raw_property": result.verdict}
+    return schedule_of(shrunk.plan, shrunk.events, shrunk.verdict, origin).save(path), shrunk
 
 
 # ----------------------------------------------------------------------------- Twins counterexamples
@@ -760,7 +813,8 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
                         shrink_budget: float = 20.0, name: str | None = None):
     """Re-execute the Twins scenario keeping its events, shrink them, and save a Schedule to `out_dir`
     (as `name`, by default one naming the rules, property and scenario).
-    Returns (path, raw length, shrunk length), or None if the generic replay does not confirm it."""
+    Returns (path, raw length, shrunk length, the property the saved file shows: the run's or
+    another, shorter safety violation), or None if the generic replay does not confirm it."""
     result = execute(space, scenario, rules, sync_views, keep_events=True)
     plan = Plan(space.scenario(scenario, rules, sync_views), len(scenario), "sync", sync_views)
     confirmed = execute_plan(plan, script=[event_key(e) for e in result.events])
@@ -768,10 +822,11 @@ def save_counterexample(space: TwinsSpace, scenario: tuple[int, ...], rules: str
         return None
     shrunk = shrink(plan, confirmed.events, confirmed.verdict, budget_seconds=shrink_budget)
     origin = {"tool": "hotswarm twins", "n": space.n, "twins": space.twins, "partitions": space.partitions, "restrict": space.restrict,
-              "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events)}
-    schedule = schedule_of(shrunk.plan, shrunk.events, confirmed.verdict, origin)
+              "scenario": list(scenario), "views": space.describe(scenario), "raw_length": len(confirmed.events),
+              "raw_property": confirmed.verdict}
+    schedule = schedule_of(shrunk.plan, shrunk.events, shrunk.verdict, origin)
     name = name or f"{rules}-{confirmed.verdict}-twins-n{space.n}t{space.twins}p{space.partitions}-{'.'.join(map(str, scenario))}.json"
-    return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events)
+    return schedule.save(os.path.join(out_dir, name)), len(confirmed.events), len(shrunk.events), shrunk.verdict
 
 
 # ----------------------------------------------------------------------------- checking a saved schedule

@@ -33,7 +33,7 @@ None, and the caller keeps its delta-debugged one). Every schedule returned has 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Hashable, Iterator, Sequence
+from collections.abc import Callable, Collection, Hashable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
@@ -98,6 +98,26 @@ def simpler_scenarios(scenario: Scenario) -> Iterator[tuple[str, Scenario]]:
             yield f"node {index} default {key}", replace(scenario, nodes=tuple(nodes[:index] + [simpler] + nodes[index + 1:]))
     if scenario.workload:
         yield f"workload of {len(scenario.workload) - 1}", replace(scenario, workload=scenario.workload[:-1])
+
+
+def replaces_twin_pair(before: Scenario, after: Scenario) -> bool:
+    """Did `after` turn a twin pair of `before` into one Byzantine node? Its messages are then the
+    strategy's own, which no script of the pair's carries over."""
+    return (len(after.nodes) < len(before.nodes)
+            and any(node.strategy != "honest" and before.nodes[node.identity].strategy == "honest" for node in after.nodes))
+
+
+def shorter_leader_schedules(scenario: Scenario, views: int) -> Iterator[tuple[str, Scenario]]:
+    """The explicit leader schedule cut after view k (round-robin from view k + 1), for every k
+    below `views` + 1 whose cut changes a leader of views 1..`views` + 1 (views past a schedule's
+    reach do not matter to it), the longest cut first: a Byzantine leader that leads fewer views."""
+    leaders, config = scenario.leaders, scenario.config()
+    reach = min(len(leaders), views + 1)
+    for k in range(reach - 1, -1, -1):
+        cut = replace(scenario, leaders=tuple(leaders[:k]))
+        shorter = cut.config()
+        if any(shorter.leader(view) != config.leader(view) for view in range(k + 1, reach + 1)):
+            yield (f"leaders of views 1-{k} only" if k > 1 else "leaders of view 1 only" if k else "round-robin leaders"), cut
 
 
 def _one_view_earlier(scenario: Scenario) -> Scenario | None:
@@ -221,11 +241,13 @@ class _SafetyCheck:
 
 
 class Candidate(NamedTuple):
-    """A schedule the caller's re-execution confirmed: its event keys and its size, the events its
-    replay executes (a safety schedule's own; a liveness prefix's plus the continuation)."""
+    """A schedule the caller's re-execution confirmed: its event keys, its size (the events its
+    replay executes: a safety schedule's own; a liveness prefix's plus the continuation) and the
+    property it violates."""
 
     keys: list
     size: int
+    verdict: str = ""
 
     @property
     def rank(self) -> tuple[int, int]:
@@ -246,7 +268,7 @@ class Search:
     complete: bool
 
 
-def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judge: Callable[[list], Candidate | None],
+def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str | Collection[str], judge: Callable[[list], Candidate | None],
                       live: Callable[[SystemState], bool], liveness: bool, size: int | None = None, max_states: int = 20000,
                       max_judgements: int = 400, deadline: float | None = None, any_event: bool = False) -> Search:
     """The smallest schedule, from the model's initial state over events whose `content_key` some
@@ -258,7 +280,8 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
     `live(state)`: the run would be judged live there (such states are not expanded). `liveness`:
     the verdict is a liveness one, judged at every state (at most `max_judgements` times; a prefix
     of depth d replays at least d events, so the search stops at the best size); otherwise the
-    goal is a step whose first violated safety property is `verdict`."""
+    goal is a step whose first violated safety property is `verdict` (or one of them)."""
+    wanted = {verdict} if isinstance(verdict, str) else set(verdict)
     check = _SafetyCheck(model)
     allowed = set()
     state = model.initial_state()
@@ -310,7 +333,7 @@ def shortest_schedule(model: SystemModel, schedule: Sequence, verdict: str, judg
                     continue  # seen, or a no-op (a replay skips those)
                 broken = check(state, after, outcome)
                 if broken is not None:
-                    if not liveness and broken == verdict:
+                    if not liveness and broken in wanted:
                         found = judge([event_key(e) for e in path_to(state) + [event]])
                         if found is not None and found.rank < rank:
                             return Search(found, len(parents), judgements, True)  # breadth-first: the shortest

@@ -826,8 +826,11 @@ def fuzz_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Iter
             path, shrunk = fuzz.save_campaign_counterexample(
                 violation, rules_spec, seed, out / COUNTEREXAMPLES / f"fuzz-{_slug(rules_spec)}-{violation['property']}.json",
                 "hotswarm audit", shrink_budget=SHRINK_SECONDS)
-            figures |= {"property": violation["property"], "raw_length": shrunk.raw_length, "trace_length": len(shrunk.events)}
-            return False, f"VIOLATED {violation['property']} in run {violation['index']}: {violation['reason']}", figures, observed, str(path)
+            figures |= {"property": violation["property"], "raw_length": shrunk.raw_length, "trace_length": len(shrunk.events),
+                        "shrunk_property": shrunk.verdict}
+            shows = "" if shrunk.verdict == violation["property"] else f"; shrunk to a shorter {shrunk.verdict} violation"
+            return False, f"VIOLATED {violation['property']} in run {violation['index']}: {violation['reason']}{shows}", \
+                figures, observed, str(path)
         return True, f"{report.runs} seeded runs ({report.steps} steps), no violation", figures, observed, None
 
     yield _timed("fuzz", f"walk+byzzfuzz seed {seed}", body)
@@ -852,8 +855,10 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Ite
                                             name=f"twins-{_slug(rules_spec)}-{result.safety}.json")
                 figures = {"verdicts": verdicts, "property": result.safety}
                 if saved is not None:
-                    figures |= {"raw_length": saved[1], "trace_length": saved[2]}
+                    figures |= {"raw_length": saved[1], "trace_length": saved[2], "shrunk_property": saved[3]}
                 unconfirmed = "" if saved else " (the generic replay does not confirm it: no schedule saved)"
+                if saved is not None and saved[3] != result.safety:
+                    unconfirmed = f"; shrunk to a shorter {saved[3]} violation"
                 return False, f"VIOLATED {result.safety} in Twins scenario {list(scenario)}: {result.reason}{unconfirmed}", \
                     figures, {"verdicts": verdicts}, str(saved[0]) if saved else None
             verdicts["safe and live" if result.live else "safe, not live"] += 1

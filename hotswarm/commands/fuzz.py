@@ -116,11 +116,14 @@ def handle(args: argparse.Namespace) -> int:
         print(f"VIOLATION {verdict} found after {report.runs} runs, {report.seconds:.2f} s "
               f"({v['campaign']} run #{v['index']}, {v['label']}): {v['reason']}")
         continuation = " plus the synchronous continuation the replay regenerates" if verdict == LIVENESS else ""
+        if shrunk.verdict != verdict:
+            continuation += f" showing {shrunk.verdict}, a shorter safety violation"
         print(f"schedule of {shrunk.raw_length} events shrunk to {len(shrunk.events)}{continuation} "
               f"({shrunk.evaluations} replays, {shrunk.seconds:.1f} s): {path}{note}")
         print(f"replay with: hotswarm replay {path}")
         summary["violation"] = {"property": verdict, "reason": v["reason"], "campaign": v["campaign"], "run": v["index"],
                                 "label": v["label"], "raw_length": shrunk.raw_length, "shrunk_length": len(shrunk.events),
+                                "shrunk_property": shrunk.verdict,
                                 "shrink_seconds": round(shrunk.seconds, 3), "file": str(path),
                                 "seconds_to_find": round(report.seconds, 3)}
     else:

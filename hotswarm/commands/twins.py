@@ -209,13 +209,14 @@ def _run(args, space, shard) -> int:
         print(f"VIOLATION {kind}: {shown.reason or 'an honest replica committed nothing after the scenario'}")
         print(f"scenario: {scenario_in_words(space, shown.scenario)}")
         if saved is not None:
-            path, raw, shrunk = saved
-            print(f"schedule of {raw} events shrunk to {shrunk}: {path}{note}")
+            path, raw, shrunk, shown_property = saved
+            shows = "" if shown_property == kind else f" (showing {shown_property}, a shorter safety violation)"
+            print(f"schedule of {raw} events shrunk to {shrunk}{shows}: {path}{note}")
             print(f"replay with: hotswarm replay {path}")
         summary["violation"] = {"property": kind, "reason": shown.reason, "scenario": list(shown.scenario),
                                 "views": space.describe(shown.scenario),
                                 "file": str(saved[0]) if saved else None, "raw_length": saved[1] if saved else None,
-                                "shrunk_length": saved[2] if saved else None}
+                                "shrunk_length": saved[2] if saved else None, "shrunk_property": saved[3] if saved else None}
     if args.json:
         write_json(args.json, summary)
     return status

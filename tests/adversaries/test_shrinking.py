@@ -7,8 +7,17 @@ from dataclasses import replace
 from adversaries import fuzz
 from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
 from adversaries.fuzz import _live as live_at
-from adversaries.scenario import Scenario
-from adversaries.shrinking import Candidate, content_key, roles_of, shortest_schedule, simpler_scenarios, transplanted
+from adversaries.scenario import Scenario, Schedule
+from adversaries.shrinking import (
+    Candidate,
+    content_key,
+    replaces_twin_pair,
+    roles_of,
+    shorter_leader_schedules,
+    shortest_schedule,
+    simpler_scenarios,
+    transplanted,
+)
 from hotstuff_spec.safety_rules import Rules
 from hotstuff_spec.system import event_key
 from hotstuff_spec.types import extends
@@ -156,6 +165,40 @@ def test_a_twin_pair_can_become_one_equivocating_leader():
     assert single.model().node_count == 4
 
 
+def test_a_leader_schedule_is_cut_short_only_where_the_cut_changes_a_leader_the_schedule_reaches():
+    scenario = Scenario.make(4, leaders=(0, 0, 0, 0, 1, 2, 3, 1))
+    cuts = [(description, cut.leaders) for description, cut in shorter_leader_schedules(scenario, 4)]
+    # views 1-5 matter to a schedule that reaches view 4, the longest cut first
+    assert cuts == [("leaders of views 1-4 only", (0, 0, 0, 0)), ("leaders of views 1-3 only", (0, 0, 0)),
+                    ("leaders of views 1-2 only", (0, 0)), ("leaders of view 1 only", (0,)), ("round-robin leaders", ())]
+    # round-robin already names the leaders of views 3 and 4: those cuts change nothing the schedule reaches
+    cuts = [cut.leaders for _, cut in shorter_leader_schedules(Scenario.make(4, leaders=(0, 0, 2, 3, 1)), 3)]
+    assert cuts == [(0,), ()]
+
+
+def test_only_a_twin_pair_become_one_byzantine_node_needs_a_look_ahead():
+    twins = Scenario.make(4, twins=(0,), leaders=(0, 0, 1))
+    single = dict(simpler_scenarios(twins))
+    assert replaces_twin_pair(twins, single["twin of 0 as an equivocating leader"])
+    assert not replaces_twin_pair(twins, single["no twin of 0"])
+    assert not replaces_twin_pair(twins, single["view 1 dropped"])
+
+
+def test_a_twins_counterexample_shrinks_to_an_equivocating_leader_of_fewer_views():
+    """commit-two-chain, fuzz twins run 58 (the benchmark's row): within the Twins family the
+    shortest Agreement violation the shrinker found was 44 (43 accepting any safety property)."""
+    plan, result = run_one("twins", "commit-two-chain", 1, 58)
+    assert (result.verdict, len(result.events)) == ("Agreement", 126)
+    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
+    assert (small.verdict, small.replayed) == ("Agreement", 34)  # 1.42x the corpus's BFS-shortest (24, CommitMonotone)
+    assert {"twin of 0 as an equivocating leader", "leaders of views 1-3 only"} <= set(small.simplified)
+    assert [(node.identity, node.strategy) for node in small.plan.scenario.nodes] == [
+        (0, "equivocating-leader"), (1, "honest"), (2, "honest"), (3, "honest")]
+    assert small.plan.scenario.leaders == (0, 0, 0)
+    assert shows_violation(schedule_of(small.plan, small.events, small.verdict, {"tool": "test"})) == \
+        (True, "replay shows Agreement at step 34, expected Agreement at step 34")
+
+
 def test_a_lossy_network_without_an_adversary_can_become_reliable():
     lossy = Scenario.make(4, network={"lossy": True, "timeouts": "always"})
     assert dict(simpler_scenarios(lossy))["reliable network"].network == {"lossy": False, "timeouts": "always"}
@@ -179,10 +222,18 @@ def lock_loose_by_one_view(block, qc, locked):
 LOOSE_LOCK = Rules(safe_node=lock_loose_by_one_view)
 
 
-def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus():
+def test_the_shrinker_generalises_to_a_mutant_outside_the_corpus(tmp_path, capsys):
     """benchmarks/shrinking.py --rules tests.adversaries.test_shrinking:LOOSE_LOCK: walk run 284."""
-    plan, result = run_one("walk", "tests.adversaries.test_shrinking:LOOSE_LOCK", 1, 284)
+    rules = "tests.adversaries.test_shrinking:LOOSE_LOCK"
+    plan, result = run_one("walk", rules, 1, 284)
     assert (result.verdict, len(result.events)) == ("Agreement", 86)
-    small = shrink(plan, result.events, result.verdict, budget_seconds=UNHURRIED)
-    assert small.replayed == len(small.events) == 50  # greedy simplification: 58; the CLI's shrinker before it: 61
-    assert shows_violation(schedule_of(small.plan, small.events, result.verdict, {"tool": "test"}))[0]
+    violation = {"campaign": "walk", "index": 284, "label": plan.label}
+    path, small = fuzz.save_campaign_counterexample(violation, rules, 1, str(tmp_path / "s.json"), "test", shrink_budget=UNHURRIED)
+    # the shortest evidence of a safety bug, whichever property it shows: a replica commits a
+    # conflicting block over its own earlier commit before a second one commits it (kept to
+    # Agreement, the beam saved 50; greedy simplification 58; the CLI's shrinker before issue 14, 61)
+    assert (small.verdict, small.replayed, len(small.events)) == ("CommitMonotone", 38, 38)
+    saved = Schedule.load(path)
+    assert saved.expect["property"] == "CommitMonotone" and saved.origin["raw_property"] == "Agreement"
+    assert main(["replay", str(path)]) == EXIT_VIOLATION
+    assert "VIOLATED CommitMonotone at step 38" in capsys.readouterr().out
