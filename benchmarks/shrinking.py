@@ -20,7 +20,8 @@ saved file records which: `property`, beside the run's `raw_property`), while th
 BFS-shortest is for the property its own search reports first (`bfs_property`). With
 `--like-with-like` a row also measures like with like, by the model checker's BFS for the shrunk
 schedule's property alone: on the corpus scenario and bounds (`bfs_same_property`, when it differs
-from `bfs_property`; else the pinned length), and on the shrinker's own simplified scenario, with
+from `bfs_property`; else the pinned length; views raised by one, at most twice, while a complete
+search finds none), and on the shrinker's own simplified scenario, with
 views bounded by the last view the shrunk schedule reaches (`bfs_simplified`). Each of these
 searches stops at `--bfs-states` states (default 2,000,000): an incomplete one reports no length,
 and its `*_search` record says how far it got (a search that finds nothing below depth d is a
@@ -113,8 +114,15 @@ def like_with_like_columns(mutant: str, final, bfs_states: int) -> dict:
         if entry.caught_by == final.verdict:
             columns["bfs_same_property"] = entry.trace_length
         else:
-            search = bfs_for(entry.scenario, replaced(entry.bounds, max_states=bfs_states), final.verdict, entry.por)
-            columns |= {"bfs_same_property": search["length"], "bfs_same_property_search": search}
+            # the corpus's view bound was chosen for its own property: raise it a view at a time
+            # (at most two) while a complete search finds no violation of this one
+            searches = []
+            for extra in range(3):
+                bounds = replaced(entry.bounds, max_view=entry.bounds.max_view + extra, max_states=bfs_states)
+                searches.append(bfs_for(entry.scenario, bounds, final.verdict, entry.por))
+                if searches[-1]["length"] is not None or not searches[-1]["complete"]:
+                    break
+            columns |= {"bfs_same_property": searches[-1]["length"], "bfs_same_property_search": searches}
     views = _views_reached(final.plan.scenario.model(), final.events)  # the shrunk schedule's own reach
     search = bfs_for(final.plan.scenario, Bounds(max_view=views, max_states=bfs_states), final.verdict)
     columns |= {"bfs_simplified": search["length"], "bfs_simplified_search": search}
