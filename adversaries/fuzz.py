@@ -398,7 +398,9 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     1. scenario: a beam search over `simpler_plans` (`beam_width` plans a level, ended by
        `patience` levels without a smaller schedule), each simpler plan judged with the schedule
        carried over to it (its keys, or its events' roles on the new model, or its own
-       synchronous run), the simplest plan of the smallest schedule kept;
+       synchronous run), the simplest plan of the smallest schedule kept; a twin pair become one
+       equivocating leader, which no script carries, is looked ahead: its leader schedule cut short
+       (`looked_ahead`), each cut judged by its own synchronous run;
     2. events: delta debugging, removing chunks (halving their size down to single events);
        steps 1 and 2 repeat until a round of both finds nothing smaller;
     3. if a simplification was made: delta debugging on the original scenario too, the smaller
@@ -411,7 +413,9 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
     the stem, and the synchronous continuation the replay regenerates from it, the loop; both
     count (`Shrunk.replayed`), the prefix breaking ties. A liveness verdict keeps only
     simplifications under which the unmutated spec still commits (and only then may the window
-    shrink). Every step counts its re-executions against `max_evaluations` (4,000 by default;
+    shrink). A safety verdict accepts a schedule that violates any safety property the run checks
+    (`any_safety`; `Shrunk.verdict` says which): the shortest evidence of a safety bug. Every step
+    counts its re-executions against `max_evaluations` (4,000 by default;
     the beam spends most of them). Deterministic: no clock decides which candidate wins, the
     budget only stops the search early."""
     keys = [event_key(e) for e in events]

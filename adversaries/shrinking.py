@@ -6,7 +6,9 @@ fewer strategy parameters; no twin; fewer workload commands; an earlier GST; a r
 once no adversary decides the drops), for the fuzz shrinker's beam search, each judged by the
 fuzz's own re-execution. A schedule moves to a simpler scenario by its events' roles
 (`role_key`: a delivery by channel, message type and view, not by block id; `transplanted` plays
-them on the new model), since a new leader schedule or workload renames every block.
+them on the new model), since a new leader schedule or workload renames every block. A twin pair
+become one Byzantine node (`replaces_twin_pair`) carries no script; the shrinker then also tries
+its explicit leader schedule cut short (`shorter_leader_schedules`).
 
 A schedule's size is what its replay executes (`Candidate.size`): a safety schedule's events; a
 liveness schedule's scripted prefix (the stem) plus the synchronous continuation the replay
@@ -18,8 +20,9 @@ over every enabled event (`any_event`) or only over the events of a given schedu
 timeout of the same node in the same view, a client submission, the same Byzantine action).
 Breadth-first order makes the first violating sequence found the shortest one within that set.
 
-Safety: the goal is a step whose first violated property is the schedule's (a state that violates
-another property, or where the run would already have been judged live, is not expanded).
+Safety: the goal is a step whose first violated property is the schedule's, or one of a set of
+them (a state that violates another property, or where the run would already have been judged
+live, is not expanded).
 Liveness: the verdict is the fuzz's own (the synchronous continuation stalls), so every BFS state is
 judged by the caller's `judge` on its path, in order of depth, and the smallest result is kept; the
 search stops once the depth reaches its size (a prefix of depth d replays at least d events).
