@@ -497,6 +497,18 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                     break
                 rejected.add(description)
 
+    def first_visit(candidate: Plan, seen: set[str]) -> tuple[SystemModel, SystemModel] | None:
+        """The plan's models, the first time the beam meets it (`seen`: the plans visited, which
+        gains this one); None when it was seen before or its scenario does not build."""
+        fingerprint = _fingerprint(candidate)
+        if fingerprint in seen:
+            return None
+        seen.add(fingerprint)
+        try:
+            return models_of(candidate)
+        except ScenarioError:
+            return None
+
     def looked_ahead(child: Plan, views: int, seen: set[str]) -> tuple[Candidate, Plan, tuple[SystemModel, SystemModel], str] | None:
         """A twin pair become one Byzantine node carries no script over (its messages are the
         strategy's), and its own run may keep the verdict only once it leads fewer views: the
@@ -509,13 +521,8 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
             if spent():
                 break
             grandchild = replace(child, scenario=scenario)
-            fingerprint = _fingerprint(grandchild)
-            if fingerprint in seen:
-                continue
-            seen.add(fingerprint)
-            try:
-                models = models_of(grandchild)
-            except ScenarioError:
+            models = first_visit(grandchild, seen)
+            if models is None:
                 continue
             own = fails(grandchild, models, [])
             if own is not None and (found is None or own.rank < found[0].rank):
@@ -543,13 +550,8 @@ def shrink(plan: Plan, events: list, verdict: str, budget_seconds: float = 20.0,
                 for description, child in simpler_plans(parent, window=guarded or plan.progress):
                     if spent():
                         break
-                    fingerprint = _fingerprint(child)
-                    if fingerprint in seen:
-                        continue
-                    seen.add(fingerprint)
-                    try:
-                        models = models_of(child)
-                    except ScenarioError:
+                    models = first_visit(child, seen)
+                    if models is None:
                         continue
                     found = carried_over(parent, parent_models[0], events, child, models, candidate)
                     steps = (description,)

@@ -4,20 +4,11 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from adversaries import fuzz
+from adversaries import fuzz, shrinking
 from adversaries.fuzz import LIVENESS, execute_plan, run_one, schedule_of, shows_violation, shrink
 from adversaries.fuzz import _live as live_at
 from adversaries.scenario import Scenario, Schedule
-from adversaries.shrinking import (
-    Candidate,
-    content_key,
-    replaces_twin_pair,
-    roles_of,
-    shorter_leader_schedules,
-    shortest_schedule,
-    simpler_scenarios,
-    transplanted,
-)
+from adversaries.shrinking import Candidate, content_key, roles_of, shortest_schedule, simpler_scenarios, transplanted
 from hotstuff_spec.safety_rules import Rules
 from hotstuff_spec.system import event_key
 from hotstuff_spec.types import extends
@@ -167,21 +158,21 @@ def test_a_twin_pair_can_become_one_equivocating_leader():
 
 def test_a_leader_schedule_is_cut_short_only_where_the_cut_changes_a_leader_the_schedule_reaches():
     scenario = Scenario.make(4, leaders=(0, 0, 0, 0, 1, 2, 3, 1))
-    cuts = [(description, cut.leaders) for description, cut in shorter_leader_schedules(scenario, 4)]
+    cuts = [(description, cut.leaders) for description, cut in shrinking.shorter_leader_schedules(scenario, 4)]
     # views 1-5 matter to a schedule that reaches view 4, the longest cut first
     assert cuts == [("leaders of views 1-4 only", (0, 0, 0, 0)), ("leaders of views 1-3 only", (0, 0, 0)),
                     ("leaders of views 1-2 only", (0, 0)), ("leaders of view 1 only", (0,)), ("round-robin leaders", ())]
     # round-robin already names the leaders of views 3 and 4: those cuts change nothing the schedule reaches
-    cuts = [cut.leaders for _, cut in shorter_leader_schedules(Scenario.make(4, leaders=(0, 0, 2, 3, 1)), 3)]
+    cuts = [cut.leaders for _, cut in shrinking.shorter_leader_schedules(Scenario.make(4, leaders=(0, 0, 2, 3, 1)), 3)]
     assert cuts == [(0,), ()]
 
 
 def test_only_a_twin_pair_become_one_byzantine_node_needs_a_look_ahead():
     twins = Scenario.make(4, twins=(0,), leaders=(0, 0, 1))
     single = dict(simpler_scenarios(twins))
-    assert replaces_twin_pair(twins, single["twin of 0 as an equivocating leader"])
-    assert not replaces_twin_pair(twins, single["no twin of 0"])
-    assert not replaces_twin_pair(twins, single["view 1 dropped"])
+    assert shrinking.replaces_twin_pair(twins, single["twin of 0 as an equivocating leader"])
+    assert not shrinking.replaces_twin_pair(twins, single["no twin of 0"])
+    assert not shrinking.replaces_twin_pair(twins, single["view 1 dropped"])
 
 
 def test_a_twins_counterexample_shrinks_to_an_equivocating_leader_of_fewer_views():
