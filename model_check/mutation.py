@@ -3,8 +3,10 @@
 Cosmic Ray edits source files in place, so nothing here ever mutates the checkout it was started
 from: every worker gets a disposable copy of the repository (a temp folder), and the audit it runs
 imports the copy's `hotstuff_spec` (PYTHONPATH). Cosmic Ray's HTTP distributor feeds the workers.
-A mutant is killed when `hotswarm audit --profile P --fail-fast` exits non-zero; a survivor listed
-in docs/mutation-equivalent.toml, with its argument, is equivalent and leaves the score.
+A mutant is killed when `hotswarm audit --rules R --profile P --fail-fast` exits non-zero; a
+survivor listed in docs/mutation-equivalent.toml, with its argument, is equivalent and leaves the
+score. Under a protocol variant (`rules`), code of a rules module that the variant never runs (the
+rule functions of another protocol) is out of scope, as annotations and docstrings are.
 """
 
 from __future__ import annotations
@@ -33,6 +35,20 @@ from infrastructure.errors import InputError
 REPOSITORY = Path(__file__).resolve().parents[1]
 SPEC_MODULES = ("hotstuff_spec/safety_rules.py", "hotstuff_spec/replica.py", "hotstuff_spec/validation.py",
                 "hotstuff_spec/system.py")
+DEFAULT_RULES = "hotstuff"
+# What a run mutates by default under each registered protocol: hotstuff's rules (safety_rules.py,
+# as before variants), and for a variant its own module plus the shared code it runs (the Rules
+# functions it keeps, the replica, the validation of messages and TCs).
+_SHARED_BY_VARIANTS = ("hotstuff_spec/safety_rules.py", "hotstuff_spec/replica.py", "hotstuff_spec/validation.py")
+DEFAULT_MODULES = {
+    "hotstuff": ("hotstuff_spec/safety_rules.py",),
+    "two-chain": ("hotstuff_spec/two_chain.py", *_SHARED_BY_VARIANTS),
+    "reputation": ("hotstuff_spec/leader_election.py", *_SHARED_BY_VARIANTS),
+    "two-chain-reputation": ("hotstuff_spec/two_chain.py", "hotstuff_spec/leader_election.py", *_SHARED_BY_VARIANTS),
+}
+# Modules whose top-level definitions are alternative values of Rules fields: a definition there
+# that the audited rules never reach is another protocol's code, not in scope.
+RULES_MODULES = ("hotstuff_spec/safety_rules.py", "hotstuff_spec/two_chain.py", "hotstuff_spec/leader_election.py")
 EQUIVALENTS_FILE = Path("docs/mutation-equivalent.toml")
 # Code that is not behaviour: reports and descriptions. Type annotations and docstrings are excluded
 # by position (with `from __future__ import annotations` no annotation is ever evaluated).
@@ -77,6 +93,7 @@ class MutationReport:
     commit: str
     sample: int | None
     seed: int
+    rules: str = DEFAULT_RULES  # the protocol the audit ran under (`--rules`)
     generated: int = 0
     killed: int = 0
     survived: int = 0
@@ -110,7 +127,7 @@ class MutationReport:
         return asdict(self) | {"score": round(self.score, 4), "seconds_per_mutant": round(self.seconds_per_mutant, 2)}
 
     def table(self) -> str:
-        rows = [("profile", self.profile), ("modules", ", ".join(self.modules)), ("commit", self.commit),
+        rows = [("rules", self.rules), ("profile", self.profile), ("modules", ", ".join(self.modules)), ("commit", self.commit),
                 ("sample", f"{self.sample} (seed {self.seed})" if self.sample else "all"),
                 ("generated", self.generated), ("killed", self.killed), ("survived", self.survived),
                 ("timed out", self.timed_out), ("equivalent", f"{self.equivalent}" + (f" ({self.equivalent_not_run} listed, not run)" if self.equivalent_not_run else "")),
@@ -121,7 +138,8 @@ class MutationReport:
                 ("excluded (not behaviour)", ", ".join(f"{k}: {v}" for k, v in sorted(self.excluded.items())) or "none"),
                 ("not sampled", self.not_sampled)]
         width = max(len(label) for label, _ in rows)
-        lines = [f"{label:<{width}}  {value}" for label, value in rows]
+        lines = [f"mutation score of hotswarm audit --rules {self.rules} --profile {self.profile}",
+                 *(f"{label:<{width}}  {value}" for label, value in rows)]
         for survivor in self.survivors:
             lines.append(f"survivor: {survivor['name']}: {survivor['line']}" + (f"  [equivalent: {survivor['why']}]" if survivor.get("why") else ""))
         for entry in self.equivalent_but_killed:
@@ -155,6 +173,71 @@ def _not_behaviour_spans(source: str) -> list[tuple[str, tuple[int, int], tuple[
     return spans
 
 
+def _names_used(node: ast.AST) -> set[str]:
+    """The names a definition's code reads, leaving out its annotations (never evaluated)."""
+    used: set[str] = set()
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        if isinstance(current, ast.Name):
+            used.add(current.id)
+        for name, value in ast.iter_fields(current):
+            if name in ("annotation", "returns"):
+                continue
+            for child in value if isinstance(value, list) else [value]:
+                if isinstance(child, ast.AST):
+                    stack.append(child)
+    return used
+
+
+def rules_roots(rules_name: str) -> dict[str, set[str]]:
+    """Per spec module, the top-level names a registered protocol's Rules value holds: its rule
+    functions and its leader election's class, and the Rules class itself."""
+    from hotstuff_spec.variants import VARIANTS
+
+    rules = VARIANTS[rules_name]
+    roots: dict[str, set[str]] = {"hotstuff_spec/safety_rules.py": {type(rules).__name__}}
+    for name in rules.__dataclass_fields__:
+        value = getattr(rules, name)
+        held = value if callable(value) and hasattr(value, "__qualname__") else type(value)
+        module = getattr(held, "__module__", "") or ""
+        if module.startswith("hotstuff_spec."):
+            roots.setdefault(module.replace(".", "/") + ".py", set()).add(held.__qualname__.split(".")[0])
+    return roots
+
+
+def _not_run_spans(source: str, roots: set[str], reason: str) -> list[tuple[str, tuple[int, int], tuple[int, int]]]:
+    """(reason, start, end) of every top-level function or class of a rules module that the audited
+    rules never reach: not among `roots`, nor read by a reached definition (transitively). The
+    Rules class is reached, but not through its field defaults: which of them run is what the
+    value's fields say. Top-level statements (imports, the protocol values) are always in scope."""
+    tree = ast.parse(source)
+    definitions = {node.name: node for node in tree.body if isinstance(node, ast.FunctionDef | ast.ClassDef)}
+    reached, pending = set(), [name for name in roots if name in definitions]
+    while pending:
+        name = pending.pop()
+        if name in reached:
+            continue
+        reached.add(name)
+        if name != "Rules":
+            pending.extend(used for used in _names_used(definitions[name]) if used in definitions)
+    spans = []
+    for name, node in definitions.items():
+        if name not in reached:
+            first = min([node.lineno, *(decorator.lineno for decorator in node.decorator_list)])
+            spans.append((reason, (first, 0), (node.end_lineno, node.end_col_offset)))
+    return spans
+
+
+def out_of_scope_spans(module: str, source: str, rules_name: str = DEFAULT_RULES) -> list[tuple[str, tuple[int, int], tuple[int, int]]]:
+    """Every span of `module` whose mutants are not behaviour of the audited rules: annotations,
+    docstrings, descriptions, and in a rules module the definitions the rules never run."""
+    spans = _not_behaviour_spans(source)
+    if module in RULES_MODULES:
+        spans += _not_run_spans(source, rules_roots(rules_name).get(module, set()), f"not run under {rules_name}")
+    return spans
+
+
 def exclusion_reason(spans, start: tuple[int, int], end: tuple[int, int]) -> str | None:
     for reason, span_start, span_end in spans:
         if span_start <= start and end <= span_end:
@@ -185,6 +268,7 @@ class Equivalent:
     column: int
     why: str
     context: str | None = None
+    rules: tuple[str, ...] | None = None  # the protocols the argument holds under; None: every one
 
 
 def load_equivalents(path: Path) -> list[Equivalent]:
@@ -195,16 +279,18 @@ def load_equivalents(path: Path) -> list[Equivalent]:
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise MutationInputError(f"cannot read the equivalent mutants in {path}: {error}") from None
     try:
-        return [Equivalent(e["module"], e["operator"], e["line"], int(e["column"]), e["why"], e.get("context"))
+        return [Equivalent(e["module"], e["operator"], e["line"], int(e["column"]), e["why"], e.get("context"),
+                           tuple(e["rules"]) if "rules" in e else None)
                 for e in document.get("equivalent", [])]
     except (KeyError, TypeError, ValueError) as error:
         raise MutationInputError(f"{path}: every [[equivalent]] needs module, operator, line, column and why ({error})") from None
 
 
-def equivalent_for(mutant: Mutant, equivalents: Iterable[Equivalent]) -> Equivalent | None:
+def equivalent_for(mutant: Mutant, equivalents: Iterable[Equivalent], rules: str = DEFAULT_RULES) -> Equivalent | None:
+    """The entry that lists `mutant` as equivalent under the audited `rules`, if any."""
     for entry in equivalents:
         if (entry.module, entry.operator, entry.line, entry.column) == (mutant.module, mutant.operator, mutant.line, mutant.column) \
-                and entry.context in (None, mutant.next_line):
+                and entry.context in (None, mutant.next_line) and (entry.rules is None or rules in entry.rules):
             return entry
     return None
 
@@ -232,16 +318,18 @@ def _commit(repository: Path) -> str:
     return head + ("+uncommitted hotstuff_spec changes" if dirty else "")
 
 
-def audit_command(profile: str) -> str:
-    """The kill command, run by a worker inside its copy (relative --out stays in the copy)."""
-    return f"{sys.executable} -m hotswarm.cli audit --profile {profile} --fail-fast --quiet --out audit-out"
+def audit_command(profile: str, rules: str = DEFAULT_RULES) -> str:
+    """The kill command, run by a worker inside its copy (relative --out stays in the copy); the
+    audited rules are named only when they are not the default, so hotstuff's command is unchanged."""
+    named = "" if rules == DEFAULT_RULES else f" --rules {rules}"
+    return f"{sys.executable} -m hotswarm.cli audit{named} --profile {profile} --fail-fast --quiet --out audit-out"
 
 
-def _config(modules: list[str], profile: str, timeout: float, worker_urls: list[str]) -> str:
+def _config(modules: list[str], profile: str, timeout: float, worker_urls: list[str], rules: str = DEFAULT_RULES) -> str:
     urls = ", ".join(json.dumps(url) for url in worker_urls)
     modules_toml = ", ".join(json.dumps(module) for module in modules)
     return (f"[cosmic-ray]\nmodule-path = [{modules_toml}]\ntimeout = {timeout}\nexcluded-modules = []\n"
-            f"test-command = {json.dumps(audit_command(profile))}\n\n"
+            f"test-command = {json.dumps(audit_command(profile, rules))}\n\n"
             f"[cosmic-ray.distributor]\nname = \"http\"\n\n[cosmic-ray.distributor.http]\nworker-urls = [{urls}]\n")
 
 
@@ -278,12 +366,13 @@ def _run(command: list[str], cwd: Path, env: dict, log: Path) -> None:
         raise MutationRunError(f"{' '.join(command)} failed with exit {completed.returncode}; see {log}")
 
 
-def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spec/safety_rules.py",), sample: int | None = None,
+def run_mutation(profile: str = "quick", modules: Iterable[str] | None = None, sample: int | None = None,
                  seed: int = 0, jobs: int = 2, out: Path | None = None, timeout: float | None = None,
                  repository: Path = REPOSITORY, progress=None, check_clean: bool = True,
-                 run_listed_equivalents: bool = True) -> MutationReport:
-    """Generate every first-order mutant of `modules`, drop what is not behaviour, keep a seeded
-    `sample` if asked, and run the audit `profile` against each in `jobs` disposable copies.
+                 run_listed_equivalents: bool = True, rules: str = DEFAULT_RULES) -> MutationReport:
+    """Generate every first-order mutant of `modules` (default: DEFAULT_MODULES of `rules`), drop
+    what is not behaviour of `rules`, keep a seeded `sample` if asked, and run the audit `profile`
+    under `rules` (a registered protocol) against each in `jobs` disposable copies.
     `check_clean` first runs the kill command on the unmutated copy: it must pass, or every mutant
     would count as killed (tests that already know it passes skip it). Without
     `run_listed_equivalents`, a sampled mutant that docs/mutation-equivalent.toml lists is counted as
@@ -293,9 +382,10 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
 
     if profile not in PROFILES:
         raise MutationInputError(f"unknown profile {profile!r}; known: {', '.join(PROFILES)}")
+    check_rules(rules)
     if not (repository / "pyproject.toml").is_file():  # an installed package: nothing to copy and mutate
         raise MutationInputError(f"{repository} is not a source checkout of hotswarm (no pyproject.toml); run from a clone")
-    modules = list(modules)
+    modules = list(DEFAULT_MODULES[rules] if modules is None else modules)
     for module in modules:
         if not (repository / module).is_file():
             raise MutationInputError(f"no module {module} in {repository}")
@@ -308,7 +398,7 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
     session, log = out / "session.sqlite", out / "cosmic-ray.log"
     session.unlink(missing_ok=True)
     log.write_text("")
-    report = MutationReport(profile, modules, _commit(repository), sample, seed, jobs=jobs,
+    report = MutationReport(profile, modules, _commit(repository), sample, seed, rules, jobs=jobs,
                             modules_digest=modules_digest(repository, modules))
 
     with tempfile.TemporaryDirectory(prefix="hotswarm-mutation-") as scratch:
@@ -318,7 +408,7 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
         # The kill command must pass on the unmutated copy, or every mutant would count as killed.
         if check_clean:
             started = time.perf_counter()
-            clean = subprocess.run(audit_command(profile).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
+            clean = subprocess.run(audit_command(profile, rules).split(), cwd=copies[0], env=environments[0], capture_output=True, text=True)
             report.baseline_seconds = round(time.perf_counter() - started, 2)
             if clean.returncode != 0:
                 raise MutationRunError(f"the clean audit fails in the worker copy (exit {clean.returncode}):\n{clean.stdout[-2000:]}{clean.stderr[-2000:]}")
@@ -328,7 +418,7 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
 
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
-        config.write_text(_config(modules, profile, timeout, [f"http://127.0.0.1:{port}" for port in ports]))
+        config.write_text(_config(modules, profile, timeout, [f"http://127.0.0.1:{port}" for port in ports], rules))
         mutants, chosen = plan_mutants(config, session, copies[0], environments[0], log, sample, seed, report,
                                        None if run_listed_equivalents else equivalents)
         say(f"{len(mutants)} mutants generated, {sum(report.excluded.values())} excluded, {len(chosen) - report.equivalent_not_run} to run"
@@ -338,6 +428,13 @@ def run_mutation(profile: str = "quick", modules: Iterable[str] = ("hotstuff_spe
     _tally(report, session, {m.job_id: m for m in mutants if m.job_id in chosen}, equivalents)
     (out / "report.json").write_text(json.dumps(report.to_json(), indent=1) + "\n")
     return report
+
+
+def check_rules(rules: str) -> None:
+    """A mutation run audits a registered protocol: its name fixes the default modules and the
+    scope (a mutant or a module:ATTR reference has no code of its own to mutate)."""
+    if rules not in DEFAULT_MODULES:
+        raise MutationInputError(f"unknown rules {rules!r} for a mutation run; known: {', '.join(DEFAULT_MODULES)}")
 
 
 def default_timeout(clean_audit_seconds: float) -> float:
@@ -400,7 +497,8 @@ def rerun_survivors(out: Path, jobs: int = 2, timeout: float | None = None, repo
         ports = [_free_port() for _ in copies]
         config = out / "cosmic-ray.toml"
         budget = timeout or default_timeout(previous.baseline_seconds)
-        config.write_text(_config(previous.modules, previous.profile, budget, [f"http://127.0.0.1:{port}" for port in ports]))
+        config.write_text(_config(previous.modules, previous.profile, budget, [f"http://127.0.0.1:{port}" for port in ports],
+                                  previous.rules))
         seconds = _execute(config, session, copies, environments, ports, out / "cosmic-ray.log")
     report = retally(out, repository)
     report.seconds = round((previous.seconds or 0) + seconds, 1)
@@ -420,7 +518,7 @@ def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, 
     _run([sys.executable, "-m", "cosmic_ray.cli", "init", str(config), str(session)], copy, env, log)
     mutants = _mutants(session, copy)
     positions = _positions(session)
-    spans = {module: _not_behaviour_spans((copy / module).read_text()) for module in {m.module for m in mutants}}
+    spans = {module: out_of_scope_spans(module, (copy / module).read_text(), report.rules) for module in {m.module for m in mutants}}
     skipped: dict[str, str] = {}
     in_scope = []
     for mutant in mutants:
@@ -435,7 +533,7 @@ def plan_mutants(config: Path, session: Path, copy: Path, env: dict, log: Path, 
         if mutant.job_id not in chosen:
             skipped[mutant.job_id] = "not in the sample"
             report.not_sampled += 1
-        elif equivalents_not_to_run and equivalent_for(mutant, equivalents_not_to_run):
+        elif equivalents_not_to_run and equivalent_for(mutant, equivalents_not_to_run, report.rules):
             skipped[mutant.job_id] = LISTED_EQUIVALENT
             report.equivalent_not_run += 1
     _skip(session, skipped)
@@ -456,7 +554,8 @@ def retally(out: Path, repository: Path = REPOSITORY) -> MutationReport:
         raise MutationInputError(f"no finished mutation run in {out}: {error}") from None
     report = MutationReport(**{key: saved[key] for key in ("profile", "modules", "commit", "sample", "seed", "excluded",
                                                            "not_sampled", "seconds", "baseline_seconds", "jobs")},
-                            modules_digest=saved.get("modules_digest", ""), equivalent_not_run=saved.get("equivalent_not_run", 0))
+                            modules_digest=saved.get("modules_digest", ""), equivalent_not_run=saved.get("equivalent_not_run", 0),
+                            rules=saved.get("rules", DEFAULT_RULES))  # runs before --rules audited hotstuff
     session = out / "session.sqlite"
     with use_db(str(session), WorkDB.Mode.open) as database:
         skipped = {job_id for job_id, result in database.results
@@ -496,7 +595,7 @@ def _tally(report: MutationReport, session: Path, run: dict[str, Mutant], equiva
         results = dict(database.results)
     for job_id, mutant in sorted(run.items(), key=lambda item: (item[1].module, item[1].line_number, item[1].column, item[1].operator)):
         result = results.get(job_id)
-        listed = equivalent_for(mutant, equivalents)
+        listed = equivalent_for(mutant, equivalents, report.rules)
         entry = {"job_id": job_id, "name": mutant.name, "module": mutant.module, "operator": mutant.operator, "line": mutant.line,
                  "column": mutant.column, "diff": (result.diff if result else None)}
         if result is not None and result.worker_outcome == WorkerOutcome.SKIPPED and result.output == LISTED_EQUIVALENT and listed:

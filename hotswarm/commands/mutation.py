@@ -9,7 +9,7 @@ from pathlib import Path
 
 from infrastructure.executors import default_jobs
 from model_check.audit import PROFILES
-from model_check.mutation import SPEC_MODULES, MutationInputError, MutationRunError
+from model_check.mutation import DEFAULT_MODULES, DEFAULT_RULES, SPEC_MODULES, MutationInputError, MutationRunError
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from ..progress import add_progress_arguments, progress_wanted
@@ -18,8 +18,13 @@ from ..progress import add_progress_arguments, progress_wanted
 def register(subparsers) -> None:
     parser = subparsers.add_parser("mutation", help="mutation score: run an audit profile against every first-order mutant of the spec")
     parser.add_argument("--profile", choices=sorted(PROFILES), default="quick", help="audit profile used as the kill command (default quick)")
-    parser.add_argument("--modules", nargs="+", default=["hotstuff_spec/safety_rules.py"], metavar="PATH",
-                        help=f"spec files to mutate, relative to the repository (default safety_rules.py; all four: {' '.join(SPEC_MODULES)})")
+    parser.add_argument("--rules", choices=list(DEFAULT_MODULES), default=None,
+                        help="the protocol audited: the kill command is `hotswarm audit --rules NAME` (default hotstuff; "
+                             "--retally and --rerun-survivors take the finished run's)")
+    parser.add_argument("--modules", nargs="+", default=None, metavar="PATH",
+                        help="spec files to mutate, relative to the repository (default: hotstuff's safety_rules.py; a "
+                             "variant's own module plus safety_rules.py, replica.py, validation.py; all four of hotstuff: "
+                             f"{' '.join(SPEC_MODULES)})")
     parser.add_argument("--sample", type=int, help="run only N mutants, drawn with --seed (default: all)")
     parser.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     parser.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -53,12 +58,15 @@ def handle(args: argparse.Namespace) -> int:
     try:
         if args.retally and args.rerun_survivors:
             raise UsageError("--retally runs nothing; --rerun-survivors runs the survivors: choose one")
-        if args.rerun_survivors:
-            report = rerun_survivors(Path(args.out), jobs, args.timeout, progress=say)
+        if args.retally or args.rerun_survivors:
+            finished = retally(Path(args.out))
+            if args.rules not in (None, finished.rules):
+                raise UsageError(f"the run in {args.out} audited --rules {finished.rules}, not {args.rules}")
+            report = rerun_survivors(Path(args.out), jobs, args.timeout, progress=say) if args.rerun_survivors else finished
         else:
-            report = retally(Path(args.out)) if args.retally else run_mutation(args.profile, args.modules, args.sample, args.seed, jobs, Path(args.out), args.timeout,
-                              progress=say, check_clean=not args.skip_clean_check,
-                              run_listed_equivalents=not args.skip_listed_equivalents)
+            report = run_mutation(args.profile, args.modules, args.sample, args.seed, jobs, Path(args.out), args.timeout,
+                                  progress=say, check_clean=not args.skip_clean_check,
+                                  run_listed_equivalents=not args.skip_listed_equivalents, rules=args.rules or DEFAULT_RULES)
     except MutationInputError as error:
         raise UsageError(str(error)) from None
     except MutationRunError as error:  # nothing measured: the clean spec fails its own audit, or Cosmic Ray did
