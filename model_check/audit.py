@@ -256,14 +256,16 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
     objects (as a replica receives a chain over a network: a block's parent and its justify's
     block are separate copies) with every non-genesis view shifted by DECISION_SHIFT (the rules
     compare views with each other and with small offsets, so an order-preserving shift keeps
-    every decision). Shifted three-chains that reach genesis are skipped: genesis stays at view 0."""
+    every decision). Shifted three-chains that reach genesis are skipped: genesis stays at view 0.
+    safe_to_vote is asked, of blocks off genesis, without a TC and with one for the block's view (its high-QC views drawn
+    from the tree without the random stream, so the trees stay those of the seed)."""
     import random
 
-    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, TC, Block
 
     def body():
         rng = random.Random(seed)
-        compared = dict.fromkeys(("safe_node", "lock_update", "commit_rule", "is_fresh_vote", "update_qc_high"), 0)
+        compared = dict.fromkeys(("safe_node", "lock_update", "commit_rule", "is_fresh_vote", "update_qc_high", "safe_to_vote"), 0)
 
         def shifted(view: int) -> int:
             return view + DECISION_SHIFT if view else view
@@ -306,6 +308,12 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
                 ("update_qc_high", (qc, other_qc), (copy_qc(qc), copy_qc(other_qc))),
                 ("is_fresh_vote", (block.view, locked.view), (shifted(block.view), shifted(locked.view))),
             ]
+            if block.parent is not GENESIS:  # a block on the genesis QC is consecutive at view 1 only, unshifted
+                # a TC for the block's view reporting its QC's view and the lock's (if below the block):
+                # the QC passes the highest-QC test or not, as the lock lies
+                high = (block.justify.view, min(locked.view, block.view - 1))
+                tc, tc_copy = TC(block.view, (0, 1), high), TC(shifted(block.view), (0, 1), tuple(map(shifted, high)))
+                decisions += [("safe_to_vote", (block, None), (copy(block), None)), ("safe_to_vote", (block, tc), (copy(block), tc_copy))]
             if GENESIS not in (block.parent, block.parent.parent):
                 decisions.append(("commit_rule", (qc,), (copy_qc(qc),)))
             for rule, original, on_copy in decisions:

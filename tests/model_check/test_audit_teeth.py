@@ -45,6 +45,32 @@ def test_identity_comparisons_fail_the_check():
     assert outcome.passed
 
 
+def safe_to_vote_comparing(consecutive, same_view):
+    """Two-chain's voting rule with its consecutive-view and TC-view tests replaced by the given comparisons."""
+
+    def rule(block, tc):
+        if consecutive(block.justify.view + 1, block.view):
+            return True
+        return tc is not None and same_view(tc.view, block.view) and block.justify.view >= tc.highest_qc_view
+
+    return rule
+
+
+def test_every_protocol_decides_the_same_on_copies_and_two_chains_vote_rule_by_identity_fails():
+    from hotstuff_spec.variants import VARIANTS
+
+    for rules in VARIANTS.values():
+        [outcome] = decision_checks(rules, seed=0)
+        assert outcome.passed and outcome.figures["compared"]["safe_to_vote"] > 0, (rules.name, outcome.message)
+    # views compared by identity: the same below 257, so only the shifted copies tell (the
+    # two-chain mutants two_chain.py:48 and :50 `==` -> `is`)
+    for consecutive, same_view in ((operator.is_, operator.eq), (operator.eq, operator.is_)):
+        [outcome] = decision_checks(replace(TWO_CHAIN, safe_to_vote=safe_to_vote_comparing(consecutive, same_view)), seed=0)
+        assert not outcome.passed and outcome.message.startswith("safe_to_vote decides differently on equal copies")
+    [outcome] = decision_checks(replace(TWO_CHAIN, safe_to_vote=safe_to_vote_comparing(operator.eq, operator.eq)), seed=0)
+    assert outcome.passed
+
+
 def test_the_specified_replica_rejects_every_malformed_message():
     [outcome] = hostile_input_checks(HOTSTUFF)
     assert outcome.passed and outcome.figures == {"messages": 15, "forgeries": 3}, outcome.message  # two malformed TCs, one forged

@@ -8,14 +8,17 @@ from pathlib import Path
 import pytest
 
 from model_check.mutation import (
+    DEFAULT_MODULES,
     REPOSITORY,
     Equivalent,
     Mutant,
     _not_behaviour_spans,
+    audit_command,
     choose_sample,
     equivalent_for,
     exclusion_reason,
     load_equivalents,
+    out_of_scope_spans,
 )
 
 SOURCE = '''"""Module docstring."""
@@ -81,6 +84,59 @@ def test_an_equivalent_with_a_context_matches_only_the_decorator_of_its_class():
     assert equivalent_for(silent, [entry]) is entry and equivalent_for(state, [entry]) is None
 
 
+def test_every_registered_protocol_has_default_modules_and_hotstuffs_are_unchanged():
+    from hotstuff_spec.variants import VARIANTS
+
+    assert list(DEFAULT_MODULES) == list(VARIANTS)
+    assert DEFAULT_MODULES["hotstuff"] == ("hotstuff_spec/safety_rules.py",)
+    assert DEFAULT_MODULES["two-chain"][0] == "hotstuff_spec/two_chain.py"
+    assert DEFAULT_MODULES["reputation"][0] == "hotstuff_spec/leader_election.py"
+    for modules in DEFAULT_MODULES.values():
+        assert all((REPOSITORY / module).is_file() for module in modules)
+
+
+def test_the_kill_command_audits_the_named_rules_and_hotstuffs_is_unchanged():
+    assert audit_command("quick").endswith("-m hotswarm.cli audit --profile quick --fail-fast --quiet --out audit-out")
+    assert "-m hotswarm.cli audit --rules two-chain --profile quick --fail-fast" in audit_command("quick", "two-chain")
+
+
+def _line_of(module: str, text: str) -> int:
+    return next(i for i, line in enumerate((REPOSITORY / module).read_text().splitlines(), 1) if text in line)
+
+
+def test_code_a_variant_never_runs_is_out_of_scope_and_hotstuff_keeps_all_of_safety_rules():
+    module = "hotstuff_spec/safety_rules.py"
+    source = (REPOSITORY / module).read_text()
+    safe_node = _line_of(module, "return extends(block, locked) or qc.view > locked.view")
+    fresh = _line_of(module, "return view > last_voted_view")
+    two_chain = out_of_scope_spans(module, source, "two-chain")
+    # two-chain replaces safe_node (no_lock_comparison) but keeps HotStuff's freshness rule
+    assert exclusion_reason(two_chain, (safe_node, 45), (safe_node, 46)) == "not run under two-chain"
+    assert exclusion_reason(two_chain, (fresh, 16), (fresh, 17)) is None
+    assert not any(reason.startswith("not run") for reason, _, _ in out_of_scope_spans(module, source, "hotstuff"))
+    module = "hotstuff_spec/leader_election.py"
+    source = (REPOSITORY / module).read_text()
+    schedule = _line_of(module, "return config.leader(view)")  # ConfigSchedule.leader, the first such line
+    pick = _line_of(module, 'ordered[int(digest(("leader-reputation", qc.view), 8), 16) % len(ordered)]')
+    reputation = out_of_scope_spans(module, source, "reputation")
+    assert exclusion_reason(reputation, (schedule, 15), (schedule, 16)) == "not run under reputation"
+    assert exclusion_reason(reputation, (pick, 20), (pick, 21)) is None  # reached: leader -> updated -> elect
+    assert exclusion_reason(out_of_scope_spans(module, source, "two-chain"), (pick, 20), (pick, 21)) == "not run under two-chain"
+
+
+def test_an_equivalent_scoped_to_some_rules_matches_only_under_them():
+    scoped = Equivalent("hotstuff_spec/safety_rules.py", "core/NumberReplacer", "line", 70, "why", rules=("two-chain",))
+    assert equivalent_for(_mutant("a"), [scoped], "two-chain") is scoped
+    assert equivalent_for(_mutant("a"), [scoped]) is None and equivalent_for(_mutant("a"), [scoped], "reputation") is None
+    unscoped = Equivalent("hotstuff_spec/safety_rules.py", "core/NumberReplacer", "line", 70, "why")
+    assert equivalent_for(_mutant("a"), [unscoped], "two-chain-reputation") is unscoped
+
+
+def test_every_rules_scope_in_the_equivalents_list_names_a_registered_protocol():
+    for entry in load_equivalents(REPOSITORY / "docs" / "mutation-equivalent.toml"):
+        assert entry.rules is None or (entry.rules and set(entry.rules) <= set(DEFAULT_MODULES)), entry
+
+
 def _cosmic_ray():
     if os.environ.get("CI"):  # CI installs the mutation extra: a missing Cosmic Ray must fail there, not skip
         import cosmic_ray
@@ -130,6 +186,7 @@ def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_p
 def test_bad_input_is_a_mutation_input_error(tmp_path):
     from model_check.mutation import MutationInputError, run_mutation
 
-    for arguments in ({"profile": "nope"}, {"modules": ["hotstuff_spec/absent.py"]}, {"jobs": 0}, {"repository": tmp_path}):
+    for arguments in ({"profile": "nope"}, {"modules": ["hotstuff_spec/absent.py"]}, {"jobs": 0}, {"repository": tmp_path},
+                      {"rules": "nope"}, {"rules": "no-lock-check"}):
         with pytest.raises(MutationInputError):
             run_mutation(**{"out": tmp_path / "out"} | arguments)
