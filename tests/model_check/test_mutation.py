@@ -174,6 +174,44 @@ def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
         rerun_survivors(tmp_path)
 
 
+def test_the_mutation_command_audits_a_variant_with_rules(tmp_path, capsys):
+    """--rules two-chain: seed 29 draws two of the 84 in-scope mutants of two_chain.py, `and` ->
+    `or` in the commit rule (killed by the two-chain quick audit) and the lock's `>` -> `>=`
+    (listed equivalent, counted without running). The kill command is the two-chain audit, and the
+    rules are in report.json, the table's heading, --retally's recount and --rerun-survivors'."""
+    _cosmic_ray()
+    from hotswarm.cli import main
+
+    out = tmp_path / "run"
+    argv = ["mutation", "--rules", "two-chain", "--modules", "hotstuff_spec/two_chain.py", "--sample", "2", "--seed", "29",
+            "--jobs", "1", "--skip-clean-check", "--skip-listed-equivalents", "--timeout", "900", "--quiet", "--out", str(out)]
+    assert main([*argv, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rules"] == "two-chain" and report["modules"] == ["hotstuff_spec/two_chain.py"]
+    assert (report["generated"], report["killed"], report["survived"], report["equivalent"], report["errors"]) == (2, 1, 0, 1, 0)
+    assert report["excluded"] == {"annotation": 22} and report["not_sampled"] == 82 and report["score"] == 1.0
+    [equivalent] = report["survivors"]
+    assert equivalent["line"] == "return qc.block if qc.block.view > locked.view else locked" and equivalent["not_run"]
+    assert "audit --rules two-chain --profile quick --fail-fast" in (out / "cosmic-ray.toml").read_text()
+    assert json.loads((out / "report.json").read_text())["rules"] == "two-chain"
+    assert main(["mutation", "--retally", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert table.startswith("mutation score of hotswarm audit --rules two-chain --profile quick\n") and "killed                    1" in table
+    assert main(["mutation", "--rerun-survivors", "--rules", "two-chain", "--jobs", "1", "--quiet", "--out", str(out)]) == 0
+    assert "score                     100.0% = 1 / (2 - 1)" in capsys.readouterr().out  # nothing to run again
+    # the run audited two-chain: recounting it as another protocol is bad input
+    assert main(["mutation", "--retally", "--rules", "hotstuff", "--out", str(out)]) == 2
+    assert "audited --rules two-chain, not hotstuff" in capsys.readouterr().err
+
+
+def test_unknown_rules_are_bad_input_to_the_mutation_command(capsys):
+    from hotswarm.cli import main
+
+    with pytest.raises(SystemExit) as usage:
+        main(["mutation", "--rules", "no-such-protocol"])
+    assert usage.value.code == 2 and "invalid choice: 'no-such-protocol'" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_path):
     _cosmic_ray()
