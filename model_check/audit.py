@@ -330,6 +330,126 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
     yield _timed("decisions", "same decisions on copies at large views", body)
 
 
+ELECTION_BASE_VIEW = 10**6  # a root this high puts every view past CPython's small-int cache
+
+
+def reference_election(election, config, qc, memo: dict | None = None):
+    """The oracle of election_checks: DiemBFT v4 elect_reputation_leader(qc) as leader_election.py
+    states it, written apart from it. Candidates are the voters of the last `window` QCs of qc's
+    certified chain (stopping at a block without justify), less the leaders of the views those
+    QCs' blocks skip (with exclude_failed; a skipped view s was led by the election from the
+    window's QC of view s - 2 when its block directly follows view s - 3, else by the config's
+    schedule), less the proposers of the last `exclude` certified blocks unless that leaves none;
+    none at all: the config's leader of qc.view + 2; else the candidate at the index the digest of
+    ("leader-reputation", qc.view) gives in their sorted list."""
+    from hotstuff_spec.encoding import digest
+
+    memo = {} if memo is None else memo
+    if qc in memo:
+        return memo[qc]
+    certified = []  # QCs along the chain, newest first
+    cursor = qc
+    while cursor.block.justify is not None:
+        certified.append(cursor)
+        cursor = cursor.block.justify
+    recent = certified[:election.window]
+    candidates = {voter for certificate in recent for voter in certificate.voters}
+    if election.exclude_failed:
+        by_view = {certificate.view: certificate for certificate in recent}
+        for certificate in recent:
+            for skipped in range(certificate.block.justify.view + 1, certificate.view):
+                earlier = by_view.get(skipped - 2)
+                follows = earlier is not None and earlier.block.parent is not None and earlier.block.parent.view == earlier.view - 1
+                candidates.discard(reference_election(election, config, earlier, memo) if follows else config.leader(skipped))
+    authors = {certificate.block.proposer for certificate in certified[:election.exclude]}
+    active = sorted(candidates - authors or candidates)
+    memo[qc] = active[int(digest(("leader-reputation", qc.view), 8), 16) % len(active)] if active else config.leader(qc.view + 2)
+    return memo[qc]
+
+
+def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[CheckOutcome]:
+    """Leader reputation elects as DiemBFT v4 says, under rules that elect leaders (nothing to
+    check under the config's schedule). On seeded random certified chains (views with gaps, quorums of
+    n=4 and n=7, from genesis or from a root at view 10^6): every QC's election equals
+    reference_election's; feeding the chain's QCs to `updated` in order, each from the view after
+    its QC, elects the leader of the next view exactly when the QC's block follows the view before
+    it, keeps the newest `keep` elections, and ignores a QC observed from any other view; `leader`
+    answers each kept election for its view and the config's schedule elsewhere. And the
+    election's parameters are refused out of range and accepted at their edges. The bounded checks
+    reach few elections within their views, and none past the small-int cache."""
+    import random
+
+    from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, leader_election
+    from hotstuff_spec.errors import ConfigError
+
+    election = rules.leader_election
+    if not isinstance(election, leader_election.LeaderReputation):
+        return
+
+    def chain(rng, config, base):
+        root = GENESIS if not base else Block(parent=None, view=base, commands=(), justify=None, proposer=None)
+        justify = GENESIS_QC if not base else QC(base, root, tuple(range(config.n - config.f)))
+        view, qcs = base, []
+        for _ in range(rng.randint(1, 14)):
+            view += 1 if rng.random() < 0.6 else rng.randint(2, 3)
+            block = Block(parent=justify.block, view=view, commands=(), justify=justify, proposer=rng.randrange(config.n))
+            justify = QC(view, block, tuple(sorted(rng.sample(range(config.n), config.n - config.f))))
+            qcs.append(justify)
+        return qcs
+
+    def body():
+        rng = random.Random(seed)
+        elections = lookups = 0
+        for sample in range(samples):
+            config = rng.choice((Config(4, 1), Config(7, 2)))
+            base = ELECTION_BASE_VIEW if sample % 3 == 2 else 0
+            qcs = chain(rng, config, base)
+            where = f"sample {sample} (n={config.n}, views {qcs[0].view}..{qcs[-1].view})"
+            memo: dict = {}
+            leaders, expected = (), ()
+            for qc in qcs:
+                wanted = reference_election(election, config, qc, memo)
+                got = leader_election.elect_reputation_leader(election, config, qc)
+                if got != wanted:
+                    return False, f"{where}: the QC of view {qc.view} elects replica {got}, DiemBFT v4 says {wanted}", {}, \
+                        {"elects": False}, None
+                if election.updated(config, leaders, qc, qc.view + 2) != leaders:
+                    return False, f"{where}: the QC of view {qc.view}, observed from view {qc.view + 2}, changed the elections", \
+                        {}, {"elects": False}, None
+                current = qc.view + 1
+                if qc.block.parent is not None and qc.block.parent.view + 1 == qc.view and all(v != current + 1 for v, _ in expected):
+                    expected = (tuple(e for e in expected if e[0] < current + 1) + ((current + 1, wanted),))[-election.keep:]
+                leaders = election.updated(config, leaders, qc, current)
+                if leaders != expected:
+                    return False, f"{where}: after the QC of view {qc.view} the elections are {leaders}, expected {expected}", {}, \
+                        {"elects": False}, None
+                elections += 1
+            unelected = qcs[-1].view + 5
+            for view, elected in ((*entry,) for entry in leaders):
+                if election.leader(config, leaders, view) != elected:
+                    return False, f"{where}: leader of view {view} is not the elected replica {elected}", {}, {"elects": False}, None
+                lookups += 1
+            if election.leader(config, leaders, unelected) != config.leader(unelected):
+                return False, f"{where}: a view nobody was elected for is not led by the config's schedule", {}, {"elects": False}, None
+        kind = type(election)
+        for parameter, refused, accepted in (("window", (0, -1, True, "3"), 1), ("exclude", (-1, True, "2"), 0),
+                                              ("keep", (0, -1, True, "4"), 1)):
+            for value in refused:
+                try:
+                    kind(**{parameter: value})
+                except ConfigError:
+                    continue
+                return False, f"leader reputation accepts {parameter}={value!r}", {}, {"elects": False}, None
+            try:
+                kind(**{parameter: accepted})
+            except ConfigError as error:
+                return False, f"leader reputation refuses {parameter}={accepted!r}: {error}", {}, {"elects": False}, None
+        return True, f"{elections} elections as DiemBFT v4's, {lookups} elected leaders answered, parameters checked at their edges", \
+            {"elections": elections, "lookups": lookups, "samples": samples, "seed": seed}, {"elects": True}, None
+
+    yield _timed("elections", "leader reputation elects as DiemBFT v4", body)
+
+
 def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:
     """Malformed messages, one defect each (a view that is not an int, a QC with duplicate, unsorted,
     unknown or too few voters, a justify that is not for the parent, a proposer that is not a
@@ -914,16 +1034,16 @@ def _slug(text: str) -> str:
 
 
 # Seconds each unit of checks took on the clean spec (`hotswarm audit --profile P --json`, 2 shared
-# cores, 2026-12-17). run_audit runs the units cheapest first, so that under --fail-fast a broken
+# cores, 2026-12-17; "elections" under --rules reputation, where alone it checks anything). run_audit runs the units cheapest first, so that under --fail-fast a broken
 # spec costs only the cheapest check that rejects it. A unit not listed (a new exhaustive label)
 # runs after the listed ones; ties and unlisted units keep the profile's order: deterministic.
 MEASURED_SECONDS = {
-    "quick": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
+    "quick": {"hostile-input": 0.01, "boundaries": 0.01, "elections": 0.30, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "twins": 0.12, "fifo": 0.30, "timers": 0.36, "corpus": 0.43, "decisions": 0.53, "fuzz": 0.59, "mutants": 0.75, "proofs": 3.82,
               "exhaustive/honest n=4 v<=1": 0.06, "exhaustive/silent replica n=4 v<=2": 0.44,
               "exhaustive/equivocating leader n=4 v<=1": 0.14, "exhaustive/liveness, crashed leader n=4 horizon 8": 0.23,
               "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
               "exhaustive/synchronous honest n=4 v<=4 (por)": 6.70},
-    "ci": {"hostile-input": 0.01, "boundaries": 0.01, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
+    "ci": {"hostile-input": 0.01, "boundaries": 0.01, "elections": 0.30, "memo": 0.01, "step-contract": 0.10, "step-contract/long walk": 0.35, "fifo": 0.30, "timers": 0.36, "decisions": 0.53, "corpus": 0.77, "twins": 1.61, "mutants": 1.73, "proofs": 4.20, "fuzz": 6.35,
            "exhaustive/honest n=4 v<=1": 0.08, "exhaustive/twin n=4 v<=1": 0.12, "exhaustive/silent replica n=4 v<=2": 0.44,
            "exhaustive/liveness, crashed leader n=4 horizon 8": 1.20, "exhaustive/liveness, crashed leader n=4 horizon 10": 0.22,
            "exhaustive/synchronous honest n=4 v<=4 (por)": 11.72,
@@ -941,6 +1061,7 @@ def check_units(profile: Profile, rules: Rules, rules_spec: str, out: Path, seed
         ("proofs", functools.partial(proof_checks, profile, rules)),
         ("decisions", functools.partial(decision_checks, rules, seed)),
         ("hostile-input", functools.partial(hostile_input_checks, rules)),
+        ("elections", functools.partial(election_checks, rules, seed)),  # only under elected leaders
         ("timers", functools.partial(timer_checks, rules, seed)),
         ("fifo", functools.partial(fifo_checks, rules, seed)),
         # two units: the short walks are cheap and catch most (they run before the liveness checks,

@@ -20,7 +20,7 @@ def test_every_unit_of_the_quick_and_ci_profiles_is_measured_and_runs_cheapest_f
 
 
 def test_an_unmeasured_profile_keeps_its_listing_order():
-    assert _units("deep") == ["proofs", "decisions", "hostile-input", "timers", "fifo", "step-contract", "step-contract/long walk",
+    assert _units("deep") == ["proofs", "decisions", "hostile-input", "elections", "timers", "fifo", "step-contract", "step-contract/long walk",
                               "boundaries", "memo", *(f"exhaustive/{entry.label}" for entry in PROFILES["deep"].exhaustive),
                               "mutants", "fuzz", "twins", "corpus"]
 

@@ -136,3 +136,72 @@ def test_a_forgery_check_that_stops_at_the_genesis_qc_fails_the_hostile_input_ch
     monkeypatch.setattr(system, "check_unforged", stops_at_genesis)
     [outcome] = hostile_input_checks(HOTSTUFF)
     assert not outcome.passed and outcome.message == "a forged QC behind the genesis QC: not caught as a forgery"
+
+
+def test_leader_reputation_elects_as_diembft_and_the_check_is_absent_under_the_schedule():
+    from hotstuff_spec.variants import VARIANTS
+    from model_check.audit import election_checks
+
+    assert list(election_checks(HOTSTUFF, seed=0)) == [] and list(election_checks(TWO_CHAIN, seed=0)) == []
+    for name in ("reputation", "two-chain-reputation"):
+        [outcome] = election_checks(VARIANTS[name], seed=0)
+        assert outcome.passed and outcome.figures["elections"] > 1000 and outcome.figures["lookups"] > 0, outcome.message
+
+
+def test_an_election_that_drops_its_older_elections_or_never_elects_fails_the_election_check(monkeypatch):
+    """Two mutants of leader_election.py the quick audit let through before this check: the kept
+    elections filtered with `>` for `<` (only the newest survives), and the trigger
+    `parent.view + 0 != qc.view` (never true: reputation silently becomes round-robin)."""
+    from hotstuff_spec import leader_election
+    from hotstuff_spec.variants import REPUTATION
+    from model_check.audit import election_checks
+
+    def drops_older(self, config, leaders, qc, current_view):
+        block = qc.block
+        if block.parent is None or block.parent.view + 1 != qc.view or qc.view + 1 != current_view:
+            return leaders
+        view = current_view + 1
+        if any(elected_view == view for elected_view, _ in leaders):
+            return leaders
+        elected = leader_election.elect_reputation_leader(self, config, qc)
+        return (tuple(entry for entry in leaders if entry[0] > view) + ((view, elected),))[-self.keep:]
+
+    def never_elects(self, config, leaders, qc, current_view):
+        return leaders
+
+    for broken, says in ((drops_older, "the elections are"), (never_elects, "the elections are ()")):
+        with monkeypatch.context() as patch:
+            patch.setattr(leader_election.LeaderReputation, "updated", broken)
+            [outcome] = election_checks(REPUTATION, seed=0)
+        assert not outcome.passed and says in outcome.message, outcome.message
+
+
+def test_an_election_counting_the_parents_view_as_failed_fails_the_election_check(monkeypatch):
+    """As leader_election.py:140 `range(parent_view + 1, ...)` -> `range(parent_view ** 1, ...)`
+    does: the leader of each block's parent view counted as failed, so another replica is elected."""
+    from hotstuff_spec import leader_election
+    from hotstuff_spec.variants import REPUTATION
+    from model_check.audit import election_checks
+
+    failed_proposers = leader_election.failed_proposers
+
+    def also_the_parent(election, config, chain):
+        return failed_proposers(election, config, chain) | {config.leader(block.justify.view) for block, _ in chain}
+
+    monkeypatch.setattr(leader_election, "failed_proposers", also_the_parent)
+    leader_election.elect_reputation_leader.cache_clear()
+    try:
+        [outcome] = election_checks(REPUTATION, seed=0)
+    finally:
+        leader_election.elect_reputation_leader.cache_clear()
+    assert not outcome.passed and "DiemBFT v4 says" in outcome.message, outcome.message
+
+
+def test_leader_reputation_parameters_out_of_range_fail_the_election_check(monkeypatch):
+    from hotstuff_spec import leader_election
+    from hotstuff_spec.variants import REPUTATION
+    from model_check.audit import election_checks
+
+    monkeypatch.setattr(leader_election, "_is_int", lambda value: isinstance(value, int))  # bools pass
+    [outcome] = election_checks(REPUTATION, seed=0)
+    assert not outcome.passed and outcome.message == "leader reputation accepts window=True", outcome.message
