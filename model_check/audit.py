@@ -423,7 +423,22 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
                 if leaders != expected:
                     return False, f"{where}: after the QC of view {qc.view} the elections are {leaders}, expected {expected}", {}, \
                         {"elects": False}, None
+                # a second QC of the view (other voters: a Byzantine collector may form both) changes no election
+                others = tuple(sorted(set(range(config.n)) - {qc.voters[0]}))[:len(qc.voters)]
+                if election.updated(config, leaders, QC(qc.view, qc.block, others), current) != leaders:
+                    return False, f"{where}: a second QC of view {qc.view}, with voters {others}, changed the elections", {}, \
+                        {"elects": False}, None
                 elections += 1
+            # an election for a view below the newest ones (a lagging replica processing an old vote's
+            # QC) keeps the map's views increasing (leader_election.Leaders) and holds the new election
+            lagging = [qc for qc in qcs if qc.block.parent is not None and qc.block.parent.view + 1 == qc.view
+                       and all(view != qc.view + 2 for view, _ in leaders) and any(view > qc.view + 2 for view, _ in leaders)]
+            if lagging:
+                late = election.updated(config, leaders, lagging[0], lagging[0].view + 1)
+                views = [view for view, _ in late]
+                if views != sorted(set(views)) or (lagging[0].view + 2, reference_election(election, config, lagging[0], memo)) not in late:
+                    return False, (f"{where}: electing view {lagging[0].view + 2} after {[v for v, _ in leaders]} gives {late}: "
+                                   "not views increasing with the new election"), {}, {"elects": False}, None
             unelected = qcs[-1].view + 5
             for view, elected in ((*entry,) for entry in leaders):
                 if election.leader(config, leaders, view) != elected:

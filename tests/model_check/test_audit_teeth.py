@@ -148,6 +148,43 @@ def test_leader_reputation_elects_as_diembft_and_the_check_is_absent_under_the_s
         assert outcome.passed and outcome.figures["elections"] > 1000 and outcome.figures["lookups"] > 0, outcome.message
 
 
+def updated_comparing(already, kept):
+    """LeaderReputation.updated with its already-elected test and its kept-entries test replaced."""
+    from hotstuff_spec import leader_election
+
+    def updated(self, config, leaders, qc, current_view):
+        block = qc.block
+        if block.parent is None or block.parent.view + 1 != qc.view or qc.view + 1 != current_view:
+            return leaders
+        view = current_view + 1
+        if any(already(elected_view, view) for elected_view, _ in leaders):
+            return leaders
+        elected = leader_election.elect_reputation_leader(self, config, qc)
+        return (tuple(entry for entry in leaders if kept(entry[0], view)) + ((view, elected),))[-self.keep:]
+
+    return updated
+
+
+def test_an_election_by_identity_or_keeping_later_views_fails_the_election_check(monkeypatch):
+    """leader_election.py:94 `elected_view == view` -> `is` (past 256 a second QC of the view, which
+    a Byzantine collector may form, elects again) and :97 `entry[0] < view` -> `is not` (an
+    election for a lower view, by a lagging replica, leaves the views unordered)."""
+    from hotstuff_spec import leader_election
+    from hotstuff_spec.variants import REPUTATION
+    from model_check.audit import election_checks
+
+    for broken, says in ((updated_comparing(operator.is_, operator.lt), "a second QC of view"),
+                         (updated_comparing(operator.eq, operator.is_not), "not views increasing")):
+        with monkeypatch.context() as patch:
+            patch.setattr(leader_election.LeaderReputation, "updated", broken)
+            [outcome] = election_checks(REPUTATION, seed=0)
+        assert not outcome.passed and says in outcome.message, outcome.message
+    with monkeypatch.context() as patch:  # the comparisons as specified: the check passes
+        patch.setattr(leader_election.LeaderReputation, "updated", updated_comparing(operator.eq, operator.lt))
+        [outcome] = election_checks(REPUTATION, seed=0)
+    assert outcome.passed, outcome.message
+
+
 def test_an_election_that_drops_its_older_elections_or_never_elects_fails_the_election_check(monkeypatch):
     """Two mutants of leader_election.py the quick audit let through before this check: the kept
     elections filtered with `>` for `<` (only the newest survives), and the trigger
@@ -156,20 +193,10 @@ def test_an_election_that_drops_its_older_elections_or_never_elects_fails_the_el
     from hotstuff_spec.variants import REPUTATION
     from model_check.audit import election_checks
 
-    def drops_older(self, config, leaders, qc, current_view):
-        block = qc.block
-        if block.parent is None or block.parent.view + 1 != qc.view or qc.view + 1 != current_view:
-            return leaders
-        view = current_view + 1
-        if any(elected_view == view for elected_view, _ in leaders):
-            return leaders
-        elected = leader_election.elect_reputation_leader(self, config, qc)
-        return (tuple(entry for entry in leaders if entry[0] > view) + ((view, elected),))[-self.keep:]
-
     def never_elects(self, config, leaders, qc, current_view):
         return leaders
 
-    for broken, says in ((drops_older, "the elections are"), (never_elects, "the elections are ()")):
+    for broken, says in ((updated_comparing(operator.eq, operator.gt), "the elections are"), (never_elects, "the elections are ()")):
         with monkeypatch.context() as patch:
             patch.setattr(leader_election.LeaderReputation, "updated", broken)
             [outcome] = election_checks(REPUTATION, seed=0)
