@@ -373,8 +373,11 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
     n=4 and n=7, from genesis or from a root at view 10^6): every QC's election equals
     reference_election's; feeding the chain's QCs to `updated` in order, each from the view after
     its QC, elects the leader of the next view exactly when the QC's block follows the view before
-    it, keeps the newest `keep` elections, and ignores a QC observed from any other view; `leader`
-    answers each kept election for its view and the config's schedule elsewhere. And the
+    it, keeps the newest `keep` elections, ignores a QC observed from any other view and a second
+    QC of a view, and keeps the views increasing when a lagging replica elects a lower view;
+    `leader` answers each kept election for its view and the config's schedule elsewhere; an
+    election that declares `static` leaders (which the dead-delivery reduction trusts) elects
+    none other than the schedule's. And the
     election's parameters are refused out of range and accepted at their edges. The bounded checks
     reach few elections within their views, and none past the small-int cache."""
     import random
@@ -444,6 +447,10 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
                 if election.leader(config, leaders, view) != elected:
                     return False, f"{where}: leader of view {view} is not the elected replica {elected}", {}, {"elects": False}, None
                 lookups += 1
+                if election.static and elected != config.leader(view):  # gst.stale_at trusts the declaration
+                    return False, (f"{where}: the election declares its leaders static (the schedule's, whatever the history: "
+                                   f"reductions rely on it) but elects replica {elected} for view {view}, which the schedule "
+                                   f"gives to {config.leader(view)}"), {}, {"elects": False}, None
             if election.leader(config, leaders, unelected) != config.leader(unelected):
                 return False, f"{where}: a view nobody was elected for is not led by the config's schedule", {}, {"elects": False}, None
         kind = type(election)

@@ -232,3 +232,15 @@ def test_leader_reputation_parameters_out_of_range_fail_the_election_check(monke
     monkeypatch.setattr(leader_election, "_is_int", lambda value: isinstance(value, int))  # bools pass
     [outcome] = election_checks(REPUTATION, seed=0)
     assert not outcome.passed and outcome.message == "leader reputation accepts window=True", outcome.message
+
+
+def test_an_election_declaring_static_leaders_fails_the_election_check(monkeypatch):
+    """leader_election.py:68 `static = False` -> `True`: the dead-delivery reduction (adversaries.gst)
+    would then judge votes by the round-robin leader under an election from history."""
+    from hotstuff_spec import leader_election
+    from hotstuff_spec.variants import REPUTATION
+    from model_check.audit import election_checks
+
+    monkeypatch.setattr(leader_election.LeaderReputation, "static", True)
+    [outcome] = election_checks(REPUTATION, seed=0)
+    assert not outcome.passed and "declares its leaders static" in outcome.message, outcome.message
