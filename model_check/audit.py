@@ -257,8 +257,8 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
     block are separate copies) with every non-genesis view shifted by DECISION_SHIFT (the rules
     compare views with each other and with small offsets, so an order-preserving shift keeps
     every decision). Shifted three-chains that reach genesis are skipped: genesis stays at view 0.
-    safe_to_vote is asked, of blocks off genesis, without a TC and with one for the block's view (its high-QC views drawn
-    from the tree without the random stream, so the trees stay those of the seed)."""
+    safe_to_vote is asked, of blocks off genesis, without a TC and with one for the block's view
+    (its high-QC views taken from the tree, not the random stream, so the trees stay the seed's)."""
     import random
 
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, TC, Block
