@@ -8,14 +8,17 @@ from pathlib import Path
 import pytest
 
 from model_check.mutation import (
+    DEFAULT_MODULES,
     REPOSITORY,
     Equivalent,
     Mutant,
     _not_behaviour_spans,
+    audit_command,
     choose_sample,
     equivalent_for,
     exclusion_reason,
     load_equivalents,
+    out_of_scope_spans,
 )
 
 SOURCE = '''"""Module docstring."""
@@ -81,6 +84,59 @@ def test_an_equivalent_with_a_context_matches_only_the_decorator_of_its_class():
     assert equivalent_for(silent, [entry]) is entry and equivalent_for(state, [entry]) is None
 
 
+def test_every_registered_protocol_has_default_modules_and_hotstuffs_are_unchanged():
+    from hotstuff_spec.variants import VARIANTS
+
+    assert list(DEFAULT_MODULES) == list(VARIANTS)
+    assert DEFAULT_MODULES["hotstuff"] == ("hotstuff_spec/safety_rules.py",)
+    assert DEFAULT_MODULES["two-chain"][0] == "hotstuff_spec/two_chain.py"
+    assert DEFAULT_MODULES["reputation"][0] == "hotstuff_spec/leader_election.py"
+    for modules in DEFAULT_MODULES.values():
+        assert all((REPOSITORY / module).is_file() for module in modules)
+
+
+def test_the_kill_command_audits_the_named_rules_and_hotstuffs_is_unchanged():
+    assert audit_command("quick").endswith("-m hotswarm.cli audit --profile quick --fail-fast --quiet --out audit-out")
+    assert "-m hotswarm.cli audit --rules two-chain --profile quick --fail-fast" in audit_command("quick", "two-chain")
+
+
+def _line_of(module: str, text: str) -> int:
+    return next(i for i, line in enumerate((REPOSITORY / module).read_text().splitlines(), 1) if text in line)
+
+
+def test_code_a_variant_never_runs_is_out_of_scope_and_hotstuff_keeps_all_of_safety_rules():
+    module = "hotstuff_spec/safety_rules.py"
+    source = (REPOSITORY / module).read_text()
+    safe_node = _line_of(module, "return extends(block, locked) or qc.view > locked.view")
+    fresh = _line_of(module, "return view > last_voted_view")
+    two_chain = out_of_scope_spans(module, source, "two-chain")
+    # two-chain replaces safe_node (no_lock_comparison) but keeps HotStuff's freshness rule
+    assert exclusion_reason(two_chain, (safe_node, 45), (safe_node, 46)) == "not run under two-chain"
+    assert exclusion_reason(two_chain, (fresh, 16), (fresh, 17)) is None
+    assert not any(reason.startswith("not run") for reason, _, _ in out_of_scope_spans(module, source, "hotstuff"))
+    module = "hotstuff_spec/leader_election.py"
+    source = (REPOSITORY / module).read_text()
+    schedule = _line_of(module, "return config.leader(view)")  # ConfigSchedule.leader, the first such line
+    pick = _line_of(module, 'ordered[int(digest(("leader-reputation", qc.view), 8), 16) % len(ordered)]')
+    reputation = out_of_scope_spans(module, source, "reputation")
+    assert exclusion_reason(reputation, (schedule, 15), (schedule, 16)) == "not run under reputation"
+    assert exclusion_reason(reputation, (pick, 20), (pick, 21)) is None  # reached: leader -> updated -> elect
+    assert exclusion_reason(out_of_scope_spans(module, source, "two-chain"), (pick, 20), (pick, 21)) == "not run under two-chain"
+
+
+def test_an_equivalent_scoped_to_some_rules_matches_only_under_them():
+    scoped = Equivalent("hotstuff_spec/safety_rules.py", "core/NumberReplacer", "line", 70, "why", rules=("two-chain",))
+    assert equivalent_for(_mutant("a"), [scoped], "two-chain") is scoped
+    assert equivalent_for(_mutant("a"), [scoped]) is None and equivalent_for(_mutant("a"), [scoped], "reputation") is None
+    unscoped = Equivalent("hotstuff_spec/safety_rules.py", "core/NumberReplacer", "line", 70, "why")
+    assert equivalent_for(_mutant("a"), [unscoped], "two-chain-reputation") is unscoped
+
+
+def test_every_rules_scope_in_the_equivalents_list_names_a_registered_protocol():
+    for entry in load_equivalents(REPOSITORY / "docs" / "mutation-equivalent.toml"):
+        assert entry.rules is None or (entry.rules and set(entry.rules) <= set(DEFAULT_MODULES)), entry
+
+
 def _cosmic_ray():
     if os.environ.get("CI"):  # CI installs the mutation extra: a missing Cosmic Ray must fail there, not skip
         import cosmic_ray
@@ -118,6 +174,44 @@ def test_a_fixed_sample_of_safety_rules_mutants_through_the_runner(tmp_path):
         rerun_survivors(tmp_path)
 
 
+def test_the_mutation_command_audits_a_variant_with_rules(tmp_path, capsys):
+    """--rules two-chain: seed 29 draws two of the 84 in-scope mutants of two_chain.py, `and` ->
+    `or` in the commit rule (killed by the two-chain quick audit) and the lock's `>` -> `>=`
+    (listed equivalent, counted without running). The kill command is the two-chain audit, and the
+    rules are in report.json, the table's heading, --retally's recount and --rerun-survivors'."""
+    _cosmic_ray()
+    from hotswarm.cli import main
+
+    out = tmp_path / "run"
+    argv = ["mutation", "--rules", "two-chain", "--modules", "hotstuff_spec/two_chain.py", "--sample", "2", "--seed", "29",
+            "--jobs", "1", "--skip-clean-check", "--skip-listed-equivalents", "--timeout", "900", "--quiet", "--out", str(out)]
+    assert main([*argv, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["rules"] == "two-chain" and report["modules"] == ["hotstuff_spec/two_chain.py"]
+    assert (report["generated"], report["killed"], report["survived"], report["equivalent"], report["errors"]) == (2, 1, 0, 1, 0)
+    assert report["excluded"] == {"annotation": 22} and report["not_sampled"] == 82 and report["score"] == 1.0
+    [equivalent] = report["survivors"]
+    assert equivalent["line"] == "return qc.block if qc.block.view > locked.view else locked" and equivalent["not_run"]
+    assert "audit --rules two-chain --profile quick --fail-fast" in (out / "cosmic-ray.toml").read_text()
+    assert json.loads((out / "report.json").read_text())["rules"] == "two-chain"
+    assert main(["mutation", "--retally", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert table.startswith("mutation score of hotswarm audit --rules two-chain --profile quick\n") and "killed                    1" in table
+    assert main(["mutation", "--rerun-survivors", "--rules", "two-chain", "--jobs", "1", "--quiet", "--out", str(out)]) == 0
+    assert "score                     100.0% = 1 / (2 - 1)" in capsys.readouterr().out  # nothing to run again
+    # the run audited two-chain: recounting it as another protocol is bad input
+    assert main(["mutation", "--retally", "--rules", "hotstuff", "--out", str(out)]) == 2
+    assert "audited --rules two-chain, not hotstuff" in capsys.readouterr().err
+
+
+def test_unknown_rules_are_bad_input_to_the_mutation_command(capsys):
+    from hotswarm.cli import main
+
+    with pytest.raises(SystemExit) as usage:
+        main(["mutation", "--rules", "no-such-protocol"])
+    assert usage.value.code == 2 and "invalid choice: 'no-such-protocol'" in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_path):
     _cosmic_ray()
@@ -130,6 +224,7 @@ def test_the_quick_audit_kills_every_non_equivalent_mutant_of_safety_rules(tmp_p
 def test_bad_input_is_a_mutation_input_error(tmp_path):
     from model_check.mutation import MutationInputError, run_mutation
 
-    for arguments in ({"profile": "nope"}, {"modules": ["hotstuff_spec/absent.py"]}, {"jobs": 0}, {"repository": tmp_path}):
+    for arguments in ({"profile": "nope"}, {"modules": ["hotstuff_spec/absent.py"]}, {"jobs": 0}, {"repository": tmp_path},
+                      {"rules": "nope"}, {"rules": "no-lock-check"}):
         with pytest.raises(MutationInputError):
             run_mutation(**{"out": tmp_path / "out"} | arguments)
