@@ -77,7 +77,7 @@ EXAMPLES: dict[str, tuple[Example, ...] | Synopsis] = dict([
     verbatim("hotswarm spec --n 3 --f 1", 2, "n must be at least 3f+1 = 4 to tolerate f=1 Byzantine replicas", fast=True),
     synopsis("hotswarm audit [--profile quick|ci|deep] [--rules hotstuff|MUTANT|package.module:ATTRIBUTE]", "audit"),
     verbatim("hotswarm audit --profile quick --out out/audit", 0, " passed, 0 failed", fast=False),
-    synopsis("hotswarm mutation [--profile quick|ci] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
+    synopsis("hotswarm mutation [--profile quick|ci] [--rules NAME] [--modules PATH ...] [--sample N --seed S] [--jobs J] [--out DIR] "
              "[--timeout SECONDS] [--skip-listed-equivalents]", "mutation"),
     resolved("hotswarm trials ... --mavlink out/tlogs",
              Example("hotswarm trials --trials 1 --envs open --mavlink out/tlogs --out out/trials", 0, "MAVLink", fast=False)),
