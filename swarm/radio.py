@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import networkx as nx
-
 from .world import Cell
 
 
@@ -24,6 +22,8 @@ class RadioModel:
         """component[i] for agent i; agents with equal numbers can communicate this round."""
         if self.range_cells is None:
             return [0] * len(positions)
+        import networkx as nx  # only for a limited range: the default (fully connected) runs without it
+
         graph = nx.Graph()
         graph.add_nodes_from(range(len(positions)))
         for a in range(len(positions)):

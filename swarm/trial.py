@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import random
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from swarm.mavlink.flight import Flight, SwarmEvent, VehicleTrack
@@ -134,6 +134,13 @@ class TrialSpec:
         return build_world(self.width, self.height, density, self.world_seed, self.start, self.target)
 
 
+FLIGHT_FIELDS = ("tracks", "events", "final_marks")  # a result's flight, not its row
+
+
+def _copied(value: object) -> object:
+    return list(value) if isinstance(value, list) else value
+
+
 @dataclass
 class TrialResult:
     """What one trial measured; `row()` is its line in the results table, `to_flight()` its flight."""
@@ -175,7 +182,9 @@ class TrialResult:
 
     def row(self) -> dict:
         """The trial's line of results.json / results.csv (no tracks: they go to flights)."""
-        data = {k: v for k, v in asdict(self).items() if k not in ("tracks", "events", "final_marks")}
+        # Field by field, not dataclasses.asdict: that deep-copies the tracks and events first, most of
+        # the cost of writing a campaign's results. The lists are copied so a row shares nothing.
+        data = {f.name: _copied(getattr(self, f.name)) for f in fields(self) if f.name not in FLIGHT_FIELDS}
         data["ratio_to_lower_bound"] = round(self.ratio, 6)
         data["mean_messages_per_agent"] = round(sum(self.messages_per_agent) / self.n, 3)
         data["mean_bytes_per_agent"] = round(sum(self.bytes_per_agent) / self.n, 3)
