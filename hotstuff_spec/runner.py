@@ -22,10 +22,15 @@ def _priority(model: SystemModel, state: SystemState, event: SystemEvent) -> tup
     return (3, 0)
 
 
+def lowest_view_first_key(model: SystemModel, state: SystemState, event: SystemEvent) -> tuple:
+    """The order of `lowest_view_first`: the least key goes first."""
+    return (_priority(model, state, event), event_key(event))
+
+
 def lowest_view_first(model: SystemModel, state: SystemState, events: Sequence[SystemEvent]) -> SystemEvent:
     """Synchronous-network policy: submissions first, then the message of the lowest view (ties
     by the deterministic event order), and timeouts, lowest view first, only when all is quiet."""
-    return min(events, key=lambda e: (_priority(model, state, e), event_key(e)))
+    return min(events, key=lambda e: lowest_view_first_key(model, state, e))
 
 
 @dataclass

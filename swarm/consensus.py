@@ -31,7 +31,7 @@ from adversaries.scenario import Scenario, Schedule
 from hotstuff_spec import Act, Broadcast, ClientSubmit, Deliver, FireTimeout, NewView, Proposal, Send, Vote
 from hotstuff_spec.properties import AGREEMENT, COMMIT_MONOTONE, LOCK_MONOTONE, QUORUM_INTEGRITY, SAFETY, violations
 from hotstuff_spec.replica import ReplicaState
-from hotstuff_spec.runner import lowest_view_first
+from hotstuff_spec.runner import lowest_view_first, lowest_view_first_key
 
 LIVE_PROPERTIES = (AGREEMENT, QUORUM_INTEGRITY, LOCK_MONOTONE, COMMIT_MONOTONE)
 FINAL_PROPERTIES = SAFETY
@@ -65,6 +65,39 @@ def swarm_scenario(n: int, f: int, byzantine: dict[int, str], rules: str = "hots
                          batch_size=4 * n if batch_size is None else batch_size)
 
 
+class DeliveryOrder:
+    """The spec's `lowest_view_first` choice among deliveries, with each envelope's key computed once.
+
+    A delivery's key in that order depends on its envelope alone, and an envelope stays in flight
+    for several steps of a round, so its key is remembered by identity (holding the envelope keeps
+    its id from being reused while the entry lives); `first` then picks the least key in the
+    in-flight set's own order, as `min` over the same events would. tests/swarm/test_consensus.py
+    holds it to lowest_view_first at every step of whole trials."""
+
+    LIMIT = 1 << 12  # entries remembered before the memo starts afresh (it only costs recomputing)
+
+    def __init__(self, model):
+        self.model = model
+        self._keys: dict[int, tuple] = {}  # id(envelope) -> (envelope, key)
+
+    def first(self, state, component: list[int], connected: bool = False):
+        """The envelope lowest_view_first delivers next among those within a radio component
+        (`connected`: every node is in one), or None when there is none."""
+        keys = self._keys
+        best = best_key = None
+        for envelope in state.in_flight:
+            if not connected and component[envelope.src] != component[envelope.dst]:
+                continue
+            entry = keys.get(id(envelope))
+            if entry is None or entry[0] is not envelope:
+                if len(keys) >= self.LIMIT:
+                    keys.clear()
+                entry = keys[id(envelope)] = (envelope, lowest_view_first_key(self.model, state, Deliver(envelope)))
+            if best is None or entry[1] < best_key:
+                best, best_key = envelope, entry[1]
+        return best
+
+
 class ConsensusEngine:
     """One hotstuff_spec node per agent, all inside one `SystemModel`."""
 
@@ -85,6 +118,7 @@ class ConsensusEngine:
         self.consumed = [0] * self.node_count
         self.violation: tuple[str, str, int] | None = None  # (property, reason, step index)
         self.highest_proposal = 0
+        self.deliveries = DeliveryOrder(self.model)
         for envelope in self.state.in_flight:  # the first leader's proposal, sent by initial_state
             self._count(envelope.src, envelope.message, 1 if envelope.src != envelope.dst else 0)
             if isinstance(envelope.message, Proposal):
@@ -114,17 +148,20 @@ class ConsensusEngine:
                     if self.violation is not None:
                         return
         timed_out: set[int] = set()
+        connected = len(set(component)) == 1
         for _ in range(self.cap):
             state = self.state
-            events = [Deliver(e) for e in state.in_flight if component[e.src] == component[e.dst]]
-            if not events:
+            envelope = self.deliveries.first(state, component, connected)
+            if envelope is not None:
+                event = Deliver(envelope)
+            else:
                 events = [
                     FireTimeout(node) for node, behaviour in enumerate(model.behaviours)
                     if node not in timed_out and behaviour.timer_view(state.nodes[node]) is not None
                 ]
                 if not events:
                     break
-            event = lowest_view_first(model, state, events)
+                event = lowest_view_first(model, state, events)
             if isinstance(event, FireTimeout):
                 timed_out.add(event.node)
             self._apply(event)

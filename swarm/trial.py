@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from infrastructure.gc_pause import cyclic_gc_paused
 from swarm.mavlink.flight import Flight, SwarmEvent, VehicleTrack
 
 from .byzantine import LIES, ByzantineAgent
@@ -200,6 +201,7 @@ class TrialResult:
         return Flight(tracks, events, tuple(self.start))
 
 
+@cyclic_gc_paused  # a trial allocates some 10^5 containers a second and no reference cycle: the collector only rescans
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Run one trial to completion, failure at the bound, or a property violation."""
     spec.validate()

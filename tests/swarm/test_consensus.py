@@ -91,3 +91,28 @@ def test_wire_sizes_count_payload_and_signatures():
     proposal = next(iter(engine.state.in_flight)).message
     assert wire_bytes(proposal) == 8 + 32 + 4 + 0 + (8 + 32) + 64
     assert engine.messages == [3, 0, 0, 0] and engine.bytes == [3 * 148, 0, 0, 0]
+
+
+def test_the_remembered_delivery_order_is_lowest_view_first(monkeypatch):
+    """DeliveryOrder only remembers each envelope's key: at every step of whole trials (a Byzantine
+    leader's timeouts, a partitioned radio) it picks what the spec's policy picks."""
+    from hotstuff_spec import Deliver
+    from hotstuff_spec.runner import lowest_view_first
+    from swarm.consensus import DeliveryOrder
+
+    picks = {"checked": 0}
+    remembered = DeliveryOrder.first
+
+    def compared(self, state, component, connected=False):
+        chosen = remembered(self, state, component, connected)
+        plain = [Deliver(e) for e in state.in_flight if component[e.src] == component[e.dst]]
+        assert chosen == (lowest_view_first(self.model, state, plain).envelope if plain else None)
+        picks["checked"] += 1
+        return chosen
+
+    monkeypatch.setattr(DeliveryOrder, "first", compared)
+    monkeypatch.setattr(DeliveryOrder, "LIMIT", 64)  # the memo starts afresh many times, too
+    byzantine = run_trial(TrialSpec(situation="B", width=10, height=10, world_seed=3, agent_seed=3))
+    partitioned = run_trial(TrialSpec(situation="A", width=10, height=10, world_seed=4, agent_seed=4, radio_range=3.0))
+    assert byzantine.violation is None and partitioned.violation is None and partitioned.disconnected_rounds > 0
+    assert picks["checked"] > 500

@@ -103,3 +103,17 @@ def test_situation_a_minus_f_flies_the_regular_agents_of_b_alone():
     assert rounds == [61, 32, 124, 40, 11]
     seven = TrialSpec(situation="A-f", n=7, byzantine=2)
     assert (seven.agents, seven.k, seven.f) == (5, 0, 1)
+
+
+@pytest.mark.parametrize("situation", ["B", "C"])
+def test_a_trial_leaves_no_reference_cycle_for_the_paused_collector(situation):
+    """run_trial pauses the cyclic garbage collector: what a trial frees must all go by reference counting."""
+    import gc
+
+    spec = replace(BASE, situation=situation, environment="obstacles", lies=("false-target", "false-marks"), lie_rate=0.5)
+    gc.collect()
+    gc.disable()  # before the trial too, so that nothing it leaves is collected before the count
+    try:
+        assert run_trial(spec).rounds > 0 and gc.collect() == 0
+    finally:
+        gc.enable()
