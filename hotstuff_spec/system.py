@@ -421,7 +421,8 @@ class SystemModel:
                 nodes[node] = node_state
                 changed_nodes.append(node)
         fresh = command not in state.submitted
-        after = replace(state, nodes=tuple(nodes), submitted=state.submitted | {command})
+        after = SystemState(tuple(nodes), state.in_flight, state.signatures, state.submitted | {command}, state.sent,
+                            state.adversary)  # as dataclasses.replace would, without its per-field overhead
         return after, Outcome(None, changed=fresh or bool(changed_nodes), changed_nodes=tuple(changed_nodes))
 
     def _act(self, state: SystemState, node: NodeId, choice: Hashable):

@@ -126,13 +126,33 @@ class TrialSpec:
         return self
 
     def world(self) -> World:
-        if self.map_text is not None:
-            layout = parse_map(self.map_text)
-            if self.environment == "open":  # the map's size, start and target, without its obstacles
-                layout = replace(layout, free=(True,) * (layout.width * layout.height))
-            return build_world(seed=self.world_seed, start=self.start, target=self.target, map_file=layout)
+        """The trial's world. Trial i of an environment flies the same one in every situation and
+        under every protocol, so a process builds it once (worlds are immutable)."""
         density = self.obstacle_density if self.environment == "obstacles" else 0.0
-        return build_world(self.width, self.height, density, self.world_seed, self.start, self.target)
+        key = (self.map_text, self.environment == "open", self.width, self.height, density, self.world_seed, self.start,
+               self.target)
+        world = _WORLDS.get(key)
+        if world is None:
+            world = _build_world(*key)
+            cells = world.width * world.height
+            if _WORLDS and sum(w.width * w.height for w in _WORLDS.values()) + cells > WORLD_CELLS_KEPT:
+                _WORLDS.clear()
+            _WORLDS[key] = world
+        return world
+
+
+WORLD_CELLS_KEPT = 1 << 20  # cells of the worlds a process keeps for the trials to come (20x20 is 400)
+_WORLDS: dict[tuple, World] = {}
+
+
+def _build_world(map_text: str | None, open_map: bool, width: int, height: int, density: float, seed: int, start: Cell,
+                 target: Cell | None) -> World:
+    if map_text is not None:
+        layout = parse_map(map_text)
+        if open_map:  # the map's size, start and target, without its obstacles
+            layout = replace(layout, free=(True,) * (layout.width * layout.height))
+        return build_world(seed=seed, start=start, target=target, map_file=layout)
+    return build_world(width, height, density, seed, start, target)
 
 
 FLIGHT_FIELDS = ("tracks", "events", "final_marks")  # a result's flight, not its row
