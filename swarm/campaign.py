@@ -12,6 +12,7 @@ import csv
 import os
 import shutil
 import tempfile
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -53,16 +54,27 @@ def trial_specs(base: TrialSpec, trials: int, environments: Sequence[str], situa
 
 
 def run_trials(specs: Sequence[TrialSpec], jobs: int | None = None, progress: bool = False,
-               runner: Callable[[TrialSpec], TrialResult] = run_trial, executor=None) -> list[TrialResult]:
+               runner: Callable[[TrialSpec], TrialResult] = run_trial, executor=None,
+               meanwhile: Callable[[], None] | None = None) -> list[TrialResult]:
     """Run the trials through infrastructure.executors (results in spec order, whatever the
     executor: `executor` if given, else a local pool of `jobs`). A stop (Ctrl-C, SIGTERM)
-    propagates with the results so far, in spec order, as its `partial`."""
+    propagates with the results so far, in spec order, as its `partial`. `meanwhile` runs in a
+    thread of its own once the first result is in, when a pool's workers have all been started (a
+    thread started before they fork could leave them an import lock held), so that the caller can
+    prepare for the results (the trials command loads matplotlib) while the trials run."""
     if executor is None:
         with make_executor(jobs) as local:
-            return run_trials(specs, progress=progress, runner=runner, executor=local)
+            return run_trials(specs, progress=progress, runner=runner, executor=local, meanwhile=meanwhile)
     done: list[TrialResult] = []
+    helper = None
     with handing_back(lambda: done):
-        done.extend(executor.map(runner, list(specs), progress="trials" if progress else None))
+        for result in executor.map(runner, list(specs), progress="trials" if progress else None):
+            done.append(result)
+            if meanwhile is not None and helper is None:
+                helper = threading.Thread(target=meanwhile, name="meanwhile", daemon=True)
+                helper.start()
+    if helper is not None:
+        helper.join()
     return done
 
 

@@ -293,11 +293,12 @@ class Trial:
         done_round = None
         false_completions = 0
         round_ = 0
+        connected = [0] * spec.agents if self.radio.range_cells is None else None  # a fully connected radio: one component
         for round_ in range(1, bound + 1):
             if on_round is not None:
                 on_round(round_, bound)
-            component = self.radio.components([world.cell(p) for p in self.positions])
-            if len(set(component)) > 1:
+            component = connected or self.radio.components([world.cell(p) for p in self.positions])
+            if connected is None and len(set(component)) > 1:
                 self.disconnected_rounds += 1
             commands = self.sense_and_broadcast(round_)
             if self.consensus:

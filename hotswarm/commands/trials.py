@@ -200,6 +200,7 @@ def print_stopped_trials(stop: Stopped, total: int, out: Path, seconds: float) -
 
 
 def handle(args: argparse.Namespace) -> int:
+    from infrastructure.figures import pyplot
     from swarm.campaign import (
         OutputDirectory,
         comparisons,
@@ -245,7 +246,7 @@ def handle(args: argparse.Namespace) -> int:
         # Violation schedules are written by the workers into the temporary directory, then moved with it.
         specs = [_replace(spec, schedule_dir=str(directory / violations_folder(spec.rules, protocols)))
                  for spec in trial_specs(base, args.trials, environments, situations, args.seed, protocols)]
-        results = run_trials(specs, progress=progress_wanted(args), executor=executor)
+        results = run_trials(specs, progress=progress_wanted(args), executor=executor, meanwhile=pyplot)
         summary = summarize(results)
         write_results(directory, results, summary, parameters)
         table = format_table(summary)

@@ -41,3 +41,19 @@ def test_tables_show_a_rules_column_only_when_they_cover_several_protocols():
     lines = format_table(summarize(both)).splitlines()
     assert lines[0].startswith("rules            env ") and lines[-1].startswith("commit-two-chain open       B ")
     assert format_comparisons(comparisons(both)).splitlines()[-1].split() == ["commit-two-chain", "open", "0%", "1.17", "-", "-"]
+
+
+def test_meanwhile_runs_beside_the_trials_and_changes_no_result():
+    """run_trials' `meanwhile` (the trials command loads matplotlib with it) runs once, in its own
+    thread, and the results are those of a campaign without it, on one worker or a pool."""
+    import threading
+
+    from swarm.campaign import run_trials
+
+    specs = trial_specs(replace(TrialSpec(), width=8, height=8), 2, ("open",), ("A", "C"), 5)
+    ran = []
+    plain = [r.row() for r in run_trials(specs, jobs=1)]
+    for jobs in (1, 2):
+        results = run_trials(specs, jobs=jobs, meanwhile=lambda: ran.append(threading.current_thread().name))
+        assert [r.row() for r in results] == plain
+    assert ran == ["meanwhile", "meanwhile"]
