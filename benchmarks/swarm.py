@@ -1,22 +1,26 @@
 """Swarm throughput as JSON lines: the consensus engine alone, trials/s per situation, and the
 replication's CPU and wall time against a baseline revision measured in the same run.
 
-Usage: python benchmarks/swarm.py [--trials T] [--jobs J] [--baseline REV] [--repeat R] [--skip-replication]
+Usage: python benchmarks/swarm.py [--trials T] [--jobs J] [--baseline REV ...] [--repeat R] [--no-cli]
+                                  [--skip-replication]
 
 The replication lines: the paper's A/B/C replication (2 environments x 3 situations x 30 trials,
-seed 0: 180 trials) run by `--baseline` (default: the commit before the speed-up; exported with
-`git archive` into a temporary folder) and by the working tree, each in its own Python process
-(`python -c`, from that tree), alternately `--repeat` times, so both see the same machine and load.
+seed 0: 180 trials) run by each `--baseline` (default: the commit before the speed-up; exported
+with `git archive` into a temporary folder) and by the working tree, each in its own Python process
+(`python -c`, from that tree), alternately `--repeat` times, so all see the same machine and load.
 Each line gives the wall time, the CPU seconds of the process and its pool workers, the load
 average, and a digest of every trial's result row (less the `rules` field, newer than the baseline)
-and of the summary table: `identical` says
-whether the working tree reproduced the baseline's figures byte for byte. A last line runs the
-default replication of today (A, A-f, B, C: 240 trials) on the working tree alone.
+and of the summary table: `identical` says whether the working tree reproduced the baseline's
+figures byte for byte. Then (unless --no-cli) the same replication as a user runs it, `hotswarm
+trials --situations A,B,C` into a temporary folder, by each tree in turn: wall and CPU of the whole
+command (start-up, imports, pool, trials, results and the figure). A last line runs the default
+replication of today (A, A-f, B, C: 240 trials) on the working tree alone.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import json
 import os
@@ -33,6 +37,7 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path[:] = [p for p in sys.path if os.path.abspath(p or os.curdir) != _HERE]
 ROOT = os.path.dirname(_HERE)
 BEFORE_SPEEDUP = "705f8a0"  # main when the replication was made faster (issue 17): the figures it must reproduce
+CLI = "import sys; from hotswarm.cli import main; sys.exit(main())"  # `hotswarm`, from the tree on PYTHONPATH
 
 from swarm.campaign import run_trials, trial_specs  # noqa: E402
 from swarm.consensus import ConsensusEngine, swarm_scenario  # noqa: E402
@@ -116,23 +121,57 @@ def measure_tree(tree: str, situations: str, jobs: int | None) -> dict:
             **figures}
 
 
-def replication(jobs: int | None, baseline: str | None, repeat: int) -> None:
+def measure_cli(tree: str, jobs: int | None) -> dict:
+    """`hotswarm trials --situations A,B,C` run by the code in `tree`, in a fresh process, into a
+    temporary folder: wall and CPU (with its pool workers) of the whole command."""
+    with tempfile.TemporaryDirectory(prefix="swarm-cli-") as out:
+        command = [sys.executable, "-c", CLI, "trials", "--situations", "A,B,C", "--out", os.path.join(out, "trials")]
+        if jobs is not None:
+            command += ["--jobs", str(jobs)]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        started = time.perf_counter()
+        subprocess.run(command, cwd=tree, env={**os.environ, "PYTHONPATH": tree}, check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return {"wall_seconds": round(wall, 2), "cpu_seconds": round(cpu, 2), "load_average_1min": round(os.getloadavg()[0], 2)}
+
+
+def _speedups(baseline: dict, tree: dict) -> dict:
+    return {"speedup_wall": round(baseline["wall_seconds"] / tree["wall_seconds"], 2),
+            "speedup_cpu": round(baseline["cpu_seconds"] / tree["cpu_seconds"], 2)}
+
+
+def replication(jobs: int | None, baselines: list[str], repeat: int, cli: bool) -> None:
     line = {"benchmark": "replication-ABC", "situations": "A,B,C", "jobs": jobs or "one per core", "cores": os.cpu_count(),
             "python": platform.python_version()}
-    with tempfile.TemporaryDirectory(prefix="swarm-baseline-") as old_tree:
-        commit = export_revision(baseline, old_tree) if baseline else None
+    with contextlib.ExitStack() as folders:
+        trees = {}  # label -> folder, the baselines first
+        for baseline in baselines:
+            folder = folders.enter_context(tempfile.TemporaryDirectory(prefix="swarm-baseline-"))
+            trees[f"baseline {baseline} ({export_revision(baseline, folder)})"] = folder
+        trees["working tree"] = ROOT
         for attempt in range(repeat):
             measured = {}
-            if commit:
-                measured["baseline"] = measure_tree(old_tree, "A,B,C", jobs)
-                print(json.dumps(line | {"code": f"baseline {baseline} ({commit})", "attempt": attempt} | measured["baseline"]),
-                      flush=True)
-            measured["tree"] = measure_tree(ROOT, "A,B,C", jobs)
-            same = None if not commit else all(measured["tree"][k] == measured["baseline"][k] for k in ("rows_sha256", "table_sha256"))
-            extra = {} if not commit else {"identical": same,
-                                           "speedup_wall": round(measured["baseline"]["wall_seconds"] / measured["tree"]["wall_seconds"], 2),
-                                           "speedup_cpu": round(measured["baseline"]["cpu_seconds"] / measured["tree"]["cpu_seconds"], 2)}
-            print(json.dumps(line | {"code": "working tree", "attempt": attempt} | measured["tree"] | extra), flush=True)
+            for label, tree in trees.items():
+                measured[label] = measure_tree(tree, "A,B,C", jobs)
+                extra = {}
+                if label == "working tree":
+                    for other, figures in measured.items():
+                        if other != label:
+                            same = all(figures[k] == measured[label][k] for k in ("rows_sha256", "table_sha256"))
+                            extra[other.split(" (")[0].removeprefix("baseline ")] = {"identical": same,
+                                                                                   **_speedups(figures, measured[label])}
+                print(json.dumps(line | {"code": label, "attempt": attempt} | measured[label] | extra), flush=True)
+            if cli:
+                timed = {}
+                for label, tree in trees.items():
+                    timed[label] = measure_cli(tree, jobs)
+                    extra = {} if label != "working tree" else {
+                        other.split(" (")[0].removeprefix("baseline "): _speedups(figures, timed[label])
+                        for other, figures in timed.items() if other != label}
+                    print(json.dumps({"benchmark": "replication-ABC-cli", "command": "hotswarm trials --situations A,B,C",
+                                      "code": label, "attempt": attempt} | timed[label] | extra), flush=True)
     print(json.dumps({"benchmark": "replication-default", "situations": "A,A-f,B,C", "jobs": jobs or "one per core",
                       "code": "working tree"} | measure_tree(ROOT, "A,A-f,B,C", jobs)), flush=True)
 
@@ -141,16 +180,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=10, help="trials per environment for the per-situation figures")
     parser.add_argument("--jobs", type=int, default=None, help="workers for the replication (default: one per core)")
-    parser.add_argument("--baseline", default=BEFORE_SPEEDUP, metavar="REV",
-                        help=f"git revision to measure the replication against in the same run (default {BEFORE_SPEEDUP}, "
-                             "the code before the replication's speed-up; '' for none)")
-    parser.add_argument("--repeat", type=int, default=1, help="baseline/working-tree pairs to run, alternately (default 1)")
+    parser.add_argument("--baseline", nargs="*", default=[BEFORE_SPEEDUP], metavar="REV",
+                        help=f"git revisions to measure the replication against in the same run (default {BEFORE_SPEEDUP}, "
+                             "the code before the replication's speed-up; none given: no baseline)")
+    parser.add_argument("--repeat", type=int, default=1, help="baseline/working-tree rounds to run, alternately (default 1)")
+    parser.add_argument("--no-cli", dest="cli", action="store_false", help="leave out the `hotswarm trials` runs")
     parser.add_argument("--skip-replication", action="store_true")
     args = parser.parse_args()
     engine_only()
     per_situation(args.trials, "random")
     if not args.skip_replication:
-        replication(args.jobs, args.baseline or None, args.repeat)
+        replication(args.jobs, [b for b in args.baseline if b], args.repeat, args.cli)
 
 
 if __name__ == "__main__":
