@@ -20,9 +20,10 @@ from __future__ import annotations
 import hashlib
 import random
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
+from infrastructure.gc_pause import cyclic_gc_paused
 from swarm.mavlink.flight import Flight, SwarmEvent, VehicleTrack
 
 from .byzantine import LIES, ByzantineAgent
@@ -125,13 +126,40 @@ class TrialSpec:
         return self
 
     def world(self) -> World:
-        if self.map_text is not None:
-            layout = parse_map(self.map_text)
-            if self.environment == "open":  # the map's size, start and target, without its obstacles
-                layout = replace(layout, free=(True,) * (layout.width * layout.height))
-            return build_world(seed=self.world_seed, start=self.start, target=self.target, map_file=layout)
+        """The trial's world. Trial i of an environment flies the same one in every situation and
+        under every protocol, so a process builds it once (worlds are immutable)."""
         density = self.obstacle_density if self.environment == "obstacles" else 0.0
-        return build_world(self.width, self.height, density, self.world_seed, self.start, self.target)
+        key = (self.map_text, self.environment == "open", self.width, self.height, density, self.world_seed, self.start,
+               self.target)
+        world = _WORLDS.get(key)
+        if world is None:
+            world = _build_world(*key)
+            cells = world.width * world.height
+            if _WORLDS and sum(w.width * w.height for w in _WORLDS.values()) + cells > WORLD_CELLS_KEPT:
+                _WORLDS.clear()
+            _WORLDS[key] = world
+        return world
+
+
+WORLD_CELLS_KEPT = 1 << 20  # cells of the worlds a process keeps for the trials to come (20x20 is 400)
+_WORLDS: dict[tuple, World] = {}
+
+
+def _build_world(map_text: str | None, open_map: bool, width: int, height: int, density: float, seed: int, start: Cell,
+                 target: Cell | None) -> World:
+    if map_text is not None:
+        layout = parse_map(map_text)
+        if open_map:  # the map's size, start and target, without its obstacles
+            layout = replace(layout, free=(True,) * (layout.width * layout.height))
+        return build_world(seed=seed, start=start, target=target, map_file=layout)
+    return build_world(width, height, density, seed, start, target)
+
+
+FLIGHT_FIELDS = ("tracks", "events", "final_marks")  # a result's flight, not its row
+
+
+def _copied(value: object) -> object:
+    return list(value) if isinstance(value, list) else value
 
 
 @dataclass
@@ -175,7 +203,9 @@ class TrialResult:
 
     def row(self) -> dict:
         """The trial's line of results.json / results.csv (no tracks: they go to flights)."""
-        data = {k: v for k, v in asdict(self).items() if k not in ("tracks", "events", "final_marks")}
+        # Field by field, not dataclasses.asdict: that deep-copies the tracks and events first, most of
+        # the cost of writing a campaign's results. The lists are copied so a row shares nothing.
+        data = {f.name: _copied(getattr(self, f.name)) for f in fields(self) if f.name not in FLIGHT_FIELDS}
         data["ratio_to_lower_bound"] = round(self.ratio, 6)
         data["mean_messages_per_agent"] = round(sum(self.messages_per_agent) / self.n, 3)
         data["mean_bytes_per_agent"] = round(sum(self.bytes_per_agent) / self.n, 3)
@@ -191,6 +221,7 @@ class TrialResult:
         return Flight(tracks, events, tuple(self.start))
 
 
+@cyclic_gc_paused  # a trial allocates some 10^5 containers a second and no reference cycle: the collector only rescans
 def run_trial(spec: TrialSpec) -> TrialResult:
     """Run one trial to completion, failure at the bound, or a property violation."""
     spec.validate()
@@ -262,11 +293,12 @@ class Trial:
         done_round = None
         false_completions = 0
         round_ = 0
+        connected = [0] * spec.agents if self.radio.range_cells is None else None  # a fully connected radio: one component
         for round_ in range(1, bound + 1):
             if on_round is not None:
                 on_round(round_, bound)
-            component = self.radio.components([world.cell(p) for p in self.positions])
-            if len(set(component)) > 1:
+            component = connected or self.radio.components([world.cell(p) for p in self.positions])
+            if connected is None and len(set(component)) > 1:
                 self.disconnected_rounds += 1
             commands = self.sense_and_broadcast(round_)
             if self.consensus:
