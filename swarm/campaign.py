@@ -143,8 +143,10 @@ def comparisons(results: Sequence[TrialResult]) -> list[dict]:
     lost explorers cost) and B / A-f (what consensus under a Byzantine member costs). A figure whose
     situations were not run is None; an environment with none of them is left out."""
     groups: dict[tuple[str, str], dict[str, list[int]]] = {}
+    by_index: dict[tuple[str, str], dict[str, dict[int, int]]] = {}
     for result in results:
         groups.setdefault((result.rules, result.environment), {}).setdefault(result.situation, []).append(result.rounds)
+        by_index.setdefault((result.rules, result.environment), {}).setdefault(result.situation, {})[result.index] = result.rounds
     rows = []
     for (rules, environment), rounds in groups.items():
         mean = {situation: float(np.mean(values)) for situation, values in rounds.items()}
@@ -153,10 +155,30 @@ def comparisons(results: Sequence[TrialResult]) -> list[dict]:
             slowest_a = max(rounds["A"])
             below = round(sum(r < slowest_a for r in rounds["B"]) / len(rounds["B"]), 4)
         row = {"rules": rules, "environment": environment, "b_below_a_max": below, "b_over_a": _ratio(mean, "B", "A"),
-               "a_f_over_a": _ratio(mean, "A-f", "A"), "b_over_a_f": _ratio(mean, "B", "A-f")}
+               "a_f_over_a": _ratio(mean, "A-f", "A"), "b_over_a_f": _ratio(mean, "B", "A-f"),
+               "b_over_a_f_ci95": _paired_ratio_interval(by_index[(rules, environment)], "B", "A-f")}
         if any(row[key] is not None for key in COMPARISONS):
             rows.append(row)
     return rows
+
+
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0  # fixed, so that the interval is part of the run's deterministic output
+
+
+def _paired_ratio_interval(rounds: dict[str, dict[int, int]], top: str, bottom: str) -> list[float] | None:
+    """The percentile bootstrap 95% interval of mean(top) / mean(bottom), resampling trial indices:
+    trial i of B and of A-f fly the same world and the same agents' random streams, so they are
+    resampled together. None unless both situations ran the same two or more trial indices."""
+    if top not in rounds or bottom not in rounds or set(rounds[top]) != set(rounds[bottom]) or len(rounds[top]) < 2:
+        return None
+    indices = sorted(rounds[top])
+    a = np.array([rounds[top][i] for i in indices], dtype=float)
+    b = np.array([rounds[bottom][i] for i in indices], dtype=float)
+    picks = np.random.default_rng(BOOTSTRAP_SEED).integers(0, len(indices), (BOOTSTRAP_RESAMPLES, len(indices)))
+    ratios = a[picks].mean(axis=1) / b[picks].mean(axis=1)
+    low, high = np.percentile(ratios, [2.5, 97.5])
+    return [round(float(low), 4), round(float(high), 4)]
 
 
 def _ratio(mean: dict[str, float], top: str, bottom: str) -> float | None:
@@ -171,14 +193,17 @@ def format_comparisons(rows: Sequence[dict]) -> str:
     if not rows:
         return ""
     rules = _rules_column(rows)
-    header = f"{rules({'rules': 'rules'})}{'env':<10} " + " ".join(f"{label:>8}" for label in COMPARISONS.values())
-    lines = ["the paper's comparisons (B against A) and the cost of consensus (B against A-f), mean rounds:",
-             header, "-" * len(header)]
+    header = (f"{rules({'rules': 'rules'})}{'env':<10} " + " ".join(f"{label:>8}" for label in COMPARISONS.values())
+              + f" {'95% CI':>11}")
+    lines = ["the paper's comparisons (B against A) and the cost of consensus (B against A-f), mean rounds",
+             "(95% CI: of B/A-f, a bootstrap over paired trials):", header, "-" * len(header)]
     for row in rows:
         cells = []
         for key in COMPARISONS:
             value = row[key]
             cells.append(f"{'-':>8}" if value is None else f"{value:>8.0%}" if key == "b_below_a_max" else f"{value:>8.2f}")
+        interval = row.get("b_over_a_f_ci95")
+        cells.append(f"{'-' if interval is None else f'{interval[0]:.2f}-{interval[1]:.2f}':>11}")
         lines.append(f"{rules(row)}{row['environment']:<10} " + " ".join(cells))
     return "\n".join(lines)
 
