@@ -4,7 +4,7 @@ The same `SystemModel` the spec defines, explored faster. A packed state is
 
     (node_0, ..., node_{k-1}, in_flight, signatures, submitted, adversary)
 
-where node_i numbers node i's state object, in_flight is a frozenset of envelope numbers, and
+where node_i numbers node i's state object, in_flight is a sorted tuple of envelope numbers, and
 the last three number the signature ledger, the submitted commands and the network adversary's
 state. Numbers are handed out in discovery order, so a run numbers identically every time
 (ints hash to themselves: nothing depends on PYTHONHASHSEED).
@@ -130,9 +130,9 @@ class PackedHotStuffModel:
         self._deliver_of: list[int] = []  # envelope number -> action number
         self._drop_of: list[int] = []
         self._dst: list[int] = []  # envelope number -> destination node
-        self._steps: dict = {}  # (node number, action number) -> (node number, envelopes added, signatures added)
+        # (node number, action number) -> (node number, envelopes added: sorted tuple and frozenset, signatures added)
+        self._steps: dict = {}
         self._unions: dict = {}  # (signatures number, added) -> signatures number
-        self._flights: dict[frozenset, frozenset] = {}  # one shared object per distinct set of envelopes in flight
         self._views: list[list] = [[] for _ in range(k)]  # per node: node number -> timer view
         network = self.system.network
         self._lossy, self._timeouts, self._duplicating = network.lossy, network.timeouts, network.duplicating
@@ -189,7 +189,7 @@ class PackedHotStuffModel:
 
     def pack(self, state: SystemState) -> tuple:
         nodes = [self._note(i, self.node_table.number(node)) for i, node in enumerate(state.nodes)]
-        flight = frozenset([self._envelope(e) for e in state.in_flight])
+        flight = tuple(sorted([self._envelope(e) for e in state.in_flight]))
         return (*nodes, flight, self.signature_table.number(state.signatures), self.submitted_table.number(state.submitted),
                 self.adversary_table.number(state.adversary))
 
@@ -239,11 +239,10 @@ class PackedHotStuffModel:
         workload, submitted_at, next_submit = self._workload, self._submitted, {}
 
         def actions(state: tuple) -> list[int]:
-            flight = state[flight_at]
-            ordered_flight = sorted(flight)
-            found = [deliver_of[e] for e in ordered_flight]
+            flight = state[flight_at]  # sorted
+            found = [deliver_of[e] for e in flight]
             if lossy:
-                found += [drop_of[e] for e in ordered_flight]
+                found += [drop_of[e] for e in flight]
             if timeouts != "never":
                 busy = {dst[e] for e in flight} if timeouts == "when_idle" else ()
                 for node, views, timeout in timed:
@@ -283,7 +282,8 @@ class PackedHotStuffModel:
         after, _ = self._local.apply(alone, event)
         added = frozenset([self._envelope(e) for e in after.in_flight])
         new_signatures = after.signatures - before_signatures
-        return self._note(node, self.node_table.number(after.nodes[node])), added, (new_signatures or None)
+        return (self._note(node, self.node_table.number(after.nodes[node])), tuple(sorted(added)), added,
+                new_signatures or None)
 
     def _make_next_state(self, with_change: bool):
         """next_state(state, action), as a closure over the tables; `with_change`: successor(state,
@@ -291,7 +291,7 @@ class PackedHotStuffModel:
         what the engine hands to all_hold_on_step."""
         kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
         flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
-        k, submitted_at, submissions, flights = self.k, self._submitted, {}, self._flights
+        k, submitted_at, submissions = self.k, self._submitted, {}
         duplicating, signature_table = self._duplicating, self.signature_table
         system, events, local_step = self.system, self._event_table.objects, self._local_step
         adversary = system.adversary
@@ -304,7 +304,9 @@ class PackedHotStuffModel:
                     envelope = args[action]
                     node = dst[envelope]
                     if not duplicating:
-                        after[flight_at] = state[flight_at] - {envelope}
+                        flight = state[flight_at]
+                        at = flight.index(envelope)
+                        after[flight_at] = flight[:at] + flight[at + 1:]
                 else:
                     node = args[action]
                 changed = node
@@ -312,10 +314,14 @@ class PackedHotStuffModel:
                 step = steps.get(key)
                 if step is None:
                     step = steps[key] = local_step(node, state[node], action, state[signatures_at])
-                number, added, signatures = step
+                number, added, added_set, signatures = step
                 after[node] = number
                 if added:
-                    after[flight_at] = after[flight_at] | added
+                    flight = after[flight_at]
+                    if added_set.isdisjoint(flight):
+                        after[flight_at] = tuple(sorted(flight + added))
+                    else:  # a set of envelopes: one already in flight is not added twice
+                        after[flight_at] = tuple(sorted(added_set.union(flight)))
                 if signatures is not None:
                     key = (state[signatures_at], signatures)
                     union = unions.get(key)
@@ -324,7 +330,9 @@ class PackedHotStuffModel:
                         union = unions[key] = signature_table.number(whole)
                     after[signatures_at] = union
             elif kind == DROP:
-                after[flight_at] = state[flight_at] - {args[action]}
+                flight = state[flight_at]
+                at = flight.index(args[action])
+                after[flight_at] = flight[:at] + flight[at + 1:]
                 changed = -1  # no node
             else:  # a client submission queues the command at every node: remembered per node states
                 key = (state[:k], state[submitted_at], action)
@@ -336,8 +344,6 @@ class PackedHotStuffModel:
                 after[:k] = submitted[0]
                 after[submitted_at] = submitted[1]
                 changed = None
-            flight = after[flight_at]
-            after[flight_at] = flights.setdefault(flight, flight)  # equal sets of envelopes share one object
             if adversary is not None:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
                 after[adversary_at] = self.adversary_table.number(moved)
@@ -456,7 +462,7 @@ def packed_twin_symmetry(model: PackedHotStuffModel):
     envelopes, flight_at = model.envelope_table, model._flight
     swapped_of: list[dict[int, int]] = [dict() for _ in pairs]
 
-    def swap_envelopes(flight: frozenset, which: int, a: int, b: int) -> frozenset:
+    def swap_envelopes(flight: tuple, which: int, a: int, b: int) -> tuple:
         mapping = swapped_of[which]
         out = []
         for number in flight:
@@ -467,14 +473,14 @@ def packed_twin_symmetry(model: PackedHotStuffModel):
                 dst = b if e.dst == a else a if e.dst == b else e.dst
                 other = mapping[number] = model._envelope(Envelope(src, dst, e.seq, e.message))
             out.append(other)
-        return frozenset(out)
+        return tuple(sorted(out))
 
     def canonical(state: tuple) -> tuple:
         for which, (a, b) in enumerate(pairs):
             if state[a] < state[b]:
                 continue
             flight = swap_envelopes(state[flight_at], which, a, b)
-            if state[a] == state[b] and sorted(flight) >= sorted(state[flight_at]):
+            if state[a] == state[b] and flight >= state[flight_at]:
                 continue
             swapped = list(state)
             swapped[a], swapped[b], swapped[flight_at] = state[b], state[a], flight
