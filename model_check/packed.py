@@ -32,6 +32,7 @@ from collections.abc import Hashable, Sequence
 from dataclasses import replace
 from operator import itemgetter
 
+from adversaries.network import FaultyNetwork
 from hotstuff_spec.properties import (
     EACH_HONEST_NODE,
     HONEST_NODES,
@@ -61,6 +62,7 @@ from .hotstuff import Bounds, BoundsError, engine_property, quiet_end_kind
 
 DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
 _UNKNOWN = object()
+ADMISSION_MEMO = 1 << 20  # remembered network-adversary verdicts, at most (about 100 MB)
 
 
 class _LazyState:
@@ -234,8 +236,7 @@ class PackedHotStuffModel:
         flight_at, deliver_of, drop_of, dst = self._flight, self._deliver_of, self._drop_of, self._dst
         lossy, timeouts = self._lossy, self._timeouts
         timed = [(node, self._views[node], self._timeout_of[node]) for node in self._timed]
-        spontaneous, choices_of, system, events = self._spontaneous, self._choices, self.system, self._event_table.objects
-        adversary = system.adversary
+        spontaneous, choices_of, system = self._spontaneous, self._choices, self.system
         workload, submitted_at, next_submit = self._workload, self._submitted, {}
 
         def actions(state: tuple) -> list[int]:
@@ -263,12 +264,67 @@ class PackedHotStuffModel:
                     options = system.behaviours[node].choices(system.config, system.rules, self.node_table.objects[number])
                     acts = choices[number] = [self._action(Act(node, c)) for c in options]
                 found += acts
-            if adversary is not None:
-                seen = _LazyState(self, state)
-                found = [a for a in found if adversary.admits(system, seen, events[a])]
+            if admitted is not None:
+                found = admitted(state, found)
             return found
 
+        admitted = self._make_admission()
         return actions
+
+    def _make_admission(self):
+        """admitted(state, actions) -> the actions the network adversary admits, or None without one.
+
+        A `FaultyNetwork` decides a Deliver or Drop from the message and the nodes' timer views
+        alone (adversaries/network.py: partitions and coins per message, a held message by its
+        receiver's view), and a FireTimeout from the views and the messages in flight to that
+        node, so its verdicts are remembered per timer views, then per action (and, for a timeout,
+        the messages to its node): the memo grows with the envelopes and view combinations met,
+        not with the states. Other events, and other adversaries, are asked on the state itself.
+        tests/model_check/test_packed.py compares the remembered verdicts with direct evaluation."""
+        system, events = self.system, self._event_table.objects
+        adversary = system.adversary
+        if adversary is None:
+            return None
+        if type(adversary) is not FaultyNetwork:
+            def admitted(state: tuple, found: list) -> list:
+                seen = _LazyState(self, state)
+                return [a for a in found if adversary.admits(system, seen, events[a])]
+
+            return admitted
+        kinds, args, dst, views_of, memo = self._kind, self._arg, self._dst, self._views, {}
+        nodes, flight_at, remembered = range(self.k), self._flight, [0]
+
+        def admitted(state: tuple, found: list) -> list:
+            views = tuple([views_of[i][state[i]] for i in nodes])
+            verdicts = memo.get(views)
+            if verdicts is None:
+                verdicts = memo[views] = {}
+            to_node, kept = None, []
+            for action in found:
+                kind = kinds[action]
+                if kind == DELIVER or kind == DROP:
+                    key = action
+                elif kind == TIMEOUT:
+                    if to_node is None:
+                        to_node = [[] for _ in nodes]
+                        for envelope in state[flight_at]:
+                            to_node[dst[envelope]].append(envelope)
+                    key = (action, tuple(to_node[args[action]]))
+                else:
+                    if adversary.admits(system, _LazyState(self, state), events[action]):
+                        kept.append(action)
+                    continue
+                verdict = verdicts.get(key)
+                if verdict is None:
+                    verdict = verdicts[key] = adversary.admits(system, _LazyState(self, state), events[action])
+                    remembered[0] += 1
+                    if remembered[0] > ADMISSION_MEMO:  # a bound on the memo: forgetting is exact
+                        memo.clear()
+                        verdicts, remembered[0] = memo.setdefault(views, {}), 0
+                if verdict:
+                    kept.append(action)
+            return kept
+        return admitted
 
     def _local_step(self, node: int, number: int, action: int, signatures: int):
         """(node number after, envelopes added, signatures added or None): the spec's `apply` on a
@@ -295,6 +351,8 @@ class PackedHotStuffModel:
         duplicating, signature_table = self._duplicating, self.signature_table
         system, events, local_step = self.system, self._event_table.objects, self._local_step
         adversary = system.adversary
+        # A FaultyNetwork keeps no state (its `advance` is always None): nothing to ask per step.
+        advancing = adversary is not None and type(adversary) is not FaultyNetwork
 
         def next_state(state: tuple, action: int) -> tuple:
             kind = kinds[action]
@@ -344,7 +402,7 @@ class PackedHotStuffModel:
                 after[:k] = submitted[0]
                 after[submitted_at] = submitted[1]
                 changed = None
-            if adversary is not None:
+            if advancing:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
                 after[adversary_at] = self.adversary_table.number(moved)
             return (tuple(after), changed) if with_change else tuple(after)

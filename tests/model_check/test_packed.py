@@ -5,6 +5,7 @@ import pytest
 from adversaries.scenario import Scenario
 from hotstuff_spec.properties import EVERY_HONEST_COMMITS, SAFETY, SOME_BLOCK_COMMITTED
 from model_check.checking import check_hotstuff
+from model_check.corpus import CORPUS
 from model_check.engine import check
 from model_check.hotstuff import Bounds, HotStuffModel, liveness_scenario
 from model_check.packed import PackedHotStuffModel, packable, packed_twin_symmetry
@@ -16,6 +17,8 @@ def committed_views(system, state):
 
 
 SILENT = Scenario.make(4, byzantine={3: "silent"})
+DROPS_AND_DELAYS = Scenario.make(4, byzantine={3: "silent"}, network={"lossy": True, "timeouts": "always"}, adversary={
+    "name": "faulty", "params": {"drop_rate": 0.3, "delay_rate": 0.4, "seed": 5, "gst": 3, "partitions": [[0, 0, 1, 1]]}})
 CASES = {
     "honest-v1": (Scenario.make(4), Bounds(max_view=1)),
     "silent-v2": (SILENT, Bounds(max_view=2)),
@@ -29,6 +32,9 @@ CASES = {
     "twin-votes-per-node": (Scenario.make(4, rules="twin-votes-per-node", twins=(3,)), Bounds(max_view=1)),
     "gst-liveness-h8": (liveness_scenario(SILENT, 8), Bounds(max_view=9)),
     "gst-2-lossy": (liveness_scenario(Scenario.make(4, byzantine={3: "silent"}, network={"lossy": True}), 3, gst=2), Bounds(max_view=4)),
+    # FaultyNetwork, whose verdicts packed states remember: #249's Twins schedule (partitions, timers), and drops and delays
+    "twins-schedule-v2": (CORPUS["commit-no-consecutive-check"].scenario, Bounds(max_view=2)),
+    "drops-delays-v2": (DROPS_AND_DELAYS, Bounds(max_view=2)),
 }
 
 
@@ -49,6 +55,20 @@ def test_packed_and_object_models_agree(name):
     assert packed.outcomes == full.outcomes
     assert {k: None if t is None else len(t) for k, t in packed.witnesses.items()} == {
         k: None if t is None else len(t) for k, t in full.witnesses.items()}
+
+
+@pytest.mark.parametrize("name", ["twins-schedule-v2", "drops-delays-v2"])
+def test_remembered_network_verdicts_are_the_spec_enabled_events(name):
+    """Every reached state's actions, with the FaultyNetwork's verdicts remembered per views and
+    messages, are the spec's enabled events of the decoded state (the adversary asked directly)."""
+    scenario, bounds = CASES[name]
+    model = PackedHotStuffModel(scenario, bounds)
+    states = check(model, observe=lambda state: state).outcomes
+    assert len(states) > 500
+    for state in states:
+        actions = [model.decode_action(a) for a in model.actions(state)]
+        expected = model.system.enabled_events(model.decode(state))
+        assert len(actions) == len(expected) and set(actions) == set(expected)
 
 
 def test_decoded_trace_replays_on_the_spec():
@@ -136,3 +156,14 @@ def test_shortcuts_agree_with_each_property():
                 assert all(p.condition(state, after) for p in step_props)
             frontier.append(after)
     assert checked >= 400
+
+
+def test_a_bounded_admission_memo_explores_the_same_states(monkeypatch):
+    """Forgetting the remembered network verdicts (the memo's bound, here tiny) changes nothing."""
+    import model_check.packed as packed
+
+    scenario, bounds = CASES["twins-schedule-v2"]
+    full = check(PackedHotStuffModel(scenario, bounds), stop_at_first=False)
+    monkeypatch.setattr(packed, "ADMISSION_MEMO", 16)
+    forgetful = check(PackedHotStuffModel(scenario, bounds), stop_at_first=False)
+    assert (forgetful.distinct_states, forgetful.transitions) == (full.distinct_states, full.transitions) == (3535, 8166)
