@@ -77,6 +77,8 @@ class HotStuffReport:
             "lasso_start": None if violation is None else violation.trace.lasso_start,
             "witnesses": {name: (None if trace is None else len(trace)) for name, trace in self.result.witnesses.items()},
             "pruned": dict(self.result.pruned),
+            "fingerprint": self.result.fingerprint,
+            "collision_probability": self.result.collision_probability,
             "bounds": self.bounds.to_json(),
             "liveness": self.liveness,
             "scenario": self.scenario.to_json(),
@@ -98,6 +100,9 @@ def check_hotstuff(
     max_memory_mb: float | None = None,
     eventual: SpecProperty = COMMITS_IN_WINDOW,
     assume_monotone: bool | None = None,
+    fingerprint: str = "exact",
+    spill_mb: float | None = None,
+    spill_dir: str | None = None,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, CommitsInWindow on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
@@ -112,8 +117,13 @@ def check_hotstuff(
     `eventual` is the liveness property: CommitsInWindow, or EveryHonestCommits where a corpus
     entry is judged against the absolute horizon (its premise window does not fit in memory).
     `assume_monotone` (with `por`): None decides by the Rules' behaviour whether the reduction may
-    assume that locks and qc_highs only grow, and then checks it on every step (model_check/por.py)."""
+    assume that locks and qc_highs only grow, and then checks it on every step (model_check/por.py).
+    `fingerprint` "64" keeps 64-bit fingerprints of the visited states instead of the states (BFS,
+    safety; a trace is re-executed), and `spill_mb` / `spill_dir` put its queue on disk past that
+    resident memory (see `engine.check`)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
+    if fingerprint != "exact" and (liveness or cluster is not None):
+        raise CheckOptionsError("fingerprint mode checks safety in this process: drop --liveness or --dask, or use --fingerprint exact")
     if liveness:
         scenario = judged_for_liveness(scenario)
     # With GST at step 0 the premise window is the same in every state (the adversary's state stays 0)
@@ -163,12 +173,13 @@ def check_hotstuff(
     else:
         result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
                        record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
-                       max_memory_mb=max_memory_mb)
+                       max_memory_mb=max_memory_mb, fingerprint=fingerprint, spill_mb=spill_mb, spill_dir=spill_dir)
     violation = result.violations[0] if result.violations else None
     if premise is not None and violation is not None and violation.property.name == premise.name:
         # A lock or qc_high went back: the assumption the reduction made fails; search without it.
         return check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed,
-                              por, max_memory_mb, eventual, assume_monotone=False)
+                              por, max_memory_mb, eventual, assume_monotone=False, fingerprint=fingerprint, spill_mb=spill_mb,
+                              spill_dir=spill_dir)
     inconclusive = None
     if violation is None and liveness:
         if not result.complete:
@@ -191,7 +202,8 @@ def check_hotstuff(
     if violation is not None:
         if symmetry:  # the reduced trace may jump between twins; re-derive a concrete one
             full = check_hotstuff(scenario, bounds, liveness, strategy, True, properties, symmetry=False, packed=packed,
-                                  por=por, eventual=eventual, assume_monotone=assume_monotone)
+                                  por=por, eventual=eventual, assume_monotone=assume_monotone, fingerprint=fingerprint,
+                                  spill_mb=spill_mb, spill_dir=spill_dir)
             violation = full.violation
             report.violation = violation
         report.schedule = schedule_of(scenario, violation)

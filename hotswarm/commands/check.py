@@ -42,6 +42,17 @@ def register(subparsers) -> None:
     parser.add_argument("--max-states", type=int, default=None, help="state bound (the result is then incomplete)")
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
+    parser.add_argument("--fingerprint", choices=("exact", "64"), default="exact",
+                        help="exact (default): the visited set keeps states; 64: 64-bit fingerprints of the states, "
+                             "about 14 bytes per state plus the queue, with TLC's collision probability estimate "
+                             "printed (BFS safety checks, one process)")
+    parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
+                        help="with --fingerprint 64: once the checker's memory passes MB, the queue of states still "
+                             "to expand goes to disk and is read back in order (default: 75%% of --max-memory; 0: from "
+                             "the start)")
+    parser.add_argument("--spill-dir", default=None, metavar="DIR",
+                        help="where the spilled queue goes: a temporary folder inside DIR, removed when the search "
+                             "ends (default: $TMPDIR)")
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
@@ -244,6 +255,14 @@ def handle(args: argparse.Namespace) -> int:
         extra["eventual"] = CORPUS[args.rules].eventual
     if args.dask and (liveness or args.strategy != "bfs" or args.reduce != "none"):
         raise UsageError("--dask runs the BFS safety check only: drop --liveness, --strategy dfs and --reduce")
+    if args.fingerprint == "64" and (liveness or args.dask or args.strategy != "bfs"):
+        raise UsageError("--fingerprint 64 runs the BFS safety check in this process: drop --liveness, --dask and --strategy dfs")
+    if args.fingerprint == "exact" and (args.spill_at is not None or args.spill_dir is not None):
+        raise UsageError("--spill-at and --spill-dir spill the queue of --fingerprint 64; add it")
+    max_memory = memory_limit(args.max_memory)
+    from .model_check import spill_threshold  # the same disk-backed queue as `hotswarm model-check`
+
+    spill_mb = spill_threshold(args, max_memory)
     cluster = executor_of(args) if args.dask else None
     # what is checked, first: the search may run long, and a stop prints its partial summary under these lines
     print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
@@ -251,7 +270,8 @@ def handle(args: argparse.Namespace) -> int:
     with on_stop(lambda stop: print_stopped_search(stop, scenario)), input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=not progress_wanted(args),
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
-                                cluster=cluster, max_memory_mb=memory_limit(args.max_memory), **extra)
+                                cluster=cluster, max_memory_mb=max_memory, fingerprint=args.fingerprint,
+                                spill_mb=spill_mb, spill_dir=args.spill_dir, **extra)
     summary = report.to_json()
     result = report.result
     print(f"{result.distinct_states:,} distinct states, {result.transitions:,} transitions, {result.boundary_states:,} at the bound, "
@@ -260,6 +280,10 @@ def handle(args: argparse.Namespace) -> int:
     for name, trace in result.witnesses.items():
         print(f"witness {name}: " + (f"none within the bounds: {no_witness_reason(result, bounds, scenario)}" if trace is None
                                      else f"found in {len(trace)} steps"))
+    if result.fingerprint == "64":
+        from .model_check import collision_line
+
+        print(collision_line(result) + (f"; {result.spilled_states:,} queued states went to disk" if result.spilled_states else ""))
     for kind, count in result.pruned.items():
         what = ("successors replaced by their twin-swapped representative" if kind == "symmetric"
                 else "events deferred behind a dead delivery (partial-order reduction)")
