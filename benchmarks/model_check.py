@@ -7,6 +7,13 @@ directly is the baseline). Lines with a baseline carry `speedup`: the baseline's
 this run's, measured in the same process, and `states_pruned`: the share of the baseline's states
 a reduction did not visit. CPU seconds are reported next to wall seconds, since a
 shared machine's wall clock says little about one core.
+
+`--scale [--max-states N] [--only NAME]`: the large checks of issue 15 (relab #249's corpus
+entry, the equivocating leader at views <= 3 with the partial-order reduction), each run by
+`hotswarm check` in a fresh process, exact mode (the default, the baseline) then fingerprint mode,
+one JSON line per run with states, CPU-s (user + system of that process), wall-s, peak RSS
+(os.wait4's ru_maxrss of that process), bytes per state at the peak and the load average. A full
+run costs minutes of CPU each; `--max-states` caps both.
 """
 
 from __future__ import annotations
@@ -66,10 +73,62 @@ def run(label: str, scenario: Scenario, bounds: Bounds, model: str = "packed", s
     }
 
 
+SCALE_CHECKS = {  # name -> `hotswarm check` arguments
+    "relab-249": ["--rules", "commit-no-consecutive-check"],
+    "equivocating-v3-por": ["--byzantine", "equivocating-leader", "--views", "3", "--reduce", "por"],
+    "equivocating-v2-por": ["--byzantine", "equivocating-leader", "--views", "2", "--reduce", "por"],
+}
+
+
+def scale_run(name: str, fingerprint: str, max_states: int | None, max_memory_mb: float) -> dict:
+    """One `hotswarm check` of SCALE_CHECKS[name] in a fresh process, measured by os.wait4."""
+    import os
+    import subprocess
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="scale-") as scratch:
+        report = Path(scratch) / "report.json"
+        argv = [sys.executable, "-c", "import sys; from hotswarm.cli import main; sys.exit(main(sys.argv[1:]))", "check",
+                *SCALE_CHECKS[name], "--fingerprint", fingerprint, "--quiet", "--max-memory", str(max_memory_mb),
+                "--json", str(report), "--out", str(Path(scratch) / "counterexample.json")]
+        if max_states is not None:
+            argv += ["--max-states", str(max_states)]
+        wall = time.perf_counter()
+        child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, cwd=scratch)
+        _, status, usage = os.wait4(child.pid, 0)
+        wall = time.perf_counter() - wall
+        summary = json.loads(report.read_text()) if report.exists() else {}
+    states = summary.get("distinct_states") or 0
+    peak = usage.ru_maxrss * 1024
+    return {"check": name, "fingerprint": fingerprint, "exit": os.waitstatus_to_exitcode(status),
+            "result": summary.get("result"), "complete": summary.get("complete"), "stopped": summary.get("stopped"),
+            "distinct_states": states, "transitions": summary.get("transitions"), "trace_length": summary.get("trace_length"),
+            "cpu_seconds": round(usage.ru_utime + usage.ru_stime, 1), "wall_seconds": round(wall, 1),
+            "peak_rss_mb": round(peak / 2**20, 1), "bytes_per_state": round(peak / states) if states else None,
+            "max_states": max_states, "load_average": [round(x, 2) for x in os.getloadavg()]}
+
+
+def scale(names: list[str], max_states: int | None, max_memory_mb: float) -> None:
+    for name in names:
+        base = scale_run(name, "exact", max_states, max_memory_mb)
+        print(json.dumps(base), flush=True)
+        line = scale_run(name, "64", max_states, max_memory_mb)
+        line["baseline"] = {k: base[k] for k in ("fingerprint", "distinct_states", "cpu_seconds", "peak_rss_mb", "bytes_per_state")}
+        line["same_result"] = all(line[k] == base[k] for k in ("result", "distinct_states", "transitions", "trace_length"))
+        print(json.dumps(line), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="only the small configurations (a few seconds)")
+    parser.add_argument("--scale", action="store_true", help="the large checks of issue 15, exact then fingerprint mode")
+    parser.add_argument("--only", choices=sorted(SCALE_CHECKS), action="append", help="with --scale: this check (repeatable)")
+    parser.add_argument("--max-states", type=int, default=None, help="with --scale: a state bound for both runs")
+    parser.add_argument("--max-memory", type=float, default=8000, metavar="MB", help="with --scale: each run's limit (default 8000)")
     args = parser.parse_args()
+    if args.scale:
+        scale(args.only or ["relab-249", "equivocating-v3-por"], args.max_states, args.max_memory)
+        return
     silent = Scenario.make(4, byzantine={3: "silent"})
     # (label, scenario, bounds, options, baseline model to compare with or None)
     runs = [
