@@ -80,27 +80,30 @@ SCALE_CHECKS = {  # name -> `hotswarm check` arguments
 }
 
 
-def scale_run(name: str, fingerprint: str, max_states: int | None, max_memory_mb: float) -> dict:
-    """One `hotswarm check` of SCALE_CHECKS[name] in a fresh process, measured by os.wait4."""
+def scale_run(name: str, fingerprint: str, max_states: int | None, max_memory_mb: float, source: str | None = None) -> dict:
+    """One `hotswarm check` of SCALE_CHECKS[name] in a fresh process, measured by os.wait4;
+    `source`: run that source tree's code instead (e.g. `git archive main | tar -x -C DIR`)."""
     import os
     import subprocess
     import tempfile
 
     with tempfile.TemporaryDirectory(prefix="scale-") as scratch:
         report = Path(scratch) / "report.json"
+        options = [] if source is not None and fingerprint == "exact" else ["--fingerprint", fingerprint]
         argv = [sys.executable, "-c", "import sys; from hotswarm.cli import main; sys.exit(main(sys.argv[1:]))", "check",
-                *SCALE_CHECKS[name], "--fingerprint", fingerprint, "--quiet", "--max-memory", str(max_memory_mb),
+                *SCALE_CHECKS[name], *options, "--quiet", "--max-memory", str(max_memory_mb),
                 "--json", str(report), "--out", str(Path(scratch) / "counterexample.json")]
         if max_states is not None:
             argv += ["--max-states", str(max_states)]
         wall = time.perf_counter()
-        child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, cwd=scratch)
+        environment = dict(os.environ, PYTHONPATH=str(Path(source).resolve())) if source is not None else None
+        child = subprocess.Popen(argv, stdout=subprocess.DEVNULL, cwd=scratch, env=environment)
         _, status, usage = os.wait4(child.pid, 0)
         wall = time.perf_counter() - wall
         summary = json.loads(report.read_text()) if report.exists() else {}
     states = summary.get("distinct_states") or 0
     peak = usage.ru_maxrss * 1024
-    return {"check": name, "fingerprint": fingerprint, "exit": os.waitstatus_to_exitcode(status),
+    return {"check": name, "code": "this tree" if source is None else source, "fingerprint": fingerprint, "exit": os.waitstatus_to_exitcode(status),
             "result": summary.get("result"), "complete": summary.get("complete"), "stopped": summary.get("stopped"),
             "distinct_states": states, "transitions": summary.get("transitions"), "trace_length": summary.get("trace_length"),
             "cpu_seconds": round(usage.ru_utime + usage.ru_stime, 1), "wall_seconds": round(wall, 1),
@@ -108,12 +111,12 @@ def scale_run(name: str, fingerprint: str, max_states: int | None, max_memory_mb
             "max_states": max_states, "load_average": [round(x, 2) for x in os.getloadavg()]}
 
 
-def scale(names: list[str], max_states: int | None, max_memory_mb: float) -> None:
+def scale(names: list[str], max_states: int | None, max_memory_mb: float, old_source: str | None = None) -> None:
     for name in names:
-        base = scale_run(name, "exact", max_states, max_memory_mb)
+        base = scale_run(name, "exact", max_states, max_memory_mb, old_source)
         print(json.dumps(base), flush=True)
         line = scale_run(name, "64", max_states, max_memory_mb)
-        line["baseline"] = {k: base[k] for k in ("fingerprint", "distinct_states", "cpu_seconds", "peak_rss_mb", "bytes_per_state")}
+        line["baseline"] = {k: base[k] for k in ("code", "fingerprint", "distinct_states", "cpu_seconds", "peak_rss_mb", "bytes_per_state")}
         line["same_result"] = all(line[k] == base[k] for k in ("result", "distinct_states", "transitions", "trace_length"))
         print(json.dumps(line), flush=True)
 
@@ -125,9 +128,11 @@ def main() -> None:
     parser.add_argument("--only", choices=sorted(SCALE_CHECKS), action="append", help="with --scale: this check (repeatable)")
     parser.add_argument("--max-states", type=int, default=None, help="with --scale: a state bound for both runs")
     parser.add_argument("--max-memory", type=float, default=8000, metavar="MB", help="with --scale: each run's limit (default 8000)")
+    parser.add_argument("--old-source", metavar="DIR", help="with --scale: the baseline runs this source tree's code in exact mode "
+                        "(the old path; e.g. `git archive main | tar -x -C DIR`)")
     args = parser.parse_args()
     if args.scale:
-        scale(args.only or ["relab-249", "equivocating-v3-por"], args.max_states, args.max_memory)
+        scale(args.only or ["relab-249", "equivocating-v3-por"], args.max_states, args.max_memory, args.old_source)
         return
     silent = Scenario.make(4, byzantine={3: "silent"})
     # (label, scenario, bounds, options, baseline model to compare with or None)
