@@ -46,13 +46,7 @@ def register(subparsers) -> None:
                         help="exact (default): the visited set keeps states; 64: 64-bit fingerprints of the states, "
                              "about 14 bytes per state plus the queue, with TLC's collision probability estimate "
                              "printed (BFS safety checks, one process)")
-    parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
-                        help="with --fingerprint 64: once the checker's memory passes MB, the queue of states still "
-                             "to expand goes to disk and is read back in order (default: 75%% of --max-memory; 0: from "
-                             "the start)")
-    parser.add_argument("--spill-dir", default=None, metavar="DIR",
-                        help="where the spilled queue goes: a temporary folder inside DIR, removed when the search "
-                             "ends (default: $TMPDIR)")
+    add_spill_arguments(parser)
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
@@ -71,6 +65,17 @@ def register(subparsers) -> None:
     add_progress_arguments(parser)
     add_executor_arguments(parser)  # --dask: partition the BFS across a Dask cluster's workers
     parser.set_defaults(handler=handle)
+
+
+def add_spill_arguments(parser) -> None:
+    """--spill-at and --spill-dir, the disk-backed queue of fingerprint mode (here and in `hotswarm model-check`)."""
+    parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
+                        help="fingerprint mode, bfs: once the checker's memory passes MB, the queue of states still to "
+                             "expand goes to disk in chunks and is read back in order (default: 75%% of --max-memory; "
+                             "0: from the start)")
+    parser.add_argument("--spill-dir", default=None, metavar="DIR",
+                        help="where the spilled queue goes: a temporary folder inside DIR, removed when the search ends "
+                             "(default: the system's temporary folder, $TMPDIR)")
 
 
 FIRST_COMMIT_VIEWS = 3  # the smallest --views at which `hotswarm check` finds a commit (a three-chain)

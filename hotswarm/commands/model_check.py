@@ -9,7 +9,7 @@ from pathlib import Path
 from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
-from .check import memory_limit
+from .check import add_spill_arguments, memory_limit
 from .common import input_errors_as_usage, positive, write_json
 
 STOPPED = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --max-depth bound were not expanded",
@@ -33,13 +33,7 @@ def register(subparsers) -> None:
     parser.add_argument("--max-depth", type=int, default=None, metavar="N", help="depth bound (the result is then incomplete)")
     parser.add_argument("--max-memory", type=float, default=None, metavar="MB",
                         help="stop, incomplete, when the checker's memory passes MB (default: 80%% of physical memory)")
-    parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
-                        help="fingerprint mode, bfs: once the checker's memory passes MB, the queue of states still to "
-                             "expand goes to disk in chunks and is read back in order (default: 75%% of --max-memory; "
-                             "0: from the start)")
-    parser.add_argument("--spill-dir", default=None, metavar="DIR",
-                        help="where the spilled queue goes: a temporary folder inside DIR, removed when the search ends "
-                             "(default: the system's temporary folder, $TMPDIR)")
+    add_spill_arguments(parser)
     parser.add_argument("--no-deadlock", action="store_true",
                         help="do not report states without successors (a model's is_terminal(state) marks the legitimate ones)")
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON (the keys of `hotswarm check --json`, and more)")
