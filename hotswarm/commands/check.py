@@ -67,6 +67,32 @@ def register(subparsers) -> None:
     parser.set_defaults(handler=handle)
 
 
+SPILL_SHARE = 0.75  # of --max-memory: past it the queue goes to disk, leaving room for the visited set to grow
+
+
+def spill_threshold(args: argparse.Namespace, max_memory: float | None) -> float | None:
+    """The memory (MB) past which the BFS queue spills to disk; None where it never does (exact
+    mode or DFS: there the queue holds what the visited set or the stack keeps anyway)."""
+    if args.spill_at is not None and args.spill_at < 0:
+        raise UsageError(f"--spill-at must not be negative, got {args.spill_at:g}")
+    if args.spill_dir is not None and not Path(args.spill_dir).is_dir():
+        raise UsageError(f"--spill-dir: {args.spill_dir} is not a folder")
+    if args.fingerprint != "64" or args.strategy != "bfs":
+        return None
+    if args.spill_at is not None:
+        return args.spill_at
+    return None if max_memory is None else SPILL_SHARE * max_memory
+
+
+def collision_line(result) -> str:
+    if result.collision_probability is None:
+        return "fingerprints: exact (states are compared, so no two distinct states are merged)"
+    estimates = result.collision_probability
+    actual = estimates["actual_fingerprints"]
+    return ("fingerprint collision probability: calculated (optimistic) {:.2g}, based on the actual fingerprints {}".format(
+        estimates["optimistic"], "n/a" if actual is None else f"{actual:.2g}"))
+
+
 def add_spill_arguments(parser) -> None:
     """--spill-at and --spill-dir, the disk-backed queue of fingerprint mode (here and in `hotswarm model-check`)."""
     parser.add_argument("--spill-at", type=float, default=None, metavar="MB",
@@ -265,9 +291,7 @@ def handle(args: argparse.Namespace) -> int:
     if args.fingerprint == "exact" and (args.spill_at is not None or args.spill_dir is not None):
         raise UsageError("--spill-at and --spill-dir spill the queue of --fingerprint 64; add it")
     max_memory = memory_limit(args.max_memory)
-    from .model_check import spill_threshold  # the same disk-backed queue as `hotswarm model-check`
-
-    spill_mb = spill_threshold(args, max_memory)
+    spill_mb = spill_threshold(args, max_memory)  # the same disk-backed queue as `hotswarm model-check`
     cluster = executor_of(args) if args.dask else None
     # what is checked, first: the search may run long, and a stop prints its partial summary under these lines
     print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
@@ -286,8 +310,6 @@ def handle(args: argparse.Namespace) -> int:
         print(f"witness {name}: " + (f"none within the bounds: {no_witness_reason(result, bounds, scenario)}" if trace is None
                                      else f"found in {len(trace)} steps"))
     if result.fingerprint == "64":
-        from .model_check import collision_line
-
         print(collision_line(result) + (f"; {result.spilled_states:,} queued states went to disk" if result.spilled_states else ""))
     for kind, count in result.pruned.items():
         what = ("successors replaced by their twin-swapped representative" if kind == "symmetric"

@@ -4,18 +4,16 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from infrastructure.stopping import Stopped, on_stop
 
 from ..exits import EXIT_NO_VERDICT, EXIT_OK, EXIT_VIOLATION, UsageError
-from .check import add_spill_arguments, memory_limit
+from .check import add_spill_arguments, collision_line, memory_limit, spill_threshold
 from .common import input_errors_as_usage, positive, write_json
 
 STOPPED = {"max_states": "the --max-states bound was hit", "max_depth": "states at the --max-depth bound were not expanded",
            "memory": "the --max-memory limit was reached; raise it, tighten the bounds or try --fingerprint 64",
            "violation": "the search stopped at its first violation"}
-SPILL_SHARE = 0.75  # of --max-memory: past it the queue goes to disk, leaving room for the visited set to grow
 
 
 def register(subparsers) -> None:
@@ -76,15 +74,6 @@ def result_json(reference: str, args: argparse.Namespace, result, checked_canoni
         "canonical_checked_on": checked_canonical,
         "spilled_states": result.spilled_states,
     }
-
-
-def collision_line(result) -> str:
-    if result.collision_probability is None:
-        return "fingerprints: exact (states are compared, so no two distinct states are merged)"
-    estimates = result.collision_probability
-    actual = estimates["actual_fingerprints"]
-    return ("fingerprint collision probability: calculated (optimistic) {:.2g}, based on the actual fingerprints {}".format(
-        estimates["optimistic"], "n/a" if actual is None else f"{actual:.2g}"))
 
 
 def workers_for(args: argparse.Namespace, model) -> tuple[int, str | None]:
@@ -204,20 +193,6 @@ def handle(args: argparse.Namespace) -> int:
         write_json(args.json, result_json(args.model, args, result, checked))
     sys.stdout.flush()
     return status
-
-
-def spill_threshold(args: argparse.Namespace, max_memory: float | None) -> float | None:
-    """The memory (MB) past which the BFS queue spills to disk; None where it never does (exact
-    mode or DFS: there the queue holds what the visited set or the stack keeps anyway)."""
-    if args.spill_at is not None and args.spill_at < 0:
-        raise UsageError(f"--spill-at must not be negative, got {args.spill_at:g}")
-    if args.spill_dir is not None and not Path(args.spill_dir).is_dir():
-        raise UsageError(f"--spill-dir: {args.spill_dir} is not a folder")
-    if args.fingerprint != "64" or args.strategy != "bfs":
-        return None
-    if args.spill_at is not None:
-        return args.spill_at
-    return None if max_memory is None else SPILL_SHARE * max_memory
 
 
 def _short(model) -> str:
