@@ -4,7 +4,7 @@ The same `SystemModel` the spec defines, explored faster. A packed state is
 
     (node_0, ..., node_{k-1}, in_flight, signatures, submitted, adversary)
 
-where node_i numbers node i's state object, in_flight is a frozenset of envelope numbers, and
+where node_i numbers node i's state object, in_flight is a sorted tuple of envelope numbers, and
 the last three number the signature ledger, the submitted commands and the network adversary's
 state. Numbers are handed out in discovery order, so a run numbers identically every time
 (ints hash to themselves: nothing depends on PYTHONHASHSEED).
@@ -32,6 +32,7 @@ from collections.abc import Hashable, Sequence
 from dataclasses import replace
 from operator import itemgetter
 
+from adversaries.network import FaultyNetwork
 from hotstuff_spec.properties import (
     EACH_HONEST_NODE,
     HONEST_NODES,
@@ -61,6 +62,7 @@ from .hotstuff import Bounds, BoundsError, engine_property, quiet_end_kind
 
 DELIVER, DROP, TIMEOUT, SUBMIT, ACT = range(5)
 _UNKNOWN = object()
+ADMISSION_MEMO = 1 << 20  # remembered network-adversary verdicts, at most (about 100 MB)
 
 
 class _LazyState:
@@ -130,9 +132,9 @@ class PackedHotStuffModel:
         self._deliver_of: list[int] = []  # envelope number -> action number
         self._drop_of: list[int] = []
         self._dst: list[int] = []  # envelope number -> destination node
-        self._steps: dict = {}  # (node number, action number) -> (node number, envelopes added, signatures added)
+        # (node number, action number) -> (node number, envelopes added: sorted tuple and frozenset, signatures added)
+        self._steps: dict = {}
         self._unions: dict = {}  # (signatures number, added) -> signatures number
-        self._flights: dict[frozenset, frozenset] = {}  # one shared object per distinct set of envelopes in flight
         self._views: list[list] = [[] for _ in range(k)]  # per node: node number -> timer view
         network = self.system.network
         self._lossy, self._timeouts, self._duplicating = network.lossy, network.timeouts, network.duplicating
@@ -189,7 +191,7 @@ class PackedHotStuffModel:
 
     def pack(self, state: SystemState) -> tuple:
         nodes = [self._note(i, self.node_table.number(node)) for i, node in enumerate(state.nodes)]
-        flight = frozenset([self._envelope(e) for e in state.in_flight])
+        flight = tuple(sorted([self._envelope(e) for e in state.in_flight]))
         return (*nodes, flight, self.signature_table.number(state.signatures), self.submitted_table.number(state.submitted),
                 self.adversary_table.number(state.adversary))
 
@@ -234,16 +236,14 @@ class PackedHotStuffModel:
         flight_at, deliver_of, drop_of, dst = self._flight, self._deliver_of, self._drop_of, self._dst
         lossy, timeouts = self._lossy, self._timeouts
         timed = [(node, self._views[node], self._timeout_of[node]) for node in self._timed]
-        spontaneous, choices_of, system, events = self._spontaneous, self._choices, self.system, self._event_table.objects
-        adversary = system.adversary
+        spontaneous, choices_of, system = self._spontaneous, self._choices, self.system
         workload, submitted_at, next_submit = self._workload, self._submitted, {}
 
         def actions(state: tuple) -> list[int]:
-            flight = state[flight_at]
-            ordered_flight = sorted(flight)
-            found = [deliver_of[e] for e in ordered_flight]
+            flight = state[flight_at]  # sorted
+            found = [deliver_of[e] for e in flight]
             if lossy:
-                found += [drop_of[e] for e in ordered_flight]
+                found += [drop_of[e] for e in flight]
             if timeouts != "never":
                 busy = {dst[e] for e in flight} if timeouts == "when_idle" else ()
                 for node, views, timeout in timed:
@@ -264,12 +264,67 @@ class PackedHotStuffModel:
                     options = system.behaviours[node].choices(system.config, system.rules, self.node_table.objects[number])
                     acts = choices[number] = [self._action(Act(node, c)) for c in options]
                 found += acts
-            if adversary is not None:
-                seen = _LazyState(self, state)
-                found = [a for a in found if adversary.admits(system, seen, events[a])]
+            if admitted is not None:
+                found = admitted(state, found)
             return found
 
+        admitted = self._make_admission()
         return actions
+
+    def _make_admission(self):
+        """admitted(state, actions) -> the actions the network adversary admits, or None without one.
+
+        A `FaultyNetwork` decides a Deliver or Drop from the message and the nodes' timer views
+        alone (adversaries/network.py: partitions and coins per message, a held message by its
+        receiver's view), and a FireTimeout from the views and the messages in flight to that
+        node, so its verdicts are remembered per timer views, then per action (and, for a timeout,
+        the messages to its node): the memo grows with the envelopes and view combinations met,
+        not with the states. Other events, and other adversaries, are asked on the state itself.
+        tests/model_check/test_packed.py compares the remembered verdicts with direct evaluation."""
+        system, events = self.system, self._event_table.objects
+        adversary = system.adversary
+        if adversary is None:
+            return None
+        if type(adversary) is not FaultyNetwork:
+            def admitted(state: tuple, found: list) -> list:
+                seen = _LazyState(self, state)
+                return [a for a in found if adversary.admits(system, seen, events[a])]
+
+            return admitted
+        kinds, args, dst, views_of, memo = self._kind, self._arg, self._dst, self._views, {}
+        nodes, flight_at, remembered = range(self.k), self._flight, [0]
+
+        def admitted(state: tuple, found: list) -> list:
+            views = tuple([views_of[i][state[i]] for i in nodes])
+            verdicts = memo.get(views)
+            if verdicts is None:
+                verdicts = memo[views] = {}
+            to_node, kept = None, []
+            for action in found:
+                kind = kinds[action]
+                if kind == DELIVER or kind == DROP:
+                    key = action
+                elif kind == TIMEOUT:
+                    if to_node is None:
+                        to_node = [[] for _ in nodes]
+                        for envelope in state[flight_at]:
+                            to_node[dst[envelope]].append(envelope)
+                    key = (action, tuple(to_node[args[action]]))
+                else:
+                    if adversary.admits(system, _LazyState(self, state), events[action]):
+                        kept.append(action)
+                    continue
+                verdict = verdicts.get(key)
+                if verdict is None:
+                    verdict = verdicts[key] = adversary.admits(system, _LazyState(self, state), events[action])
+                    remembered[0] += 1
+                    if remembered[0] > ADMISSION_MEMO:  # a bound on the memo: forgetting is exact
+                        memo.clear()
+                        verdicts, remembered[0] = memo.setdefault(views, {}), 0
+                if verdict:
+                    kept.append(action)
+            return kept
+        return admitted
 
     def _local_step(self, node: int, number: int, action: int, signatures: int):
         """(node number after, envelopes added, signatures added or None): the spec's `apply` on a
@@ -283,7 +338,8 @@ class PackedHotStuffModel:
         after, _ = self._local.apply(alone, event)
         added = frozenset([self._envelope(e) for e in after.in_flight])
         new_signatures = after.signatures - before_signatures
-        return self._note(node, self.node_table.number(after.nodes[node])), added, (new_signatures or None)
+        return (self._note(node, self.node_table.number(after.nodes[node])), tuple(sorted(added)), added,
+                new_signatures or None)
 
     def _make_next_state(self, with_change: bool):
         """next_state(state, action), as a closure over the tables; `with_change`: successor(state,
@@ -291,10 +347,12 @@ class PackedHotStuffModel:
         what the engine hands to all_hold_on_step."""
         kinds, args, dst, steps, unions = self._kind, self._arg, self._dst, self._steps, self._unions
         flight_at, signatures_at, adversary_at = self._flight, self._signatures, self._adversary
-        k, submitted_at, submissions, flights = self.k, self._submitted, {}, self._flights
+        k, submitted_at, submissions = self.k, self._submitted, {}
         duplicating, signature_table = self._duplicating, self.signature_table
         system, events, local_step = self.system, self._event_table.objects, self._local_step
         adversary = system.adversary
+        # A FaultyNetwork keeps no state (its `advance` is always None): nothing to ask per step.
+        advancing = adversary is not None and type(adversary) is not FaultyNetwork
 
         def next_state(state: tuple, action: int) -> tuple:
             kind = kinds[action]
@@ -304,7 +362,9 @@ class PackedHotStuffModel:
                     envelope = args[action]
                     node = dst[envelope]
                     if not duplicating:
-                        after[flight_at] = state[flight_at] - {envelope}
+                        flight = state[flight_at]
+                        at = flight.index(envelope)
+                        after[flight_at] = flight[:at] + flight[at + 1:]
                 else:
                     node = args[action]
                 changed = node
@@ -312,10 +372,14 @@ class PackedHotStuffModel:
                 step = steps.get(key)
                 if step is None:
                     step = steps[key] = local_step(node, state[node], action, state[signatures_at])
-                number, added, signatures = step
+                number, added, added_set, signatures = step
                 after[node] = number
                 if added:
-                    after[flight_at] = after[flight_at] | added
+                    flight = after[flight_at]
+                    if added_set.isdisjoint(flight):
+                        after[flight_at] = tuple(sorted(flight + added))
+                    else:  # a set of envelopes: one already in flight is not added twice
+                        after[flight_at] = tuple(sorted(added_set.union(flight)))
                 if signatures is not None:
                     key = (state[signatures_at], signatures)
                     union = unions.get(key)
@@ -324,7 +388,9 @@ class PackedHotStuffModel:
                         union = unions[key] = signature_table.number(whole)
                     after[signatures_at] = union
             elif kind == DROP:
-                after[flight_at] = state[flight_at] - {args[action]}
+                flight = state[flight_at]
+                at = flight.index(args[action])
+                after[flight_at] = flight[:at] + flight[at + 1:]
                 changed = -1  # no node
             else:  # a client submission queues the command at every node: remembered per node states
                 key = (state[:k], state[submitted_at], action)
@@ -336,9 +402,7 @@ class PackedHotStuffModel:
                 after[:k] = submitted[0]
                 after[submitted_at] = submitted[1]
                 changed = None
-            flight = after[flight_at]
-            after[flight_at] = flights.setdefault(flight, flight)  # equal sets of envelopes share one object
-            if adversary is not None:
+            if advancing:
                 moved = adversary.advance(system, _LazyState(self, state), events[action], _LazyState(self, tuple(after)))
                 after[adversary_at] = self.adversary_table.number(moved)
             return (tuple(after), changed) if with_change else tuple(after)
@@ -456,7 +520,7 @@ def packed_twin_symmetry(model: PackedHotStuffModel):
     envelopes, flight_at = model.envelope_table, model._flight
     swapped_of: list[dict[int, int]] = [dict() for _ in pairs]
 
-    def swap_envelopes(flight: frozenset, which: int, a: int, b: int) -> frozenset:
+    def swap_envelopes(flight: tuple, which: int, a: int, b: int) -> tuple:
         mapping = swapped_of[which]
         out = []
         for number in flight:
@@ -467,14 +531,14 @@ def packed_twin_symmetry(model: PackedHotStuffModel):
                 dst = b if e.dst == a else a if e.dst == b else e.dst
                 other = mapping[number] = model._envelope(Envelope(src, dst, e.seq, e.message))
             out.append(other)
-        return frozenset(out)
+        return tuple(sorted(out))
 
     def canonical(state: tuple) -> tuple:
         for which, (a, b) in enumerate(pairs):
             if state[a] < state[b]:
                 continue
             flight = swap_envelopes(state[flight_at], which, a, b)
-            if state[a] == state[b] and sorted(flight) >= sorted(state[flight_at]):
+            if state[a] == state[b] and flight >= state[flight_at]:
                 continue
             swapped = list(state)
             swapped[a], swapped[b], swapped[flight_at] = state[b], state[a], flight
