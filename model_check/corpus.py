@@ -130,7 +130,7 @@ CORPUS: dict[str, CorpusEntry] = {
              "twin's, each leader unaware of the other side's newer QC; in view 6 replica 2 forms QC(C) and, with no "
              "consecutive-view check, commits A; QC(Y) is newer than every other honest lock, so view 7 commits Z "
              "(3,754,192 states with the partial-order reduction, ~330 CPU-s, 8 GB; the spec on the same bounds: "
-             "3,793,038 states, ~340 CPU-s, 8.1 GB). `hotswarm fuzz` finds it in about 1.4 s and `hotswarm twins "
+             "3,793,038 states, ~340 CPU-s, 8.1 GB; 518 MB and 358 CPU-s with --fingerprint 64). `hotswarm fuzz` finds it in about 1.4 s and `hotswarm twins "
              "--sampler forks` after 157 scenarios"),
     # Liveness under a Byzantine leader: it leads one early view only (explicit leaders), then honest
     # leaders follow, synchronously from the start (GST at step 0). The horizon is what the spec
