@@ -41,3 +41,15 @@ def test_bad_combinations_exit_2_on_one_line(extra, complaint, capsys):
     assert main([*SCENARIO, *extra]) == 2
     error = capsys.readouterr().err
     assert complaint in error and error.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_the_equivocating_leader_at_three_views_is_exhausted_in_fingerprint_mode(tmp_path, capsys):
+    """Issue 15's "equivocating leader, views <= 3" goal, as the README runs it (about 95 CPU-s and
+    565 MB; exact mode gives the same figures in 2.3 GB)."""
+    report = tmp_path / "report.json"
+    assert main(["check", "--byzantine", "equivocating-leader", "--views", "3", "--reduce", "por", "--fingerprint", "64",
+                 "--jobs", "1", "--quiet", "--json", str(report)]) == 0
+    figures = json.loads(report.read_text())
+    assert (figures["result"], figures["complete"], figures["distinct_states"], figures["transitions"],
+            figures["boundary_states"], figures["max_depth"]) == ("ok", True, 5_683_117, 11_481_637, 3_109_453, 34)
