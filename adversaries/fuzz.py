@@ -859,7 +859,11 @@ def shows_violation(schedule: Schedule) -> tuple[bool, str]:
         step = result.trace.violation[2] + 1 if result.trace.violation else None  # 1-based, as saved
         ok = got == wanted and (expect.get("step") is None or step == expect["step"])
         return ok, f"replay shows {got} at step {step}, expected {wanted} at step {expect.get('step')}"
-    result = liveness_run(schedule, schedule.scenario.model())
+    return liveness_shown(schedule, liveness_run(schedule, schedule.scenario.model()))
+
+
+def liveness_shown(schedule: Schedule, result: RunResult) -> tuple[bool, str]:
+    """shows_violation's verdict on a liveness schedule, from its `liveness_run`."""
     ok = result.verdict == LIVENESS and result.scripted == len(schedule.events)
     return ok, (f"replay ends in {result.verdict} after {result.scripted} of {len(schedule.events)} recorded events "
                 f"and {len(result.events) - result.scripted} of the synchronous continuation")

@@ -53,13 +53,14 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     elif schedule.lasso_start is None and isinstance((schedule.expect or {}).get("liveness"), dict):
         # a fuzzer's liveness schedule: judged by the fuzzer's own criterion (no progress after a
         # view within the recorded synchronous views), which the adversaries package defines
-        from adversaries.fuzz import liveness_run, shows_violation
+        from adversaries.fuzz import liveness_run, liveness_shown
 
-        shown, how = shows_violation(schedule)
         # the verdict is about the recorded events and the continuation: show both, so that the
         # explanation and the chart describe the run that stalled, not its (often empty) prefix
+        continued = liveness_run(schedule, model)
+        shown, how = liveness_shown(schedule, continued)
         states = [run.initial]
-        events = liveness_run(schedule, model).events
+        events = continued.events
         for event in events:
             states.append(model.apply(states[-1], event)[0])
         trace = Trace(states, list(events), None)
