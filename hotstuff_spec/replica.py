@@ -279,7 +279,9 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         if vote.block.view >= new_view.view:
             raise MalformedMessage(f"NEW-VIEW for view {new_view.view} re-sends a vote of view {vote.block.view}")
 
-    state, effects = _observe_qc(config, rules, state, new_view.qc)  # line 12: updateQCHigh
+    # A NEW-VIEW goes to one replica, so its QC is not one every honest replica sees: it updates
+    # qc_high but elects nobody (a Byzantine sender could otherwise split the election).
+    state, effects = _observe_qc(config, rules, state, new_view.qc, elect=False)  # line 12: updateQCHigh
     view = new_view.view
     if leader(config, rules, state, view) != state.identity or view < state.view or state.proposed_view >= view:
         return state, effects
@@ -362,7 +364,7 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
     )
 
 
-def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
+def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC, elect: bool = True):
     """Alg. 4 lines 1-10, update: updateQCHigh (one-chain), lock b' (two-chain), commit b
     (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended)."""
     locked = rules.lock_update(state.locked, qc)
@@ -372,7 +374,8 @@ def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     if target is not None:
         committed, mempool, effects = _commit(state, target)
     view, entered = _enter_view(state.view, qc.view + 1)
-    leaders = rules.leader_election.updated(config, state.reputation_leaders, qc, view)  # DiemBFT v4 update_leaders
+    leaders = (rules.leader_election.updated(config, state.reputation_leaders, qc, view)  # DiemBFT v4 update_leaders
+               if elect else state.reputation_leaders)
     # A speed detail: the rules hand back the value they were given when it stays, so identity
     # spots a QC that changes nothing and the state is not rebuilt; an equal new object would do.
     if (locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered

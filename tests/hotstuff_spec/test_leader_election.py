@@ -98,3 +98,23 @@ def test_an_election_parameter_out_of_range_is_a_config_error(params):
 def test_round_robin_states_are_unchanged_by_the_new_field():
     state, _ = initial_state(CONFIG, HOTSTUFF, 0)
     assert state.reputation_leaders == () and state == replace(state, reputation_leaders=())
+
+
+def test_a_qc_heard_in_a_new_view_updates_qc_high_but_elects_nobody():
+    """A NEW-VIEW reaches one replica: a Byzantine sender showing QC(b4) to one replica only would
+    have it elect the leader of view 6 while the others keep the schedule's (a split election the
+    fuzzer found). The same QC in a proposal, which every replica receives, elects."""
+    from hotstuff_spec.replica import Receive, step
+    from hotstuff_spec.types import NewView, Proposal
+
+    b1 = child(GENESIS, 1)
+    b2 = child(b1, 2)
+    b3 = child(b2, 3)
+    b4 = child(b3, 4)
+    qc4 = qc_for(b4)
+    in_view_5 = ReplicaState(3, view=5, qc_high=b4.justify, last_voted_view=4)
+    heard, _ = step(CONFIG, REPUTATION, in_view_5, Receive(0, NewView(6, qc4, 0)))
+    assert heard.qc_high == qc4 and heard.reputation_leaders == ()
+    b5 = child(b4, 5, proposer=leader(CONFIG, REPUTATION, in_view_5, 5))
+    proposed, _ = step(CONFIG, REPUTATION, in_view_5, Receive(b5.proposer, Proposal(b5)))
+    assert proposed.reputation_leaders == ((6, elect_reputation_leader(REPUTATION.leader_election, CONFIG, qc4)),)

@@ -33,6 +33,20 @@ def test_a_corpus_with_one_folder_filled_replays_it_and_fails_the_empty_others(t
     assert not outcomes["corpus/model_check/*.json"].passed and not outcomes["corpus/twins/*.json"].passed
 
 
+def test_a_fixed_bug_passes_while_it_holds_and_fails_when_it_is_back(tmp_path):
+    """A schedule under fixed/ records a bug since fixed: it must no longer show its violation."""
+    fixed = sorted((counterexample_corpus.root() / "fixed").glob("reputation-*.json"))[0]
+    still_a_bug = sorted((counterexample_corpus.root() / "fuzz").glob("quorum-2f-*.json"))[0]
+    (tmp_path / "fixed").mkdir()
+    shutil.copy(fixed, tmp_path / "fixed")
+    shutil.copy(still_a_bug, tmp_path / "fixed")
+    outcomes = {o.key: o for o in corpus_checks(tmp_path)}
+    holds, back = outcomes[f"corpus/fixed/{fixed.stem}"], outcomes[f"corpus/fixed/{still_a_bug.stem}"]
+    assert holds.passed and holds.message.startswith("fixed, and holds: "), holds.message
+    assert not back.passed and back.message.startswith("the fixed bug is back: QuorumIntegrity"), back.message
+    assert back.counterexample == str(tmp_path / "fixed" / still_a_bug.name)
+
+
 def test_the_installed_corpus_replays_every_folder():
     outcomes = list(corpus_checks())
     assert {o.name.split("/")[0] for o in outcomes} == set(CORPUS_DIRECTORIES)

@@ -1,5 +1,7 @@
 """Explaining a counterexample from its replay: who committed which conflicting blocks, who stalled, or why a property failed."""
 
+from dataclasses import replace
+
 import counterexample_corpus
 
 from adversaries.scenario import Schedule
@@ -49,11 +51,12 @@ def test_replay_prints_the_explanation(capsys):
 def test_a_fuzzer_liveness_schedule_is_explained_by_its_whole_run_not_its_prefix():
     """A shrunk liveness schedule may record no event at all: its verdict, its explanation and its
     chart are about the synchronous continuation the replay regenerates from it."""
-    schedule = corpus_schedule("fuzz/reputation-EveryHonestCommits-rotation-s1-r166.json")
+    recorded = corpus_schedule("fuzz/lock-one-chain-EveryHonestCommits-rotation-s1-r19.json")
+    schedule = replace(recorded, events=[], notes=[])  # the scenario alone: the replay regenerates the run
     verdict = replay_schedule(schedule)
-    assert (len(schedule.events), len(verdict.trace.actions), len(verdict.lines)) == (0, 78, 78)
+    assert (len(schedule.events), len(verdict.trace.actions), len(verdict.lines)) == (0, 157, 157)
     assert explain(schedule, verdict) == (
-        "EveryHonestCommits fails: no commit of a view after 0 within 8 synchronous views: "
-        "honest replica 1 never committed (stalled from view 1, still in view 10); "
-        "honest replica 2 never committed (stalled from view 1, still in view 10); "
-        "honest replica 3 never committed (stalled from view 1, still in view 10).")
+        "EveryHonestCommits fails: no commit of a view after 1 within 12 synchronous views: "
+        "honest replica 0 never committed (stalled from view 1, still in view 15); "
+        "honest replica 2 never committed (stalled from view 1, still in view 15); "
+        "honest replica 3 never committed (stalled from view 1, still in view 15).")

@@ -55,7 +55,7 @@ def test_twins_at_two_views_finds_no_violation():
 def test_fuzz_campaign_finds_no_violation():
     report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (60, 5836, 0)
+    assert (report.runs, report.steps, report.undecided) == (60, 5835, 0)
 
 
 def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
@@ -65,4 +65,4 @@ def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
     the votes that reached it before the proposal telling it so."""
     report = fuzz.campaign(["rotation"], "reputation", 0, runs=200)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (200, 9036, 0)
+    assert (report.runs, report.steps, report.undecided) == (200, 8871, 0)
