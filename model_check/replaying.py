@@ -90,6 +90,10 @@ def replay_schedule(schedule: Schedule) -> ReplayVerdict:
     if matches and step is not None and expected_step is not None and expected_step != step:
         matches = False  # the saved step counts from 1, as `step` does: they must agree
         expected = f"{expected} at step {expected_step}"
-    if expected is not None:
+    if expected is not None and (schedule.expect or {}).get("fixed"):
+        # a bug since fixed: the schedule is kept to show it stays fixed (corpus/fixed/)
+        summary += (f" (a fixed bug: {expected} is back)" if matches
+                    else f" (a fixed bug, and it stays fixed: {schedule.expect['fixed']})")
+    elif expected is not None:
         summary += f" (expected {expected}: {'reproduced' if matches else 'NOT reproduced'})"
     return ReplayVerdict(violated, summary, model, trace, lines, matches, step)

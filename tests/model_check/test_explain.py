@@ -60,3 +60,16 @@ def test_a_fuzzer_liveness_schedule_is_explained_by_its_whole_run_not_its_prefix
         "honest replica 0 never committed (stalled from view 1, still in view 15); "
         "honest replica 2 never committed (stalled from view 1, still in view 15); "
         "honest replica 3 never committed (stalled from view 1, still in view 15).")
+
+
+def test_a_fixed_bug_replays_as_fixed_and_says_what_was_fixed():
+    path = counterexample_corpus.root() / "fixed" / "reputation-EveryHonestCommits-rotation-s1-r166.json"
+    schedule = Schedule.load(path)
+    verdict = replay_schedule(schedule)
+    assert verdict.property is None and verdict.matches_expectation is False
+    assert verdict.summary.endswith(f"(a fixed bug, and it stays fixed: {schedule.expect['fixed']})")
+    assert main(["replay", "--quiet", str(path)]) == 0
+    # a schedule marked fixed whose violation still shows: the bug is back
+    still = corpus_schedule("fuzz/lock-one-chain-EveryHonestCommits-rotation-s1-r19.json")
+    back = replay_schedule(replace(still, expect={**still.expect, "fixed": "was fixed"}))
+    assert back.property == "EveryHonestCommits" and back.summary.endswith("(a fixed bug: EveryHonestCommits is back)")
