@@ -1,5 +1,6 @@
-"""Every counterexample kept in corpus/ still shows its recorded violation, also replayed through
-the library API in a fresh interpreter (no name a schedule uses may depend on what was imported first)."""
+"""Every counterexample kept in corpus/ still shows its recorded violation (those of fixed bugs, in
+corpus/fixed/, no longer do), also replayed through the library API in a fresh interpreter (no name
+a schedule uses may depend on what was imported first)."""
 
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ print(json.dumps({"events": len(played.trace.events), "first": first, "property"
 
 
 def test_every_corpus_folder_is_replayed_including_the_gst_schedules():
-    assert {p.parent.name for p in EVERY_FILE} == {"fuzz", "model_check", "twins"}
+    assert {p.parent.name for p in EVERY_FILE} == {"fuzz", "model_check", "twins", "fixed"}
     adversaries = [(json.loads(p.read_text())["scenario"]["adversary"] or {}).get("name") for p in EVERY_FILE]
     assert adversaries.count("gst") >= 4
 
@@ -65,4 +66,7 @@ def test_corpus_file_replays_in_a_fresh_interpreter(path):
     shown = json.loads(run.stdout)
     assert shown["first"] == []  # the replay needed nothing above adversaries
     expected = json.loads(path.read_text())["expect"]["property"]
-    assert (shown["property"], shown["matches"]) == (expected, True)
+    if path.parent.name == "fixed":  # a bug since fixed: its violation must no longer show
+        assert (shown["property"], shown["matches"]) == (None, False)
+    else:
+        assert (shown["property"], shown["matches"]) == (expected, True)
