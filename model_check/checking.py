@@ -103,6 +103,7 @@ def check_hotstuff(
     fingerprint: str = "exact",
     spill_mb: float | None = None,
     spill_dir: str | None = None,
+    workers: int = 1,
 ) -> HotStuffReport:
     """Check the safety properties (and, with `liveness`, CommitsInWindow on fair lassos) of
     `scenario` within `bounds`; a failure comes with its replayable schedule. `observe(state)`
@@ -120,7 +121,8 @@ def check_hotstuff(
     assume that locks and qc_highs only grow, and then checks it on every step (model_check/por.py).
     `fingerprint` "64" keeps 64-bit fingerprints of the visited states instead of the states (BFS,
     safety; a trace is re-executed), and `spill_mb` / `spill_dir` put its queue on disk past that
-    resident memory (see `engine.check`)."""
+    resident memory (see `engine.check`). `workers` > 1 runs the BFS safety check partitioned
+    across that many processes (model_check/packed_portable.py: packed states, the same result)."""
     chosen = tuple(properties) if properties is not None else tuple(SAFETY) + (SOME_BLOCK_COMMITTED,)
     if fingerprint != "exact" and (liveness or cluster is not None):
         raise CheckOptionsError("fingerprint mode checks safety in this process: drop --liveness or --dask, or use --fingerprint exact")
@@ -143,14 +145,24 @@ def check_hotstuff(
         if assume_monotone:
             premise = REDUCTION_PREMISE
             chosen += (premise,)
-    model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
+    if workers > 1 and (not packed or liveness or strategy != "bfs" or symmetry or observe is not None or spill_mb is not None
+                        or cluster is not None):
+        raise CheckOptionsError("--workers runs the BFS safety check on packed states: drop --liveness, --strategy dfs, "
+                                "--reduce symmetry, --dask, --spill-at and --spill-dir and the FIFO network, or use --workers 1")
+    if workers > 1:  # every worker builds the model from these, numbering its parts as this process would
+        from .packed_portable import SharedNumberingModel
+
+        arguments = (scenario, bounds, chosen, por, premise is not None)
+        model = SharedNumberingModel(*arguments)
+    else:
+        model = PackedHotStuffModel(scenario, bounds, chosen) if packed else HotStuffModel(scenario, bounds, chosen)
     canonical = None
     if symmetry:
         from .reductions import twin_symmetry
 
         canonical = packed_twin_symmetry(model) if packed else twin_symmetry(model.system, model.intern, scenario.adversary)
     reduction = None
-    if por:
+    if por and workers == 1:
         if liveness:
             raise CheckOptionsError("the partial-order reduction keeps safety verdicts only: drop --liveness or --reduce por")
         if not packed:
@@ -170,6 +182,12 @@ def check_hotstuff(
 
         result = distributed_check(model, cluster, max_depth=bounds.max_depth, max_states=bounds.max_states, quiet=quiet,
                                    observe=observe)
+    elif workers > 1:
+        from .packed_portable import REFERENCE
+        from .parallel import parallel_check
+
+        result = parallel_check(REFERENCE, workers, model=model, arguments=arguments, max_depth=bounds.max_depth,
+                                max_states=bounds.max_states, max_memory_mb=max_memory_mb, fingerprint=fingerprint, quiet=quiet)
     else:
         result = check(model, strategy=strategy, max_depth=bounds.max_depth, max_states=bounds.max_states,
                        record_graph=liveness, quiet=quiet, canonical=canonical, observe=observe, reduction=reduction,
@@ -179,7 +197,7 @@ def check_hotstuff(
         # A lock or qc_high went back: the assumption the reduction made fails; search without it.
         return check_hotstuff(scenario, bounds, liveness, strategy, quiet, properties, symmetry, observe, cluster, packed,
                               por, max_memory_mb, eventual, assume_monotone=False, fingerprint=fingerprint, spill_mb=spill_mb,
-                              spill_dir=spill_dir)
+                              spill_dir=spill_dir, workers=workers)
     inconclusive = None
     if violation is None and liveness:
         if not result.complete:

@@ -110,6 +110,7 @@ class PackedHotStuffModel:
     engine returns back into the spec's SystemState and SystemEvent objects."""
 
     portable_states = False  # numbers handed out in this process: model_check/parallel.py runs it in one process
+    state_table = Interner  # the tables of a state's parts (packed_portable.py records what each step adds)
 
     def __init__(self, scenario, bounds: Bounds | None = None, properties: Sequence[SpecProperty] | None = None):
         self.scenario = scenario
@@ -124,8 +125,9 @@ class PackedHotStuffModel:
         self._local = replace(self.system, adversary=None)  # one node's step, without the adversary's bookkeeping
         self.k = k = self.system.node_count
         self._flight, self._signatures, self._submitted, self._adversary = k, k + 1, k + 2, k + 3
-        self.node_table, self.envelope_table = Interner(), Interner()
-        self.signature_table, self.submitted_table, self.adversary_table = Interner(), Interner(), Interner()
+        table = self.state_table
+        self.node_table, self.envelope_table = table(), table()
+        self.signature_table, self.submitted_table, self.adversary_table = table(), table(), table()
         self._event_table = Interner()
         self._kind: list[int] = []
         self._arg: list = []

@@ -125,6 +125,7 @@ class SearchSpec:
     owner_mode: str = "hash"
     memory_mb: float | None = None  # per partition: a partition past it stops expanding
     model_fingerprint: bool = True  # key the visited set by the model's `fingerprint(state)` (else by the state)
+    arguments: tuple | None = None  # the reference names a function that every worker calls with these to build the model
 
 
 @dataclass(frozen=True)
@@ -162,7 +163,9 @@ class Partition:
 
     def __init__(self, spec: SearchSpec, index: int, model=None, report: Callable | None = None, hooks: Hooks = NO_HOOKS):
         self.spec, self.index = spec, index
-        self.model = model = load_model(spec.reference) if model is None else model
+        self.model = model = build_model(spec) if model is None else model
+        # a model whose states are numbered per process, the numbering shared level by level (packed_portable.py)
+        self.shared = getattr(model, "shares_numbering", False)
         self.report = report  # report(states expanded, successors generated) during an expansion
         properties = list(model.properties())
         self.state_always = [(i, p) for i, p in enumerate(properties) if p.expectation == ALWAYS and p.over == "state"]
@@ -171,7 +174,7 @@ class Partition:
         self.within = getattr(model, "within_bounds", None)
         self.is_terminal = getattr(model, "is_terminal", None)
         self.canonical = _canonical_of(model, spec, hooks)
-        self.reduction, self.observe = hooks.reduction, hooks.observe
+        self.reduction, self.observe = hooks.reduction or getattr(model, "reduction", None), hooks.observe
         self.model_key = _key_function(model, spec.model_fingerprint)
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
@@ -200,6 +203,7 @@ class Partition:
         self.pruned = np.empty(0, dtype=np.int64)  # per state expanded: actions the reduction removed
         self.expand_events: list[tuple] = []
         self.own_bucket: dict | None = None
+        self.successors: tuple | None = None  # (states, links) expanded, until the numbering is settled
         self.built_at = time.process_time()
 
     # -- the initial states (checked by the coordinator)
@@ -215,7 +219,8 @@ class Partition:
         fingerprints = self._fingerprints(states)
         if not self.exact:
             self.store.add(np.unique(fingerprints))
-        self._new_level(np.array(ranks, dtype=np.int64), np.array(kinds, dtype=np.uint8), fingerprints, states, base)
+        self._new_level(np.array(ranks, dtype=np.int64), np.array(kinds, dtype=np.uint8), fingerprints,
+                        self.model.local_states(states) if self.shared else states, base)
 
     def _key(self, state):
         return state if self.model_key is None else self.model_key(state)
@@ -266,6 +271,8 @@ class Partition:
         memory = False
         change = None
         expanded = 0
+        if self.shared:
+            model.start_expansion(keys)
         for j, (state, rank) in enumerate(zip(states, ranks.tolist())):
             base = rank << ACTION_BITS
             before = len(keys)
@@ -321,7 +328,9 @@ class Partition:
                     memory = True
                     break
         for position, event in enumerate(events):  # the parent's local number, for its trace
-            events[position] = event[:4] + (int(self.frontier_ids[event[4]]),) + event[5:]
+            # a step's action and state are this process's numbers: the coordinator re-executes the step
+            step = (None, None) if self.shared else event[5:]
+            events[position] = event[:4] + (int(self.frontier_ids[event[4]]),) + step
         self.candidate_keys = np.array(keys, dtype=np.int64)
         self.symmetric_keys = np.array(symmetric, dtype=np.int64)
         self.pruned = np.frombuffer(pruned, dtype=np.int64).copy() if reduction is not None else np.empty(0, dtype=np.int64)
@@ -329,7 +338,19 @@ class Partition:
         summary = {"candidates": len(keys), "symmetric": len(symmetric), "pruned": int(self.pruned.sum()), "expanded": expanded,
                    "memory": memory, "event": min((e[:2] for e in events), default=None),
                    "events": [] if stop_at_first else [(self.index,) + e for e in events]}
+        if self.shared:  # bucketed once the level's new parts have their shared numbers (`bucket`)
+            summary["created"] = model.created(self.candidate_keys)
+            self.successors = (afters, links)
+            return summary, None
         return summary, self._buckets(afters, links)
+
+    def bucket(self, answer) -> list:
+        """For a model that shares its numbering: adopt the coordinator's numbering of the level's
+        new parts, then bucket the successors expanded, in shared numbers."""
+        afters, links = self.successors
+        self.successors = None
+        self.model.adopt(answer)
+        return self._buckets(self.model.shared_states(afters), links)
 
     def _buckets(self, afters: list, links: np.ndarray) -> list:
         """Split the successors by owner: pickled buckets for the others, this one's kept."""
@@ -413,6 +434,8 @@ class Partition:
         self.parents.frombytes(links[chosen].astype(np.int64).tobytes())
         self.action_index.frombytes((new_keys & DEADLOCK_INDEX).astype(np.uint32).tobytes())
         new_states = states[chosen] if arrays else _pick(states, chosen)
+        if self.shared:  # checked and expanded in this process's numbers
+            new_states = self.model.local_states(new_states)
         kinds = self._visit(new_states.tolist() if arrays else new_states, new_keys, base, pending, depth)
         self._new_level(new_keys, kinds, fingerprints, new_states, base)
         return {"new": len(new_keys), "keys": new_keys, "frontier": int(np.count_nonzero(kinds == FRONTIER)),
@@ -534,7 +557,8 @@ class PartitionedSearch:
         self.result = CheckResult(witnesses={p.name: None for p in self.properties if p.expectation == SOMETIMES})
         self.pending = frozenset(i for i, p in enumerate(self.properties) if p.expectation == SOMETIMES)
         self.canonical = _canonical_of(model, spec, hooks)
-        self.reduction, self.observe = hooks.reduction, hooks.observe
+        self.reduction, self.observe = hooks.reduction or getattr(model, "reduction", None), hooks.observe
+        self.shared = getattr(model, "shares_numbering", False)
         self.started = time.perf_counter()
         self.distinct = self.transitions = self.generated_initial = self.symmetric = self.pruned = 0
         self.frontier = 0  # states of the current level to expand
@@ -580,7 +604,8 @@ class PartitionedSearch:
             if self.max_states is not None and self.distinct >= self.max_states:  # the initial states alone reach it
                 result.complete, result.stopped, result.queue = False, "max_states", self.frontier
                 break
-            expanded, absorbed = self.transport.level(self.ranks, self.pending, self.depth + 1)
+            settle = {"settle": self.model.settle} if self.shared else {}
+            expanded, absorbed = self.transport.level(self.ranks, self.pending, self.depth + 1, **settle)
             if any(s["memory"] for s in expanded):
                 self.stop_key = -1  # the fingerprints of the level half made are not counted
                 result.complete, result.stopped, result.queue = False, "memory", self.frontier
@@ -721,9 +746,12 @@ class PartitionedSearch:
         """The violations of a level (`events` from every partition), in the serial order: by key,
         the step's before the state's, each by property."""
         events = sorted(events, key=lambda e: (e[1], e[2], -1 if e[3] is None else e[3]))
-        traces = self.traces_to([owner << LOCAL_BITS | number for owner, _, _, _, _, number, *_ in events])
+        # a step whose action and state the worker could not send (shared numbering) is re-executed from its key
+        last_steps = [key & DEADLOCK_INDEX if kind == TRANSITION_EVENT and index is not None and step[1] is None else None
+                      for _, key, kind, index, _, _, *step in events]
+        traces = self.traces_to([owner << LOCAL_BITS | number for owner, _, _, _, _, number, *_ in events], last_steps)
         for (_, _, kind, index, reason, _, *step), trace in zip(events, traces):
-            if kind == TRANSITION_EVENT and index is not None:
+            if kind == TRANSITION_EVENT and index is not None and step[1] is not None:
                 trace.states.append(step[1])
                 trace.actions.append(step[0])
             self.result.violations.append(Violation(DEADLOCK if index is None else self.properties[index], reason, trace))
@@ -741,10 +769,11 @@ class PartitionedSearch:
 
     # -- traces
 
-    def traces_to(self, links: list[int]) -> list[Trace]:
+    def traces_to(self, links: list[int], last_steps: list[int | None] | None = None) -> list[Trace]:
         """Parent links back to an initial state (one round of questions per step back, each
-        partition answering for its states), then the actions re-executed, as TLC does."""
-        paths: list[list[int]] = [[] for _ in links]  # action indices, last first
+        partition answering for its states), then the actions re-executed, as TLC does;
+        `last_steps[i]`: the index of one more action to take at the end of trace i."""
+        paths: list[list[int]] = [[] if last is None else [last] for last in (last_steps or [None] * len(links))]
         roots: list = [None] * len(links)
         current = dict(enumerate(links))
         mask = (1 << LOCAL_BITS) - 1
@@ -764,6 +793,8 @@ class PartitionedSearch:
         return [self._replay(root, list(reversed(path))) for root, path in zip(roots, paths)]
 
     def _replay(self, root, indices: list[int]) -> Trace:
+        if self.shared:
+            return self.model.replay(root, indices)
         state, states, actions = root, [root], []
         model, canonical, reduction = self.model, self.canonical, self.reduction
         for index in indices:
@@ -863,6 +894,16 @@ def serve(descriptor: int) -> None:
             return
 
 
+def build_model(spec: SearchSpec):
+    """The model a partition searches: the spec's reference loaded, or called with its arguments."""
+    if spec.arguments is None:
+        return load_model(spec.reference)
+    import importlib
+
+    module, _, attribute = spec.reference.rpartition(":")
+    return getattr(importlib.import_module(module), attribute)(*spec.arguments)
+
+
 def _failure(error: BaseException) -> tuple[str, str]:
     kind = "model" if isinstance(error, ModelError) else "crash"
     return kind, str(error) if kind == "model" else "".join(traceback.format_exception(error))
@@ -877,10 +918,18 @@ class Transport:
     def call_all(self, method: str, arguments: list[tuple]) -> list:
         raise NotImplementedError
 
-    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int, settle: Callable | None = None
+              ) -> tuple[list[dict], list[dict]]:
+        """`settle(reports)`: for a model that shares its numbering, the coordinator's answers to
+        the parts each partition numbered while expanding, which it adopts before bucketing."""
         expanded = self.call_all("expand", [(r,) for r in ranks])
         count = len(expanded)
-        absorbed = self.call_all("absorb", [([expanded[p][1][q] for p in range(count) if p != q], pending, depth)
+        if settle is None:
+            buckets = [e[1] for e in expanded]
+        else:
+            answers = settle([e[0].pop("created") for e in expanded])
+            buckets = self.call_all("bucket", [(answer,) for answer in answers])
+        absorbed = self.call_all("absorb", [([buckets[p][q] for p in range(count) if p != q], pending, depth)
                                             for q in range(count)])
         return [e[0] for e in expanded], absorbed
 
@@ -954,9 +1003,10 @@ class LocalProcesses(Transport):
         self.connections[index].send((method, args))
         return self._gather([index])[index]
 
-    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int) -> tuple[list[dict], list[dict]]:
+    def level(self, ranks: list[np.ndarray], pending: frozenset, depth: int, settle: Callable | None = None
+              ) -> tuple[list[dict], list[dict]]:
         self.reported = {}  # the workers' progress within this level
-        return super().level(ranks, pending, depth)
+        return super().level(ranks, pending, depth, settle)
 
     def memory_mb(self) -> float:
         """The resident memory of the coordinator and its workers together."""
@@ -998,6 +1048,8 @@ class InProcess(Transport):
     worker processes (for debugging a model, and for tests of the search itself)."""
 
     def __init__(self, spec: SearchSpec, model=None):
+        if getattr(model, "shares_numbering", False):  # each partition numbers in tables of its own
+            model = None
         self.partitions = [Partition(spec, index, model) for index in range(spec.partitions)]
 
     def call_all(self, method: str, arguments: list[tuple]) -> list:
@@ -1023,13 +1075,15 @@ def default_workers() -> int:
 def parallel_check(reference: str, workers: int | None = None, *, model=None, max_depth: int | None = None,
                    max_states: int | None = None, max_memory_mb: float | None = None, deadlock: bool = False,
                    fingerprint: str = "exact", canonical: bool = False, stop_at_first: bool = True, progress=None,
-                   quiet: bool = True, transport: Callable | None = None) -> CheckResult:
+                   quiet: bool = True, transport: Callable | None = None, arguments: tuple | None = None) -> CheckResult:
     """`engine.check(model, "bfs", ...)` over `workers` partitions (default: all cores), with the
     same result: counts, verdicts, violations and their traces, witnesses, `complete`; `seconds`
     is the wall time. `reference` names the model (`package.module:ATTR`), which every worker
     imports; `model` is the coordinator's copy (default: loaded from the reference). `canonical`
     uses the model's `canonical(state)`. `transport(spec)` makes the partitions' transport
     (default `LocalProcesses`; `InProcess`, or `distributed.DaskPartitions.factory(client)`).
+    `arguments`: `reference` names a function every worker calls with them to build its model
+    (then `model`, the coordinator's, is required).
     Raises ModelError when the model cannot run in parallel (see the module docstring)."""
     from .engine import FINGERPRINT_MODES
 
@@ -1041,5 +1095,5 @@ def parallel_check(reference: str, workers: int | None = None, *, model=None, ma
     model = load_model(reference) if model is None else model
     spec = SearchSpec(reference, workers, fingerprint, max_depth, deadlock, canonical and getattr(model, "canonical", None) is not None,
                       stop_at_first, check_parallel_ready(model, reference),
-                      None if max_memory_mb is None else max_memory_mb / workers)
+                      None if max_memory_mb is None else max_memory_mb / workers, arguments=arguments)
     return PartitionedSearch(model, spec, transport or LocalProcesses, max_states, max_memory_mb, progress, quiet).run()

@@ -158,7 +158,7 @@ def dead_delivery_reduction(model: PackedHotStuffModel, monotone: bool | None = 
     def reduction(state: tuple, actions: list) -> list:
         if gst and adversaries[state[adversary_at]] < gst:
             return actions
-        for envelope in sorted(state[flight_at]):
+        for envelope in state[flight_at]:  # sorted (a partitioned search's are in the shared order)
             if is_dead(state, envelope):
                 deliver = deliver_of[envelope]
                 if deliver not in actions:
