@@ -19,8 +19,15 @@ With --dask, the same partitioned search on a Dask LocalCluster of N single-thre
 (`dask-N`, baseline `workers-N`: the goal is at least 0.8 times the local processes).
 
 Models: examples/byzantine_voting.py n=4 f=1 (184,329 states; --quick: n=3 f=0, 10,639 states).
-The packed HotStuff model numbers its states per process (`portable_states = False`), so it runs
-in one process only: its line says so.
+
+HotStuff (`--hotstuff NAME`, "none" to skip): `hotswarm check`'s search of a corpus scenario with
+the shared numbering of model_check/packed_portable.py, `workers-N` against the one-process
+engine (`engine`, what --workers 1 runs: the baseline), in --hotstuff-fingerprint mode (default
+64), once each: wall and CPU seconds, the peak resident memory of this process and its workers
+together (sampled every 0.2 s), the load average before, and the successors sent to another
+worker with their pickled bytes per state. "no-lock-check" (the default, 1,538,394 states),
+"commit-no-consecutive-check" (relab #249: 3,754,192 states, minutes; the goal is 3 minutes and
+1 GB on 2 cores), "equivocator-sync-v3" (9,996 states, for --quick).
 """
 
 from __future__ import annotations
@@ -40,7 +47,7 @@ sys.path.insert(0, str(ROOT))
 
 from model_check.engine import check  # noqa: E402
 from model_check.parallel import LocalProcesses, SearchSpec, check_parallel_ready, parallel_check  # noqa: E402
-from model_check.user_models import ModelError, load_model  # noqa: E402
+from model_check.user_models import load_model  # noqa: E402
 
 
 def small_voting():
@@ -50,12 +57,92 @@ def small_voting():
     return ByzantineVoting(3, 0)
 
 
-def packed_hotstuff():
+def hotstuff_arguments(name: str) -> tuple:
+    """What check_hotstuff builds the model from: (scenario, bounds, properties, por, monotone)."""
     from adversaries.scenario import Scenario
+    from hotstuff_spec.properties import SAFETY, SOME_BLOCK_COMMITTED
+    from model_check.corpus import CORPUS
     from model_check.hotstuff import Bounds
-    from model_check.packed import PackedHotStuffModel
+    from model_check.por import REDUCTION_PREMISE, monotone_rules
 
-    return PackedHotStuffModel(Scenario.make(4), Bounds(max_view=2))
+    if name == "equivocator-sync-v3":
+        scenario, bounds, por = Scenario.make(4, byzantine={1: "equivocating-leader"}, network={"timeouts": "never"}), Bounds(max_view=3), True
+    else:
+        scenario, bounds, por = CORPUS[name].scenario, CORPUS[name].bounds, CORPUS[name].por
+    monotone = por and monotone_rules(scenario.model().rules)
+    return scenario, bounds, tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) + ((REDUCTION_PREMISE,) if monotone else ()), por, monotone
+
+
+class PeakMemory:
+    """The peak resident memory (MB) of this process and its children together, sampled in a thread."""
+
+    def __enter__(self):
+        import threading
+
+        import psutil
+
+        self.peak, self.done = 0.0, threading.Event()
+        me = psutil.Process()
+
+        def sample() -> None:
+            while not self.done.wait(0.2):
+                total = 0
+                for process in [me, *me.children(recursive=True)]:
+                    try:
+                        total += process.memory_info().rss
+                    except psutil.Error:
+                        pass
+                self.peak = max(self.peak, total / 2**20)
+
+        self.thread = threading.Thread(target=sample, daemon=True)
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.done.set()
+        self.thread.join()
+
+
+def hotstuff_lines(name: str, fingerprint: str, workers: list[int]) -> None:
+    """One line per search of the HotStuff scenario `name` (see the module docstring)."""
+    from model_check.packed import PackedHotStuffModel
+    from model_check.packed_portable import REFERENCE, SharedNumberingModel
+    from model_check.por import dead_delivery_reduction
+
+    arguments = hotstuff_arguments(name)
+    scenario, bounds, properties, por, monotone = arguments
+
+    def engine():
+        model = PackedHotStuffModel(scenario, bounds, properties)
+        reduction = dead_delivery_reduction(model, monotone=monotone) if por else None
+        return check(model, max_depth=bounds.max_depth, reduction=reduction, fingerprint=fingerprint)
+
+    chosen = {"engine": engine}
+    for count in [w for w in workers if w > 1]:
+        chosen[f"workers-{count}"] = lambda count=count: parallel_check(
+            REFERENCE, count, model=SharedNumberingModel(*arguments), arguments=arguments, max_depth=bounds.max_depth,
+            fingerprint=fingerprint, transport=ExchangeMeteredProcesses)
+    base = None
+    for how, run in chosen.items():
+        load = os.getloadavg()[0]
+        with PeakMemory() as memory:
+            wall, cpu, result = measured(run)
+        line = {"benchmark": "parallel-hotstuff", "scenario": name, "fingerprint": fingerprint, "search": how,
+                "distinct_states": result.distinct_states, "transitions": result.transitions,
+                "verdict": result.violations[0].property.name if result.violations else "ok",
+                "trace_length": len(result.violations[0].trace) if result.violations else None,
+                "wall_seconds": round(wall, 3), "cpu_seconds": round(cpu, 3), "peak_memory_mb": round(memory.peak),
+                "load_average_before": round(load, 2)}
+        if base is None:
+            base = (wall, cpu, line)
+        else:
+            assert (line["distinct_states"], line["transitions"], line["verdict"], line["trace_length"]) == (
+                base[2]["distinct_states"], base[2]["transitions"], base[2]["verdict"], base[2]["trace_length"]), line
+            sent, sent_bytes = map(sum, zip(*ExchangeMeteredProcesses.exchanged))
+            line.update(baseline="engine", speedup=round(base[0] / wall, 3), cpu_vs_baseline=round(cpu / base[1], 3),
+                        exchanged_states=sent, bytes_per_exchanged_state=round(sent_bytes / max(sent, 1), 1),
+                        busiest_worker_cpu_seconds=round(max(MeteredProcesses.worker_cpu), 3))
+        print(json.dumps(line), flush=True)
 
 
 def models(quick: bool) -> dict[str, str]:
@@ -96,6 +183,17 @@ class MeteredProcesses(LocalProcesses):
         super().close(abort)
 
 
+class ExchangeMeteredProcesses(MeteredProcesses):
+    """Also what the workers sent each other: successors and pickled bytes."""
+
+    exchanged: list[tuple[int, int]] = []
+
+    def close(self, abort: bool = False) -> None:
+        if not abort:
+            ExchangeMeteredProcesses.exchanged = self.call_all("exchanged", [()] * len(self.connections))
+        super().close(abort)
+
+
 def dask_transport(client):
     from model_check.distributed import DaskPartitions
 
@@ -130,6 +228,11 @@ def main() -> None:
     parser.add_argument("--workers", default="1,2", help="worker counts to run (default 1,2)")
     parser.add_argument("--fingerprint", default="exact,64", help="fingerprint modes (default exact,64)")
     parser.add_argument("--dask", action="store_true", help="also the same search on a Dask LocalCluster of as many workers")
+    parser.add_argument("--hotstuff", default=None, metavar="NAME",
+                        help="HotStuff scenario: no-lock-check (default), commit-no-consecutive-check (#249), "
+                             "equivocator-sync-v3 (default with --quick), none")
+    parser.add_argument("--hotstuff-fingerprint", default="64", help="the HotStuff searches' fingerprint mode (default 64)")
+    parser.add_argument("--skip-voting", action="store_true", help="only the HotStuff lines")
     args = parser.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
     os.chdir(ROOT)  # examples.* imports from here, in this process and in the workers
@@ -140,7 +243,7 @@ def main() -> None:
         cluster = LocalCluster(n_workers=max(workers), threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        for name, reference in models(args.quick).items():
+        for name, reference in ({} if args.skip_voting else models(args.quick)).items():
             for count in workers:
                 print(json.dumps({"benchmark": "parallel-startup", "model": name, "workers": count,
                                   "wall_seconds": round(startup_seconds(reference, count), 3)}), flush=True)
@@ -184,10 +287,9 @@ def main() -> None:
                             one_path = critical["workers-1"][0] + critical["workers-1"][2]
                             line["critical_path_speedup"] = round(one_path / (busiest + coordinator), 3)
                     print(json.dumps(line), flush=True)
-        try:
-            check_parallel_ready(packed_hotstuff(), f"{Path(__file__).resolve()}:packed_hotstuff")
-        except ModelError as error:
-            print(json.dumps({"benchmark": "parallel", "model": "hotstuff-packed-n4-views2", "skipped": str(error)}), flush=True)
+        hotstuff = args.hotstuff or ("equivocator-sync-v3" if args.quick else "no-lock-check")
+        if hotstuff != "none":
+            hotstuff_lines(hotstuff, args.hotstuff_fingerprint, workers)
     finally:
         if client is not None:
             client.close()

@@ -145,6 +145,7 @@ class PackedHotStuffModel:
         self._timeout_of = [self._action(FireTimeout(i)) for i in range(k)]
         self._timers = [b.timer_view for b in self.system.behaviours]
         self._spontaneous = [i for i, b in enumerate(self.system.behaviours) if not b.honest]
+        self._checked_signers = frozenset(self._spontaneous)  # nodes whose sends the spec checks against the ledger
         # Nodes that may run a timer (a silent node never does): the only ones whose view bounds the search.
         self._timed = [i for i, b in enumerate(self.system.behaviours) if not isinstance(b, Silent)]
         initial = self.system.initial_state()
@@ -335,11 +336,15 @@ class PackedHotStuffModel:
         envelope = event.envelope if isinstance(event, Deliver) else None
         nodes = list(self._filler)
         nodes[node] = self.node_table.objects[number]
-        before_signatures = self.signature_table.objects[signatures]
-        alone = SystemState(tuple(nodes), frozenset() if envelope is None else frozenset([envelope]), before_signatures)
+        # What the step signs, whatever the ledger: the ledger of the state that first takes a step
+        # may already hold a signature it makes (a twin's, made by its other half), and another
+        # state taking the step may not. An honest node's step never reads the ledger; a Byzantine
+        # node's forgery check does, so it is given the state's.
+        ledger = self.signature_table.objects[signatures] if node in self._checked_signers else frozenset()
+        alone = SystemState(tuple(nodes), frozenset() if envelope is None else frozenset([envelope]), ledger)
         after, _ = self._local.apply(alone, event)
         added = frozenset([self._envelope(e) for e in after.in_flight])
-        new_signatures = after.signatures - before_signatures
+        new_signatures = after.signatures - ledger
         return (self._note(node, self.node_table.number(after.nodes[node])), tuple(sorted(added)), added,
                 new_signatures or None)
 

@@ -204,6 +204,7 @@ class Partition:
         self.expand_events: list[tuple] = []
         self.own_bucket: dict | None = None
         self.successors: tuple | None = None  # (states, links) expanded, until the numbering is settled
+        self.sent_states = self.sent_bytes = 0  # successors pickled for other partitions, and their bytes
         self.built_at = time.process_time()
 
     # -- the initial states (checked by the coordinator)
@@ -385,7 +386,10 @@ class Partition:
                 self.own_bucket = bucket
                 buckets.append(None)
             else:
-                buckets.append(pickle.dumps(bucket, protocol=pickle.HIGHEST_PROTOCOL))
+                raw = pickle.dumps(bucket, protocol=pickle.HIGHEST_PROTOCOL)
+                self.sent_states += len(bucket["keys"])
+                self.sent_bytes += len(raw)
+                buckets.append(raw)
         return buckets
 
     # -- absorbing
@@ -502,6 +506,10 @@ class Partition:
         """The CPU seconds of this process since the partition was built (the search's, not the
         start-up's: for benchmarks/parallel.py)."""
         return time.process_time() - self.built_at
+
+    def exchanged(self) -> tuple[int, int]:
+        """(successors sent to other partitions, their pickled bytes) so far: for benchmarks/parallel.py."""
+        return self.sent_states, self.sent_bytes
 
     def fingerprints(self, key: int | None = None) -> np.ndarray:
         """The fingerprints stored here (those of the states counted up to `key`, at a stop)."""

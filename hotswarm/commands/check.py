@@ -47,6 +47,10 @@ def register(subparsers) -> None:
                              "about 14 bytes per state plus the queue, with TLC's collision probability estimate "
                              "printed (BFS safety checks, one process)")
     add_spill_arguments(parser)
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="processes for the BFS safety check, states partitioned by fingerprint, the same result as one "
+                             "(default: one per core where it applies: bfs, safety, no --reduce symmetry, --dask, "
+                             "--spill-at/--spill-dir or fifo network; else 1 = in this process)")
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
@@ -257,6 +261,27 @@ def no_witness_reason(result, bounds, scenario) -> str:
     return "no run within the bounds reaches one"
 
 
+def workers_for(args: argparse.Namespace, scenario, liveness: bool) -> int:
+    """How many processes search: --workers N where the partitioned search applies (else a usage
+    error naming what is in the way), or by default one per core there, else 1."""
+    from model_check.packed import packable
+    from model_check.parallel import default_workers
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    obstacles = [flag for flag, present in (("--liveness", liveness), ("--strategy dfs", args.strategy != "bfs"),
+                                             (f"--reduce {args.reduce}", args.reduce in ("symmetry", "all")),
+                                             ("--dask", bool(args.dask)),
+                                             ("--spill-at/--spill-dir", args.spill_at is not None or args.spill_dir is not None),
+                                             ("the fifo network", not packable(scenario))) if present]
+    if args.workers is not None:
+        if args.workers > 1 and obstacles:
+            raise UsageError(f"--workers {args.workers} runs the BFS safety check on packed states: drop {', '.join(obstacles)} "
+                             "or use --workers 1")
+        return args.workers
+    return 1 if obstacles else default_workers()
+
+
 def handle(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -291,16 +316,20 @@ def handle(args: argparse.Namespace) -> int:
     if args.fingerprint == "exact" and (args.spill_at is not None or args.spill_dir is not None):
         raise UsageError("--spill-at and --spill-dir spill the queue of --fingerprint 64; add it")
     max_memory = memory_limit(args.max_memory)
-    spill_mb = spill_threshold(args, max_memory)  # the same disk-backed queue as `hotswarm model-check`
+    workers = workers_for(args, scenario, liveness)
+    # the same disk-backed queue as `hotswarm model-check`, the one-process search's (workers keep theirs in memory)
+    spill_mb = spill_threshold(args, max_memory) if workers == 1 else None
     cluster = executor_of(args) if args.dask else None
     # what is checked, first: the search may run long, and a stop prints its partial summary under these lines
     print(f"rules {scenario.rules}: {scenario_in_words(scenario)}")
     print(f"bounds: {bounds_in_words(bounds)}", flush=True)
+    if workers > 1:
+        print(f"search: {workers} worker processes, the states partitioned by fingerprint", flush=True)
     with on_stop(lambda stop: print_stopped_search(stop, scenario)), input_errors_as_usage(), cluster or contextlib.nullcontext():
         report = check_hotstuff(scenario, bounds, liveness=liveness, strategy=args.strategy, quiet=not progress_wanted(args),
                                 symmetry=args.reduce in ("symmetry", "all"), por=por,
                                 cluster=cluster, max_memory_mb=max_memory, fingerprint=args.fingerprint,
-                                spill_mb=spill_mb, spill_dir=args.spill_dir, **extra)
+                                spill_mb=spill_mb, spill_dir=args.spill_dir, workers=workers, **extra)
     summary = report.to_json()
     result = report.result
     print(f"{result.distinct_states:,} distinct states, {result.transitions:,} transitions, {result.boundary_states:,} at the bound, "
