@@ -351,11 +351,16 @@ class Partition:
         afters, links = self.successors
         self.successors = None
         self.model.adopt(answer)
-        return self._buckets(self.model.shared_states(afters), links)
+        first = first_copies(afters)  # this process's numbers name one state one way: drop copies before translating
+        first.sort()
+        return self._buckets(self.model.shared_states(_pick(afters, first)), links[first], self.candidate_keys[first], distinct=True)
 
-    def _buckets(self, afters: list, links: np.ndarray) -> list:
-        """Split the successors by owner: pickled buckets for the others, this one's kept."""
-        partitions, keys = self.spec.partitions, self.candidate_keys
+    def _buckets(self, afters: list, links: np.ndarray, keys: np.ndarray | None = None, distinct: bool = False) -> list:
+        """Split the successors by owner: pickled buckets for the others, this one's kept. Of the
+        copies of a state only the first (smallest key) goes: all its owner would keep of them
+        (`distinct`: the successors are distinct already, with these `keys`)."""
+        partitions = self.spec.partitions
+        keys = self.candidate_keys if keys is None else keys
         states: list | np.ndarray = afters
         fingerprints = None
         mode = self.spec.owner_mode
@@ -366,6 +371,17 @@ class Partition:
                 states = afters
         if mode != "digest":
             fingerprints = self._fingerprints(states)
+            if not distinct:
+                if isinstance(states, np.ndarray):
+                    first = np.unique(states, return_index=True)[1]
+                elif not self.exact:  # an owner keeps one state per fingerprint
+                    first = np.unique(fingerprints, return_index=True)[1]
+                else:
+                    first = first_copies(states if self.model_key is None else list(map(self.model_key, states)))
+                if len(first) < len(keys):
+                    first.sort()
+                    states = states[first] if isinstance(states, np.ndarray) else _pick(states, first)
+                    fingerprints, keys, links = fingerprints[first], keys[first], links[first]
             owners = owners_of(fingerprints, partitions) if partitions > 1 else None
         else:
             from .digests import partition_of
@@ -518,6 +534,13 @@ class Partition:
             beyond = self.new_fingerprints[self.new_keys > key]
             stored = stored[~np.isin(stored, beyond)]
         return stored
+
+
+def first_copies(items: list) -> np.ndarray:
+    """The position of the first copy of each distinct item (in no particular order)."""
+    count = len(items)
+    # of a reversed run, a dict keeps the last value given to a key: the first copy's position
+    return np.fromiter(dict(zip(reversed(items), range(count - 1, -1, -1))).values(), dtype=np.int64)
 
 
 def _pick(items: list, positions: np.ndarray) -> list:
