@@ -30,7 +30,10 @@ What a model must satisfy to run in parallel (checked where it can be, else a Mo
   ints, floats and bools, are hashed by Python alike everywhere; anything else (strings, None,
   enums, dataclasses) is partitioned by `digests.stable_digest`, slower. A model whose states
   are numbers handed out per process (the packed HotStuff model) says `portable_states = False`
-  and runs in one process only;
+  and runs in one process only, unless it `shares_numbering` (packed_portable.py): each partition
+  numbers in its own tables, reports what it numbered while expanding a level, adopts the
+  coordinator's numbering (`settle`) before its successors are bucketed, and expands its states
+  in its own numbers;
 - `canonical`, `is_terminal`, `within_bounds` and the properties are functions of the state alone.
 """
 
@@ -353,7 +356,9 @@ class Partition:
         self.model.adopt(answer)
         first = first_copies(afters)  # this process's numbers name one state one way: drop copies before translating
         first.sort()
-        return self._buckets(self.model.shared_states(_pick(afters, first)), links[first], self.candidate_keys[first], distinct=True)
+        distinct = _pick(afters, first)
+        del afters  # the copies go now, before the translations are made
+        return self._buckets(self.model.shared_states(distinct), links[first], self.candidate_keys[first], distinct=True)
 
     def _buckets(self, afters: list, links: np.ndarray, keys: np.ndarray | None = None, distinct: bool = False) -> list:
         """Split the successors by owner: pickled buckets for the others, this one's kept. Of the

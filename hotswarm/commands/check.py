@@ -45,12 +45,12 @@ def register(subparsers) -> None:
     parser.add_argument("--fingerprint", choices=("exact", "64"), default="exact",
                         help="exact (default): the visited set keeps states; 64: 64-bit fingerprints of the states, "
                              "about 14 bytes per state plus the queue, with TLC's collision probability estimate "
-                             "printed (BFS safety checks, one process)")
+                             "printed (BFS safety checks)")
     add_spill_arguments(parser)
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="processes for the BFS safety check, states partitioned by fingerprint, the same result as one "
-                             "(default: one per core where it applies: bfs, safety, no --reduce symmetry, --dask, "
-                             "--spill-at/--spill-dir or fifo network; else 1 = in this process)")
+                             "(bfs, safety; not with --reduce symmetry, --dask, --spill-at/--spill-dir or a fifo network). "
+                             "Default 1, this process: two workers do not yet beat it (docs/model-check.md)")
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
@@ -263,9 +263,9 @@ def no_witness_reason(result, bounds, scenario) -> str:
 
 def workers_for(args: argparse.Namespace, scenario, liveness: bool) -> int:
     """How many processes search: --workers N where the partitioned search applies (else a usage
-    error naming what is in the way), or by default one per core there, else 1."""
+    error naming what is in the way); 1 by default (two workers spend 1.7 times one's CPU and 3.5
+    times its memory on #249: docs/model-check.md)."""
     from model_check.packed import packable
-    from model_check.parallel import default_workers
 
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
@@ -279,7 +279,7 @@ def workers_for(args: argparse.Namespace, scenario, liveness: bool) -> int:
             raise UsageError(f"--workers {args.workers} runs the BFS safety check on packed states: drop {', '.join(obstacles)} "
                              "or use --workers 1")
         return args.workers
-    return 1 if obstacles else default_workers()
+    return 1
 
 
 def handle(args: argparse.Namespace) -> int:
