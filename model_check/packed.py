@@ -110,6 +110,7 @@ class PackedHotStuffModel:
     engine returns back into the spec's SystemState and SystemEvent objects."""
 
     portable_states = False  # numbers handed out in this process: model_check/parallel.py runs it in one process
+    state_table = Interner  # the tables of a state's parts (packed_portable.py records what each step adds)
 
     def __init__(self, scenario, bounds: Bounds | None = None, properties: Sequence[SpecProperty] | None = None):
         self.scenario = scenario
@@ -124,8 +125,9 @@ class PackedHotStuffModel:
         self._local = replace(self.system, adversary=None)  # one node's step, without the adversary's bookkeeping
         self.k = k = self.system.node_count
         self._flight, self._signatures, self._submitted, self._adversary = k, k + 1, k + 2, k + 3
-        self.node_table, self.envelope_table = Interner(), Interner()
-        self.signature_table, self.submitted_table, self.adversary_table = Interner(), Interner(), Interner()
+        table = self.state_table
+        self.node_table, self.envelope_table = table(), table()
+        self.signature_table, self.submitted_table, self.adversary_table = table(), table(), table()
         self._event_table = Interner()
         self._kind: list[int] = []
         self._arg: list = []
@@ -143,6 +145,7 @@ class PackedHotStuffModel:
         self._timeout_of = [self._action(FireTimeout(i)) for i in range(k)]
         self._timers = [b.timer_view for b in self.system.behaviours]
         self._spontaneous = [i for i, b in enumerate(self.system.behaviours) if not b.honest]
+        self._checked_signers = frozenset(self._spontaneous)  # nodes whose sends the spec checks against the ledger
         # Nodes that may run a timer (a silent node never does): the only ones whose view bounds the search.
         self._timed = [i for i, b in enumerate(self.system.behaviours) if not isinstance(b, Silent)]
         initial = self.system.initial_state()
@@ -333,11 +336,15 @@ class PackedHotStuffModel:
         envelope = event.envelope if isinstance(event, Deliver) else None
         nodes = list(self._filler)
         nodes[node] = self.node_table.objects[number]
-        before_signatures = self.signature_table.objects[signatures]
-        alone = SystemState(tuple(nodes), frozenset() if envelope is None else frozenset([envelope]), before_signatures)
+        # What the step signs, whatever the ledger: the ledger of the state that first takes a step
+        # may already hold a signature it makes (a twin's, made by its other half), and another
+        # state taking the step may not. An honest node's step never reads the ledger; a Byzantine
+        # node's forgery check does, so it is given the state's.
+        ledger = self.signature_table.objects[signatures] if node in self._checked_signers else frozenset()
+        alone = SystemState(tuple(nodes), frozenset() if envelope is None else frozenset([envelope]), ledger)
         after, _ = self._local.apply(alone, event)
         added = frozenset([self._envelope(e) for e in after.in_flight])
-        new_signatures = after.signatures - before_signatures
+        new_signatures = after.signatures - ledger
         return (self._note(node, self.node_table.number(after.nodes[node])), tuple(sorted(added)), added,
                 new_signatures or None)
 
