@@ -57,7 +57,7 @@ def unsupported(space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10
     from .mutants import resolve_rules
 
     if resolve_rules(rules) != HOTSTUFF:
-        return f"the kernel transcribes the hotstuff rules only, not {rules}"
+        return f"it transcribes the hotstuff rules only, not {rules}"
     model = space.scenario((0,), rules, sync_views).model()
     if model.network.ordered or model.network.duplicating:
         return "the network is ordered or duplicating"

@@ -46,10 +46,11 @@ def register(subparsers) -> None:
     parser.add_argument("--sync-views", type=int, default=10, help="synchronous views after the scenario for liveness (default 10)")
     parser.add_argument("--all", action="store_true", help="keep going after the first safety violation")
     parser.add_argument("--stepping", choices=STEPPINGS, default="auto",
-                        help="how scenarios run: packed (model_check.twins_packed: node steps remembered across "
-                             "scenarios, shared prefixes resumed), trie (adversaries.twins_shared's question trie), "
-                             "or auto: packed for enumeration when it covers the rules, trie for --sample and "
-                             "otherwise (default auto); the results are the same")
+                        help="how scenarios run: kernel (adversaries.twins_kernel: the hotstuff handlers on "
+                             "numbers, each scenario from scratch), packed (model_check.twins_packed: node steps "
+                             "remembered across scenarios, shared prefixes resumed), trie (adversaries.twins_shared's "
+                             "question trie), or auto: the kernel when it covers the rules, else packed for "
+                             "enumeration when it covers them, else the trie (default auto); the results are the same")
     add_corpus_arguments(parser, "twins")
     add_force_argument(parser, published=True)
     parser.add_argument("--json", metavar="FILE", help="also write the summary as JSON")
@@ -58,7 +59,7 @@ def register(subparsers) -> None:
     parser.set_defaults(handler=handle)
 
 
-STEPPINGS = ("auto", "packed", "trie")
+STEPPINGS = ("auto", "kernel", "packed", "trie")
 
 
 def _shard(text: str) -> tuple[int, int]:
@@ -105,16 +106,28 @@ def handle(args: argparse.Namespace) -> int:
 
 
 def _stepping(args, space) -> tuple:
-    """(batch function, batch size, name, why). Packed stepping when asked for, or (auto) for
-    enumeration, when it covers the rules and scenarios; the question trie otherwise. Uniform and
-    fork samples share few node steps, and there the trie is faster (benchmarks/twins_packed.py)."""
+    """(batch function, batch size, name, why). The kernel when asked for or (auto) when it covers
+    the rules: it is the fastest on samples and on enumeration (benchmarks/twins_packed.py); else
+    packed stepping when asked for or (auto) for enumeration when it covers the rules and
+    scenarios; the question trie otherwise. Uniform and fork samples share few node steps, and
+    there the trie is faster than packed stepping."""
     from adversaries.twins import run_batch
+    from adversaries.twins_kernel import run_kernel_batch
+    from adversaries.twins_kernel import unsupported as kernel_unsupported
     from model_check.twins_packed import run_packed_batch, unsupported
 
     if args.stepping == "trie":
         return run_batch, 64, "trie", "as asked"
+    kernel_reason = None
+    if args.stepping in ("auto", "kernel"):
+        kernel_reason = kernel_unsupported(space, args.rules, args.sync_views)
+        if kernel_reason is None:
+            return run_kernel_batch, 256, "kernel", "as asked" if args.stepping == "kernel" else \
+                "the hotstuff handlers on numbers"
+        if args.stepping == "kernel":
+            raise UsageError(f"--stepping kernel does not cover this: {kernel_reason}")
     if args.stepping == "auto" and args.sample is not None:
-        return run_batch, 64, "trie", "samples share few steps; --stepping packed to force"
+        return run_batch, 64, "trie", f"the kernel does not cover this: {kernel_reason}; samples share few steps"
     reason = unsupported(space, args.rules, args.sync_views)
     if reason is not None:
         if args.stepping == "packed":
