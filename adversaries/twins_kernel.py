@@ -315,36 +315,29 @@ class KernelTwinsRunner:
                 signed.append((me, block_view[vote], vote))
             outbox.append((nodes_of[lead(view)], (NEW_VIEW, view, qc_high[node], me, vote)))
 
-        # -- the network: envelopes (source, destination, message); the admitted ones in a heap
-        flight: set = set()
+        # -- the network: the admitted messages in flight, by heap key (view, destination, source,
+        # kind). A message the view's partition cuts stays in flight in the spec and is never
+        # delivered, and nothing else reads it: the kernel drops it.
         heap: list = []
-        queued: dict = {}  # the admitted envelope in flight under each heap key
+        queued: dict = {}
 
-        def message_view(message: tuple) -> int:
-            return message[1] if message[0] == NEW_VIEW else block_view[message[1]]
-
-        def send(node: int) -> bool:
-            """Put the step's outbox in flight; whether the in-flight set grew."""
-            grew = False
+        def send(node: int) -> None:
+            """Put the step's outbox in flight."""
             for targets, message in outbox:
-                view = message_view(message)
                 kind = message[0]
+                view = message[1] if kind == NEW_VIEW else block_view[message[1]]  # types.message_view
                 labels = parts[view - 1] if 1 <= view <= views else None
                 for target in targets:
-                    envelope = (node, target, message)
-                    if envelope in flight:
-                        continue
-                    flight.add(envelope)
-                    grew = True
                     if labels is not None and target != node and labels[node] != labels[target]:
-                        continue  # cut by the view's partition: it stays in flight, never delivered
+                        continue  # cut by the view's partition
                     key = (view, target, node, kind)
-                    if key in queued:
+                    held = queued.get(key)
+                    if held is None:
+                        queued[key] = message
+                        heappush(heap, key)
+                    elif held != message:
                         raise _Unexpected  # two messages execute would order by block id
-                    queued[key] = envelope
-                    heappush(heap, key)
             outbox.clear()
-            return grew
 
         for node in everyone:  # SystemModel.initial_state: replica.initial_state's proposal
             propose(node, 1, 0)
@@ -379,19 +372,17 @@ class KernelTwinsRunner:
                     break
             if heap:
                 key = heappop(heap)
-                envelope = queued.pop(key)
-                flight.discard(envelope)
-                source, node, message = envelope
+                message = queued.pop(key)
+                node, source = key[1], key[2]
             else:
-                node = None
+                node = message = None
                 lowest = 0
                 for candidate in everyone:
                     if node is None or current[candidate] < lowest:
                         node, lowest = candidate, current[candidate]
-                envelope = None
             was = (current[node], voted_view[node], locked[node], qc_high[node], len(committed[node]))
             old_locked, old_high, old_length = was[2], was[3], was[4]
-            if envelope is None:
+            if message is None:
                 on_timeout(node)
             else:
                 sender = identities[source]
@@ -406,9 +397,10 @@ class KernelTwinsRunner:
                     if message[3] != sender:
                         raise _Unexpected
                     on_new_view(node, sender, message[1], message[2], message[4])
-            if envelope is not None and source == node and any(m == message for _, m in outbox):
-                raise _Unexpected  # a node re-sending what it was given: execute judges whether that is a no-op
-            send(node)
+            if outbox:
+                if message is not None and source == node and any(m == message for _, m in outbox):
+                    raise _Unexpected  # a node re-sending what it was given: execute judges whether that is a no-op
+                send(node)
             steps += 1
             now = (current[node], voted_view[node], locked[node], qc_high[node], len(committed[node]))
             recheck = node in honest_set and (now[0] != was[0] or now[4] != was[4])
