@@ -90,6 +90,7 @@ class KernelTwinsRunner:
         self.nodes_of = {r: model.nodes_of(r) for r in self.replicas}
         self.rerun = 0  # runs a safety check found suspect, rerun by execute
         self.unexpected = 0  # runs handed to execute because the kernel does not transcribe them
+        self._tables: dict = {}  # views -> the round-robin leader table of runs that long
         self._fresh_tables()
 
     def _fresh_tables(self) -> None:
@@ -99,13 +100,22 @@ class KernelTwinsRunner:
         self.qc_view, self.qc_block, self.qc_voters = [0], [0], [()]
         self.qc_number: dict = {}
 
+    def _leader_table(self, views: int, budget: int) -> list:
+        """A fresh copy of the round-robin leader of each view 0 .. past the highest view a run of
+        `budget` steps can reach (each view is entered by a step, and a step looks one view ahead)."""
+        table = self._tables.get(views)
+        if table is None:
+            replicas = self.replicas
+            table = self._tables[views] = [replicas[(view - 1) % len(replicas)] for view in range(budget + 16)]
+        return table.copy()
+
     def run(self, scenario: tuple[int, ...]) -> TwinsResult:
         """`execute(space, scenario, rules, sync_views)`, computed on the kernel."""
         if len(self.block_view) > self.limit:
             self._fresh_tables()
         try:
             result = self._run(scenario)
-        except _Unexpected:
+        except (_Unexpected, IndexError):  # IndexError: a view past the leader table, which no run reaches
             self.unexpected += 1
             return execute(self.space, scenario, self.rules, self.sync_views)
         if result is None:
@@ -124,7 +134,7 @@ class KernelTwinsRunner:
         views = len(scenario)
         leaders = space.scenario_leaders(scenario, sync_views)
         parts = [space.elements[x][1] for x in scenario]
-        replicas, identities, nodes_of = self.replicas, self.identities, self.nodes_of
+        identities, nodes_of = self.identities, self.nodes_of
         node_count, named, window, quorum = len(identities), len(leaders), self.window, self.quorum
         everyone = tuple(range(node_count))
         honest = self.honest
@@ -134,8 +144,10 @@ class KernelTwinsRunner:
             self.block_view, self.block_parent, self.block_justify, self.block_proposer, self.block_number)
         qc_view, qc_block, qc_voters, qc_number = self.qc_view, self.qc_block, self.qc_voters, self.qc_number
 
-        def lead(view: int) -> int:
-            return leaders[view - 1] if 1 <= view <= named else replicas[(view - 1) % len(replicas)]
+        budget = step_budget(space, views, sync_views)
+        lead = self._leader_table(views, budget)
+        lead[1 : named + 1] = leaders  # ExplicitSchedule: the scenario's leaders, then round-robin
+        lead = lead.__getitem__
 
         # Replica state, one list per field (ReplicaState's), indexed by node.
         current = [1] * node_count  # view
@@ -244,9 +256,9 @@ class KernelTwinsRunner:
 
         def out_of_range(node: int, view: int, qc_view_carried: int) -> bool:  # validation.check_view_in_range
             floor = current[node]
-            if qc_view_carried + 1 > floor:
+            if qc_view_carried >= floor:
                 floor = qc_view_carried + 1
-            return view < 1 or view > floor + window
+            return view > floor + window  # (and below 1, which no view of these messages is)
 
         def on_proposal(node: int, sender: int, block: int) -> None:
             view, justify = block_view[block], block_justify[block]
@@ -352,7 +364,6 @@ class KernelTwinsRunner:
         needed = self.true_quorum - len(faulty)
         true_quorum = self.true_quorum
 
-        budget = step_budget(space, views, sync_views)
         steps = 0
         horizon = None
         recheck = True
@@ -380,8 +391,9 @@ class KernelTwinsRunner:
                 for candidate in everyone:
                     if node is None or current[candidate] < lowest:
                         node, lowest = candidate, current[candidate]
-            was = (current[node], voted_view[node], locked[node], qc_high[node], len(committed[node]))
-            old_locked, old_high, old_length = was[2], was[3], was[4]
+            judged = node in honest_set
+            if judged:
+                old_view, old_locked, old_high, old_length = current[node], locked[node], qc_high[node], len(committed[node])
             if message is None:
                 on_timeout(node)
             else:
@@ -402,17 +414,17 @@ class KernelTwinsRunner:
                     raise _Unexpected  # a node re-sending what it was given: execute judges whether that is a no-op
                 send(node)
             steps += 1
-            now = (current[node], voted_view[node], locked[node], qc_high[node], len(committed[node]))
-            recheck = node in honest_set and (now[0] != was[0] or now[4] != was[4])
-            suspect = False
-            if node in honest_set and now != was:
-                if block_view[locked[node]] < block_view[old_locked]:  # LockMonotone
-                    suspect = True
+            suspect = recheck = False
+            if judged:
+                length = len(committed[node])
+                recheck = current[node] != old_view or length != old_length
+                if locked[node] != old_locked and block_view[locked[node]] < block_view[old_locked]:
+                    suspect = True  # LockMonotone
                 high = qc_high[node]
                 if high != old_high and qc_view[high] > 0 and len(set(qc_voters[high])) < true_quorum:
                     suspect = True  # QuorumIntegrity
                 log = committed[node]
-                for i in range(old_length, len(log)):
+                for i in range(old_length, length):
                     block = log[i]
                     if i >= 1 and i >= max(old_length, 1) and block_parent[block] != log[i - 1]:
                         suspect = True  # CommitMonotone

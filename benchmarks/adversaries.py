@@ -4,7 +4,8 @@
 
 - fuzz schedules/s per campaign kind (walk, byzzfuzz, twins) on the unmutated spec;
 - Twins scenarios/s, n=4, one twin, two partitions, 8 views (sampled classes), on one core and
-  with J worker processes; wall-clock and per CPU-second figures (the machine may be shared);
+  with J worker processes, by `execute` from scratch and by the kernel (adversaries/twins_kernel.py);
+  wall-clock and per CPU-second figures (the machine may be shared);
 - Twins shared execution against execution from scratch, in the same process and interleaved
   (the machine may be shared): `TwinsExecutor` (the question trie, remembered node steps,
   incremental event choice) against `execute`, on uniform samples, samples biased toward forking
@@ -26,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from adversaries.fuzz import FuzzTask, run_batch  # noqa: E402
 from adversaries.twins import TwinsExecutor, TwinsSpace, execute  # noqa: E402
+from adversaries.twins_kernel import KernelTwinsRunner  # noqa: E402
 from infrastructure.executors import make_executor  # noqa: E402
 
 
@@ -33,11 +35,15 @@ def emit(**figures) -> None:
     print(json.dumps(figures), flush=True)
 
 
-def _twins_chunk(task: tuple[int, int, int]) -> dict:
-    views, count, seed = task
+def _twins_chunk(task: tuple[str, int, int, int]) -> dict:
+    executor, views, count, seed = task
     space = TwinsSpace(4, 1, 2)
+    scenarios = list(space.sample(views, count, seed))
     cpu = time.process_time()
-    results = [execute(space, s) for s in space.sample(views, count, seed)]
+    if executor == "kernel":
+        results = KernelTwinsRunner(space).run_all(scenarios)
+    else:
+        results = [execute(space, s) for s in scenarios]
     return {"scenarios": len(results), "cpu": time.process_time() - cpu, "steps": sum(r.steps for r in results),
             "unsafe": sum(r.safety is not None for r in results), "not_live": sum(not r.live for r in results)}
 
@@ -106,22 +112,23 @@ def main() -> None:
              wall_seconds=round(wall, 2), per_wall_second=round(runs / wall, 1), per_cpu_second=round(runs / cpu, 1))
 
     per_chunk = 100
-    for jobs in sorted({1, args.jobs}):
-        wall = time.monotonic()
-        done = []
-        seed = 0
-        while time.monotonic() - wall < args.seconds:
-            batch = [(8, per_chunk, seed + i) for i in range(jobs)]
-            seed += jobs
-            done.extend(make_executor(jobs).map(_twins_chunk, batch))
-        wall = time.monotonic() - wall
-        scenarios = sum(d["scenarios"] for d in done)
-        cpu = sum(d["cpu"] for d in done)
-        emit(figure="twins_scenarios_per_second", executor="execute (from scratch)", sampler="uniform", n=4, twins=1,
-             partitions=2, views=8, jobs=jobs, scenarios=scenarios,
-             steps_per_scenario=round(sum(d["steps"] for d in done) / scenarios, 1), wall_seconds=round(wall, 2),
-             per_wall_second=round(scenarios / wall, 1), per_cpu_second=round(scenarios / cpu, 1),
-             unsafe=sum(d["unsafe"] for d in done), not_live=sum(d["not_live"] for d in done))
+    for executor in ("execute (from scratch)", "kernel"):
+        for jobs in sorted({1, args.jobs}):
+            wall = time.monotonic()
+            done = []
+            seed = 0
+            while time.monotonic() - wall < args.seconds:
+                batch = [(executor, 8, per_chunk, seed + i) for i in range(jobs)]
+                seed += jobs
+                done.extend(make_executor(jobs).map(_twins_chunk, batch))
+            wall = time.monotonic() - wall
+            scenarios = sum(d["scenarios"] for d in done)
+            cpu = sum(d["cpu"] for d in done)
+            emit(figure="twins_scenarios_per_second", executor=executor, sampler="uniform", n=4, twins=1,
+                 partitions=2, views=8, jobs=jobs, scenarios=scenarios,
+                 steps_per_scenario=round(sum(d["steps"] for d in done) / scenarios, 1), wall_seconds=round(wall, 2),
+                 per_wall_second=round(scenarios / wall, 1), per_cpu_second=round(scenarios / cpu, 1),
+                 unsafe=sum(d["unsafe"] for d in done), not_live=sum(d["not_live"] for d in done))
 
     for workload in ("uniform samples", "fork samples", "enumerated in order"):
         _shared_against_scratch(workload, args.seconds)
