@@ -123,8 +123,11 @@ class KernelTwinsRunner:
             return execute(self.space, scenario, self.rules, self.sync_views)
         return result
 
+    @cyclic_gc_paused
     def run_all(self, scenarios) -> list[TwinsResult]:
-        """The results of `scenarios`, in their order."""
+        """The results of `scenarios`, in their order. The collector waits for the whole batch,
+        not each run: resumed between runs, it rescans every table alive (a run's own values are
+        acyclic), which halved the rate beside the other runners' tables."""
         return [self.run(s) for s in scenarios]
 
     @cyclic_gc_paused
