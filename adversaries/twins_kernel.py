@@ -31,6 +31,9 @@ What it runs, and why that is the spec's run:
 - Judging: the incremental checks of `SAFETY` (`hotstuff_spec.properties`), over the same data.
   A run any of them finds suspect is rerun by `execute`, whose verdict and first violation are the
   ones reported (`rerun` counts them).
+- A transcription can drift from the spec it transcribes: the first run and one in every
+  `spot_check_every` (500) after it are also run by `execute`, and a difference raises
+  `KernelDisagrees` instead of reporting a result (about 2% of the kernel's time).
 """
 
 from __future__ import annotations
@@ -46,6 +49,11 @@ from .twins_space import TwinsSpace
 
 # Message kinds, in message_key's order: a proposal, then a vote, then a NEW-VIEW.
 PROPOSAL, VOTE, NEW_VIEW = 0, 1, 2
+
+
+class KernelDisagrees(RuntimeError):
+    """A spot check found a kernel run whose result differs from `execute`'s: a bug, or a spec
+    changed without its transcription here."""
 
 
 class _Unexpected(Exception):
@@ -74,11 +82,16 @@ class KernelTwinsRunner:
     Blocks and QCs are numbered across runs; past `limit` blocks the tables start afresh between
     runs (only costing renumbering)."""
 
-    def __init__(self, space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10, limit: int = 200_000) -> None:
+    def __init__(self, space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10, limit: int = 200_000,
+                 spot_check_every: int = 500) -> None:
         reason = unsupported(space, rules, sync_views)
         if reason is not None:
             raise ValueError(f"the Twins kernel does not cover this: {reason}")
         self.space, self.rules, self.sync_views, self.limit = space, rules, sync_views, limit
+        # Every so many runs one is also run by execute and must agree (KernelDisagrees otherwise):
+        # the kernel transcribes the spec, and a spec that changed must not go unnoticed. 0: never.
+        self.spot_check_every = spot_check_every
+        self.runs = 0
         model = space.scenario((0,), rules, sync_views).model()
         self.identities = model.identities
         self.replicas = model.config.replicas
@@ -121,6 +134,13 @@ class KernelTwinsRunner:
         if result is None:
             self.rerun += 1
             return execute(self.space, scenario, self.rules, self.sync_views)
+        self.runs += 1
+        if self.spot_check_every and self.runs % self.spot_check_every == 1:
+            expected = execute(self.space, scenario, self.rules, self.sync_views)
+            if expected.to_json() != result.to_json():
+                raise KernelDisagrees(f"the Twins kernel disagrees with the spec on scenario {list(scenario)}: kernel "
+                                      f"{result.to_json()}, execute {expected.to_json()}; the spec changed? "
+                                      "--stepping packed runs the spec itself")
         return result
 
     @cyclic_gc_paused

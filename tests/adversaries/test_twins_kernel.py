@@ -67,3 +67,24 @@ def test_other_rules_are_refused_with_the_reason(rules):
 
 def test_the_hotstuff_rules_are_covered():
     assert unsupported(SPACE) is None
+
+
+def test_spot_checks_run_execute_beside_the_kernel_and_a_disagreement_is_an_error(monkeypatch):
+    import adversaries.twins_kernel as kernel
+
+    scenarios = list(SPACE.sample(8, 12, seed=3))
+    runner = KernelTwinsRunner(SPACE, spot_check_every=5)
+    checked = []
+    real = kernel.execute
+    monkeypatch.setattr(kernel, "execute", lambda *args: checked.append(args[1]) or real(*args))
+    runner.run_all(scenarios)
+    assert checked == [scenarios[0], scenarios[5], scenarios[10]]  # the first run, then one in five
+
+    def disagreeing(space, scenario, rules, sync_views):
+        result = real(space, scenario, rules, sync_views)
+        result.steps += 1
+        return result
+
+    monkeypatch.setattr(kernel, "execute", disagreeing)
+    with pytest.raises(kernel.KernelDisagrees, match="disagrees with the spec on scenario"):
+        KernelTwinsRunner(SPACE).run_all(scenarios)
