@@ -389,21 +389,22 @@ class KernelTwinsRunner:
 
         steps = 0
         horizon = None
-        recheck = True
+        moved = grown = False  # whether the last step moved an honest node's view, grew its log
+        live_nodes: set = set()  # honest nodes that committed a block of a view after the scenario's
         while steps < budget:
-            if recheck:  # Progress.over
+            # Progress.over, asked only when its answer may have changed
+            if moved:
                 if horizon is None:
                     highest = max([current[i] for i in honest])
                     if highest > views:
                         horizon = highest + sync_views
                 if horizon is not None and min([current[i] for i in honest]) > horizon:
                     break
-                for i in honest:
-                    log = committed[i]
-                    if not log or block_view[log[-1]] <= views:
+            if grown:
+                if block_view[committed[node][-1]] > views:
+                    live_nodes.add(node)
+                    if len(live_nodes) == len(honest):
                         break
-                else:
-                    break
             if heap:
                 key = heappop(heap)
                 message = queued.pop(key)
@@ -437,10 +438,10 @@ class KernelTwinsRunner:
                     raise _Unexpected  # a node re-sending what it was given: execute judges whether that is a no-op
                 send(node)
             steps += 1
-            suspect = recheck = False
+            suspect = moved = grown = False
             if judged:
                 length = len(committed[node])
-                recheck = current[node] != old_view or length != old_length
+                moved, grown = current[node] != old_view, length != old_length
                 if locked[node] != old_locked and block_view[locked[node]] < block_view[old_locked]:
                     suspect = True  # LockMonotone
                 high = qc_high[node]
