@@ -186,26 +186,14 @@ class KernelTwinsRunner:
         outbox: list = []  # (destination nodes, message) sent by the current step
         signed: list = []  # (voter, view, block) the current step's messages carry
 
+        block_columns = (block_parent, block_view, block_justify, block_proposer)
+        qc_columns = (qc_view, qc_block, qc_voters)
+
         def block_of(parent: int, view: int, justify: int, proposer: int) -> int:
-            key = (parent, view, justify, proposer)
-            number = block_number.get(key)
-            if number is None:
-                number = block_number[key] = len(block_view)
-                block_view.append(view)
-                block_parent.append(parent)
-                block_justify.append(justify)
-                block_proposer.append(proposer)
-            return number
+            return _intern(block_number, block_columns, (parent, view, justify, proposer))
 
         def qc_of(view: int, block: int, voters: tuple) -> int:
-            key = (view, block, voters)
-            number = qc_number.get(key)
-            if number is None:
-                number = qc_number[key] = len(qc_view)
-                qc_view.append(view)
-                qc_block.append(block)
-                qc_voters.append(voters)
-            return number
+            return _intern(qc_number, qc_columns, (view, block, voters))
 
         def extends(block: int, ancestor: int) -> bool:  # types.extends
             floor = block_view[ancestor]
@@ -480,6 +468,16 @@ class KernelTwinsRunner:
                 return None
         live = all(committed[i] and block_view[committed[i][-1]] > views for i in honest)
         return TwinsResult(scenario, None, None, live, steps)
+
+
+def _intern(numbers: dict, columns: tuple, fields: tuple) -> int:
+    """The number of the value with these fields, one per column, numbering it if new."""
+    number = numbers.get(fields)
+    if number is None:
+        number = numbers[fields] = len(columns[0])
+        for column, field in zip(columns, fields):
+            column.append(field)
+    return number
 
 
 def kernel_runner(space: TwinsSpace, rules: str, sync_views: int) -> KernelTwinsRunner:
