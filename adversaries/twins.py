@@ -4,7 +4,9 @@
   canonical forms, sampling, --restrict, shards);
 - twins_run: the one driver step, and `execute`, the reference run of one scenario from scratch;
 - twins_shared: `TwinsExecutor`, the same results while sharing work between scenarios (the
-  question trie, remembered transitions), and the batches executors ship.
+  question trie, remembered transitions), and the batches executors ship;
+- twins_kernel: `KernelTwinsRunner`, the same results for the hotstuff rules from the handlers
+  transcribed onto numbers (an accelerator held to the spec by tests and spot checks).
 """
 
 from .twins_run import TwinsResult, execute

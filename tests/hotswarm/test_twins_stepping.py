@@ -28,11 +28,13 @@ def _summary(tmp_path, capsys, *argv) -> tuple[int, str, dict]:
 def test_the_kernel_is_the_default_for_hotstuff_and_agrees_with_packed_stepping_and_the_trie(tmp_path, capsys):
     for argv in (["--views", "2"], ["--views", "6", "--sample", "40", "--seed", "3"],
                  ["--views", "5", "--sample", "40", "--seed", "3", "--twins", "2", "--all"]):  # unsafe: 2 twins, f = 1
-        auto = _summary(tmp_path, capsys, *argv)
-        packed = _summary(tmp_path, capsys, *argv, "--stepping", "packed")
-        trie = _summary(tmp_path, capsys, *argv, "--stepping", "trie")
+        auto, packed, trie = (_summary(tmp_path, capsys, *argv, *stepping)
+                              for stepping in ([], ["--stepping", "packed"], ["--stepping", "trie"]))
         assert "stepping: kernel (the hotstuff handlers on numbers)" in auto[1]
         assert "stepping: packed" in packed[1] and "stepping: trie (as asked)" in trie[1]
+        for summary in (auto[2], packed[2], trie[2]):
+            for shrunk in ("raw_length", "shrunk_length", "shrunk_property"):  # the shrinker's, on a wall-clock budget
+                (summary["violation"] or {}).pop(shrunk, None)
         assert (auto[0], auto[2]) == (packed[0], packed[2]) == (trie[0], trie[2])
     assert auto[0] == 1 and auto[2]["unsafe"] > 0
 
