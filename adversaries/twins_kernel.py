@@ -135,7 +135,7 @@ class KernelTwinsRunner:
             self.rerun += 1
             return execute(self.space, scenario, self.rules, self.sync_views)
         self.runs += 1
-        if self.spot_check_every and self.runs % self.spot_check_every == 1:
+        if self.spot_check_every and (self.runs - 1) % self.spot_check_every == 0:
             expected = execute(self.space, scenario, self.rules, self.sync_views)
             if expected.to_json() != result.to_json():
                 raise KernelDisagrees(f"the Twins kernel disagrees with the spec on scenario {list(scenario)}: kernel "

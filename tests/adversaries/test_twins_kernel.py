@@ -79,6 +79,9 @@ def test_spot_checks_run_execute_beside_the_kernel_and_a_disagreement_is_an_erro
     monkeypatch.setattr(kernel, "execute", lambda *args: checked.append(args[1]) or real(*args))
     runner.run_all(scenarios)
     assert checked == [scenarios[0], scenarios[5], scenarios[10]]  # the first run, then one in five
+    checked.clear()
+    KernelTwinsRunner(SPACE, spot_check_every=1).run_all(scenarios[:3])
+    assert checked == scenarios[:3]
 
     def disagreeing(space, scenario, rules, sync_views):
         result = real(space, scenario, rules, sync_views)
