@@ -1,4 +1,4 @@
-"""Twins scenarios on an integer kernel of the HotStuff handlers: `execute`'s results for sampled scenarios, several times faster.
+"""Twins scenarios on an integer kernel of the HotStuff handlers: `execute`'s results, about ten times faster.
 
 `KernelTwinsRunner.run(scenario)` returns exactly what `twins_run.execute(space, scenario,
 "hotstuff", sync_views)` returns (verdict, reason, liveness, step count). It is an opt-in
@@ -27,7 +27,8 @@ What it runs, and why that is the spec's run:
   kind), then the deterministic message order, which only breaks ties between two different
   messages of one kind, view and sender to one node: honest replicas never send such a pair, and
   a run where one appears is handed to `execute`. When nothing is deliverable, the timeout of the
-  node in the lowest view (ties by node).
+  node in the lowest view (ties by node). A message its view's partition cuts is dropped at once:
+  in the spec it stays in flight, undeliverable, and nothing reads it.
 - Judging: the incremental checks of `SAFETY` (`hotstuff_spec.properties`), over the same data.
   A run any of them finds suspect is rerun by `execute`, whose verdict and first violation are the
   ones reported (`rerun` counts them).
