@@ -39,7 +39,12 @@ What it runs, and why that is the spec's run:
 
 from __future__ import annotations
 
+import ast
+import functools
+import hashlib
+import importlib.util
 from heapq import heappop, heappush
+from pathlib import Path
 
 from hotstuff_spec import HONEST, HOTSTUFF
 from hotstuff_spec.safety_rules import byzantine_quorum
@@ -61,10 +66,39 @@ class _Unexpected(Exception):
     """Something the kernel does not transcribe happened: the scenario goes to `execute`."""
 
 
+# The code the kernel transcribes, and its digest when it was last transcribed. A change to any of
+# these (a fix, a new rule, a mutation run's mutant on disk) makes `unsupported` refuse the kernel,
+# so callers run the spec itself until someone has carried the change over and renewed the digest
+# (tests/adversaries/test_twins_kernel.py fails until then, naming this constant).
+TRANSCRIBED_MODULES = ("hotstuff_spec.replica", "hotstuff_spec.safety_rules", "hotstuff_spec.system",
+                       "hotstuff_spec.properties", "hotstuff_spec.types", "hotstuff_spec.validation",
+                       "hotstuff_spec.config", "adversaries.twins_run")
+TRANSCRIBED_FROM = "c06df35a8b04ff08b67b598202a562d3"
+
+
+@functools.lru_cache(maxsize=1)
+def spec_digest() -> str:
+    """A digest of the transcribed modules' code as parsed (comments and docstrings left out, so
+    only a change of behaviour-bearing text moves it), read from the files on disk."""
+    hasher = hashlib.blake2b(digest_size=16)
+    for name in TRANSCRIBED_MODULES:
+        tree = ast.parse(Path(importlib.util.find_spec(name).origin).read_text())
+        for node in ast.walk(tree):
+            body = getattr(node, "body", None)
+            if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body \
+                    and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:] or [ast.Pass()]
+        hasher.update(name.encode() + b"\0" + ast.dump(tree).encode())
+    return hasher.hexdigest()
+
+
 def unsupported(space: TwinsSpace, rules: str = "hotstuff", sync_views: int = 10) -> str | None:
     """Why `KernelTwinsRunner` does not cover these rules and scenarios, or None when it does."""
     from .mutants import resolve_rules
 
+    if spec_digest() != TRANSCRIBED_FROM:
+        return "the spec changed since the kernel was transcribed from it (twins_kernel.TRANSCRIBED_FROM)"
     if resolve_rules(rules) != HOTSTUFF:
         return f"it transcribes the hotstuff rules only, not {rules}"
     model = space.scenario((0,), rules, sync_views).model()

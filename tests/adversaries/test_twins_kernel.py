@@ -91,3 +91,48 @@ def test_spot_checks_run_execute_beside_the_kernel_and_a_disagreement_is_an_erro
     monkeypatch.setattr(kernel, "execute", disagreeing)
     with pytest.raises(kernel.KernelDisagrees, match="disagrees with the spec on scenario"):
         KernelTwinsRunner(SPACE).run_all(scenarios)
+
+
+def test_the_kernel_is_pinned_to_the_spec_it_transcribes():
+    """A change to the transcribed modules must be carried into the kernel; then renew the pin."""
+    import adversaries.twins_kernel as kernel
+
+    assert kernel.spec_digest() == kernel.TRANSCRIBED_FROM, (
+        "the spec the Twins kernel transcribes has changed: carry the change into adversaries/twins_kernel.py, "
+        f"check that this file's equality tests pass, then set TRANSCRIBED_FROM = {kernel.spec_digest()!r}")
+
+
+def test_a_changed_spec_turns_the_kernel_away(monkeypatch, tmp_path):
+    """A fix, a new rule or a mutation run's mutant on disk: the kernel no longer stands for the spec."""
+    import importlib.util
+    from pathlib import Path
+
+    import adversaries.twins_kernel as kernel
+
+    replica = Path(importlib.util.find_spec("hotstuff_spec.replica").origin).read_text()
+    commented = tmp_path / "replica_commented.py"
+    commented.write_text(replica.replace("\ndef step(", "\n# a comment moves nothing\ndef step(", 1))
+    changed = tmp_path / "replica_changed.py"
+    changed.write_text(replica.replace("block.view >= state.view", "block.view > state.view", 1))
+    assert changed.read_text() != replica
+
+    real_find_spec = importlib.util.find_spec
+
+    def digest_with(path):
+        class Spec:
+            origin = str(path)
+        monkeypatch.setattr(importlib.util, "find_spec",
+                            lambda name: Spec if name == "hotstuff_spec.replica" else real_find_spec(name))
+        kernel.spec_digest.cache_clear()
+        try:
+            return kernel.spec_digest()
+        finally:
+            monkeypatch.setattr(importlib.util, "find_spec", real_find_spec)
+            kernel.spec_digest.cache_clear()
+
+    assert digest_with(commented) == kernel.TRANSCRIBED_FROM
+    assert digest_with(changed) != kernel.TRANSCRIBED_FROM
+    monkeypatch.setattr(kernel, "spec_digest", lambda: "another")
+    assert "the spec changed since the kernel was transcribed" in unsupported(SPACE)
+    with pytest.raises(ValueError, match="does not cover"):
+        KernelTwinsRunner(SPACE)
