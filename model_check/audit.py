@@ -31,7 +31,6 @@ from infrastructure.stopping import handing_back
 from .audit_reports import CheckOutcome
 
 CORPUS_DIRECTORIES = ("model_check", "fuzz", "twins", "fixed")  # folders of the corpus root whose schedules are replayed
-FIXED_DIRECTORY = "fixed"  # schedules of bugs since fixed: each must replay without its recorded violation
 COUNTEREXAMPLES = "counterexamples"  # the folder of the audit's output that holds every saved schedule
 SHRINK_SECONDS = 10.0  # per fuzz or Twins counterexample: the budget only stops the deterministic shrinking early
 
@@ -1024,8 +1023,8 @@ def twins_checks(profile: Profile, rules_spec: str, seed: int, out: Path) -> Ite
 def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
     """Replay every schedule of the corpus (by default the installed package's, counterexample_corpus.root());
     a folder without schedules is a failed check, so a corpus missing from an install cannot pass. A
-    schedule in `fixed/` records a bug found and then fixed: it passes when it no longer shows its
-    violation (a regression brings it back)."""
+    schedule whose `expect` says what was `fixed` (they are kept in `fixed/`) records a bug found and
+    then fixed: it passes when it no longer shows its violation (a regression brings it back)."""
     from adversaries.fuzz import shows_violation
 
     from . import hotstuff  # noqa: F401  registers the "gst" network adversary that liveness schedules name
@@ -1038,7 +1037,7 @@ def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
             yield CheckOutcome("corpus", f"{directory}/*.json", False, 0.0,
                                f"nothing to replay: no schedule in {root / directory} (is the corpus installed?)")
         for path in paths:
-            def body(path=path, directory=directory):
+            def body(path=path):
                 schedule = Schedule.load(path)
                 expected = (schedule.expect or {}).get("property")
                 if "liveness" in (schedule.expect or {}):  # a fuzzer's bounded liveness verdict, not a lasso
@@ -1049,9 +1048,9 @@ def corpus_checks(corpus: Path | None = None) -> Iterator[CheckOutcome]:
                     ok = verdict.property is not None and verdict.matches_expectation is not False
                     summary = verdict.summary
                     shown = f"at step {verdict.step}" if verdict.step is not None else "on a lasso"
-                if directory == FIXED_DIRECTORY:
-                    message = (f"fixed, and holds: {summary}" if not ok
-                               else f"the fixed bug is back: {expected} {shown} ({schedule.expect.get('fixed', 'see the schedule')})")
+                fixed = (schedule.expect or {}).get("fixed")
+                if fixed:
+                    message = f"fixed, and holds: {summary}" if not ok else f"the fixed bug is back: {expected} {shown} ({fixed})"
                     return not ok, message, {}, {"violated": expected if ok else None}, str(path) if ok else None
                 # the violation a saved schedule is meant to show is the expected result, not a finding
                 message = f"reproduces (expected): {expected} {shown}" if ok else f"no longer shows {expected}: {summary}"

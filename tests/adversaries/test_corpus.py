@@ -55,6 +55,8 @@ print(json.dumps({"events": len(played.trace.events), "first": first, "property"
 
 def test_every_corpus_folder_is_replayed_including_the_gst_schedules():
     assert {p.parent.name for p in EVERY_FILE} == {"fuzz", "model_check", "twins", "fixed"}
+    # what makes a schedule a fixed bug is its `expect["fixed"]`; the folder only keeps them together
+    assert all(("fixed" in json.loads(p.read_text())["expect"]) == (p.parent.name == "fixed") for p in EVERY_FILE)
     adversaries = [(json.loads(p.read_text())["scenario"]["adversary"] or {}).get("name") for p in EVERY_FILE]
     assert adversaries.count("gst") >= 4
 
@@ -66,7 +68,7 @@ def test_corpus_file_replays_in_a_fresh_interpreter(path):
     shown = json.loads(run.stdout)
     assert shown["first"] == []  # the replay needed nothing above adversaries
     expected = json.loads(path.read_text())["expect"]["property"]
-    if path.parent.name == "fixed":  # a bug since fixed: its violation must no longer show
+    if "fixed" in json.loads(path.read_text())["expect"]:  # a bug since fixed: its violation must no longer show
         assert (shown["property"], shown["matches"]) == (None, False)
     else:
         assert (shown["property"], shown["matches"]) == (expected, True)

@@ -1,5 +1,6 @@
 """The audit library: a check group that finds nothing to run fails, saying so, instead of passing silently."""
 
+import json
 import shutil
 from dataclasses import replace
 
@@ -39,11 +40,14 @@ def test_a_fixed_bug_passes_while_it_holds_and_fails_when_it_is_back(tmp_path):
     still_a_bug = sorted((counterexample_corpus.root() / "fuzz").glob("quorum-2f-*.json"))[0]
     (tmp_path / "fixed").mkdir()
     shutil.copy(fixed, tmp_path / "fixed")
-    shutil.copy(still_a_bug, tmp_path / "fixed")
+    recorded = json.loads(still_a_bug.read_text())
+    recorded["expect"]["fixed"] = "marked fixed while it still shows"
+    (tmp_path / "fixed" / still_a_bug.name).write_text(json.dumps(recorded))
     outcomes = {o.key: o for o in corpus_checks(tmp_path)}
     holds, back = outcomes[f"corpus/fixed/{fixed.stem}"], outcomes[f"corpus/fixed/{still_a_bug.stem}"]
     assert holds.passed and holds.message.startswith("fixed, and holds: "), holds.message
     assert not back.passed and back.message.startswith("the fixed bug is back: QuorumIntegrity"), back.message
+    assert back.message.endswith("(marked fixed while it still shows)")
     assert back.counterexample == str(tmp_path / "fixed" / still_a_bug.name)
 
 
