@@ -6,7 +6,10 @@ A Byzantine agent flies like the others (c-marking on the map it reads) but repo
 - false-position: reports a made-up walk, one plausible step a round, through unmarked cells
   (so that regular agents believe those cells explored);
 - false-marks: writes marks on other cells than its own (with probability `lie_rate` a round,
-  three unmarked cells near its reported position), as if they had been explored.
+  three unmarked cells near its reported position), as if they had been explored;
+- false-obstacles: reports every free neighbour of its reported cell as blocked (not in the
+  default set: it is ours, not the paper's; it tries to frame the regular agents that later stand
+  on those cells).
 With consensus the map replicas reject what is provably false (a mark off the author's cell, a
 jump, a claim refuted by f+1 agents) and exclude the author; the plausible fake walk cannot be
 told from a real one. Without consensus every lie is believed.
@@ -16,11 +19,12 @@ from __future__ import annotations
 
 import random
 
-from .mapping import AgentMind
+from .mapping import BLOCKED_BITS, AgentMind
 from .observations import Observation
 from .world import World
 
-LIES = ("false-target", "hide-target", "false-position", "false-marks")
+DEFAULT_LIES = ("false-target", "hide-target", "false-position", "false-marks")  # the paper's three and false marks
+LIES = DEFAULT_LIES + ("false-obstacles",)
 
 
 class ByzantineAgent:
@@ -51,6 +55,11 @@ class ByzantineAgent:
             seen = here == target and "hide-target" not in self.lies
         if "false-target" in self.lies and reported != target and self.rng.random() < self.lie_rate:
             seen = True
+        if "false-obstacles" in self.lies:
+            blocked = 0
+            for bit, j in zip(BLOCKED_BITS, world.grid_neighbours(reported)):
+                if j is not None:
+                    blocked |= bit
         row, col = world.cell(reported)
         mark = mind.replica.c_mark(reported, mind.own_marks)
         mark = mind.replica.manhattan_from_home(reported) if mark < 0 else mark

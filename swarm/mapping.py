@@ -26,9 +26,10 @@ class MapReplica:
     """An agent's replica of the shared map.
 
     validating=True (consensus): an observation is rejected, and its agent excluded for good, when
-    it proves its author Byzantine: a move faster than one cell per round, a position on a known
-    obstacle or off the grid, a mark on another cell than the author's own, or a mark below the
-    Manhattan distance from home (no path is that short). A target report is confirmed once f+1
+    it proves its author Byzantine: a move faster than one cell per round, a position off the grid,
+    a mark on another cell than the author's own, or a mark below the Manhattan distance from home
+    (no path is that short). Each proof is in the author's own signed reports, so no agent can get
+    another excluded (an obstacle is only another agent's report: standing on one proves nothing). A target report is confirmed once f+1
     distinct agents reported it, so at least one regular agent saw it; it is rejected once f+1
     distinct agents stood on the cell and saw nothing, which proves every claimant Byzantine.
     Marks are recomputed by the c-marking rule from the replica itself, so a plausible lie
@@ -158,7 +159,9 @@ class MapReplica:
         if abs(r1 - r0) + abs(c1 - c0) > obs.round - self.last_round[agent]:
             return self._reject(agent, f"agent {agent} jumped from {(r0, c0)} to {obs.position} in {obs.round - self.last_round[agent]} round(s)")
         if self.obstacle[here]:
-            return self._reject(agent, f"agent {agent} reported position {obs.position} inside a known obstacle")
+            # Believed obstacles are other agents' reports, not facts: standing on one proves that
+            # this agent or the reporter lied, not which, so nobody is excluded and the cell is free.
+            self.obstacle[here] = 0
         for row, col, value in obs.marks:
             if row != r1 or col != c1:
                 return self._reject(agent, f"agent {agent} wrote a mark on {(row, col)} while reporting position {obs.position}")

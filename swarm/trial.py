@@ -26,7 +26,7 @@ from pathlib import Path
 from infrastructure.gc_pause import cyclic_gc_paused
 from swarm.mavlink.flight import Flight, SwarmEvent, VehicleTrack
 
-from .byzantine import LIES, ByzantineAgent
+from .byzantine import DEFAULT_LIES, LIES, ByzantineAgent
 from .consensus import SIGNATURE, ConsensusEngine, swarm_scenario
 from .mapping import AgentMind, MapReplica
 from .observations import Observation
@@ -72,7 +72,7 @@ class TrialSpec:
     index: int = 0
     radio_range: float | None = None
     strategy: str = "silent"  # adversaries.registry name for Byzantine agents' consensus replicas
-    lies: tuple[str, ...] = LIES
+    lies: tuple[str, ...] = DEFAULT_LIES
     lie_rate: float = 0.1
     rules: str = "hotstuff"
     exploration: str = "random"  # c-marking's fallback when every neighbour is marked: "random" or "frontier"

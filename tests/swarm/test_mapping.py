@@ -73,6 +73,21 @@ def test_provable_lies_are_rejected_and_their_author_excluded():
     assert replica.sightings == {}
 
 
+def test_standing_on_a_reported_obstacle_excludes_nobody():
+    """An obstacle is another agent's report: a liar reporting free cells as blocked must not get
+    the regular agents that then stand on them excluded (it used to, failing half the trials)."""
+    world = build_world(8, 8)
+    replica = replica_for(world)
+    replica.apply(Observation(1, 3, (0, 1), False, 0b1111, ((0, 1, 1),)).encode())  # agent 3: all four neighbours blocked
+    assert replica.obstacle[world.index((0, 2))] == 1
+    replica.apply(Observation(1, 0, (1, 0), False, 0, ((1, 0, 1),)).encode())
+    replica.apply(Observation(2, 0, (1, 1), False, 0, ((1, 1, 2),)).encode())  # onto a cell agent 3 called blocked
+    assert replica.excluded == set() and replica.rejected == []
+    assert replica.obstacle[world.index((1, 1))] == 0 and replica.visited[world.index((1, 1))] == 1
+    replica.apply(Observation(2, 3, (0, 1), False, 0b1111, ((0, 1, 1),)).encode())
+    assert replica.obstacle[world.index((1, 1))] == 0  # a visited cell is never believed blocked again
+
+
 def test_a_sighting_needs_f_plus_one_reporters_and_f_plus_one_refutations_unmask_a_liar():
     world = build_world(8, 8)
     replica = replica_for(world, agents=4, f=1)

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import pytest
 
+from swarm.byzantine import LIES
 from swarm.mavlink.flight import EVENT_KINDS, Flight
 from swarm.trial import TrialError, TrialSpec, derive_seed, run_trial
 
@@ -45,6 +46,20 @@ def test_each_lie_alone_never_fakes_a_completion(lie, rounds, rejected):
     result = run_trial(TrialSpec(situation="B", width=10, height=10, world_seed=0, agent_seed=0, lies=(lie,), lie_rate=0.3))
     assert (result.rounds, result.success, result.false_completions, result.rejected_reports) == (rounds, True, 0, rejected)
     assert sum(e[2] == "byzantine_claim_rejected" for e in result.events) == rejected
+
+
+@pytest.mark.parametrize("environment", ["open", "obstacles"])
+@pytest.mark.parametrize("lies", [("false-obstacles",), LIES])
+def test_only_byzantine_agents_are_ever_excluded(environment, lies):
+    """Exclusion is for good and rests on proof, so a regular agent excluded is a wrong verdict:
+    the obstacle lie alone, and every lie at once, over several trials."""
+    for index in range(6):
+        spec = TrialSpec(situation="B", environment=environment, width=10, height=10, world_seed=index, agent_seed=index,
+                         lies=lies, lie_rate=0.3, n=7)
+        result = run_trial(spec)
+        excluded = {e[1] for e in result.events if e[2] == "byzantine_claim_rejected"}
+        assert excluded <= set(result.byzantine_agents), (index, excluded, result.byzantine_agents)
+        assert result.false_completions == 0
 
 
 def test_without_consensus_false_claims_are_believed():
