@@ -31,7 +31,9 @@ class MapReplica:
     (no path is that short). Each proof is in the author's own signed reports, so no agent can get
     another excluded (an obstacle is only another agent's report: standing on one proves nothing). A target report is confirmed once f+1
     distinct agents reported it, so at least one regular agent saw it; it is rejected once f+1
-    distinct agents stood on the cell and saw nothing, which proves every claimant Byzantine.
+    distinct agents stood on the cell and saw nothing, which proves every claimant Byzantine. Both
+    counts are of agents not excluded, and both drop by one for each agent excluded
+    (`reporters_needed`): once the f Byzantine agents are known, one report is certain.
     Marks are recomputed by the c-marking rule from the replica itself, so a plausible lie
     cannot lower them. validating=False (no consensus): everything heard is believed.
     """
@@ -180,14 +182,21 @@ class MapReplica:
         if here in self.sightings:
             self._settle(here)
 
+    def reporters_needed(self) -> int:
+        """How many distinct agents, none excluded, make a report certain: f+1 less those proven
+        Byzantine. At most f agents are Byzantine and every excluded one is (its exclusion is a proof),
+        so at most f - |excluded| of the others are, and f - |excluded| + 1 of them include a regular one."""
+        return max(1, self.f + 1 - len(self.excluded))
+
     def _settle(self, cell: int) -> None:
         claimants = self.sightings.get(cell, set()) - self.excluded
         if not claimants:
             return
-        if len(self.refutations.get(cell, set()) - self.excluded) >= self.f + 1:
+        needed = self.reporters_needed()
+        if len(self.refutations.get(cell, set()) - self.excluded) >= needed:
             for agent in sorted(claimants):
-                self._reject(agent, f"agent {agent} claimed the target on {self.cell_of(cell)}; {self.f + 1} agents found nothing there")
-        elif self.confirmed is None and len(claimants) >= self.f + 1:
+                self._reject(agent, f"agent {agent} claimed the target on {self.cell_of(cell)}; {needed} agents found nothing there")
+        elif self.confirmed is None and len(claimants) >= needed:
             self.confirmed = cell
 
     def _learn_obstacles(self, here: int, blocked: int) -> None:

@@ -7,10 +7,10 @@ A-f and B) the observations are submitted to the hotstuff_spec model and one vie
 (see swarm.consensus); every regular agent applies what its own replica committed to its map
 replica; without consensus (C) each agent merges the broadcasts it hears directly; (3) every
 agent picks its move: with consensus, toward an open target claim it has not checked itself
-(a claim needs f+1 distinct reporters to be confirmed), else by c-marking.
+(a claim needs f+1 distinct reporters, less the agents proven Byzantine, to be confirmed), else by c-marking.
 
-Done: A/A-f/B when a regular agent's replica confirms a target (f+1 distinct committed sightings, so
-no k <= f Byzantine agents can fake it); C when every regular agent has stood on the target. A
+Done: A/A-f/B when a regular agent's replica confirms a target (f+1 distinct committed sightings less
+one per agent excluded, so no k <= f Byzantine agents can fake it); C when every regular agent has stood on the target. A
 trial still running after the worst case of traversing the area (World.worst_case_rounds: 2·F
 rounds for F reachable cells) fails, recorded at that bound.
 """

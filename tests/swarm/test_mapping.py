@@ -88,21 +88,35 @@ def test_standing_on_a_reported_obstacle_excludes_nobody():
     assert replica.obstacle[world.index((1, 1))] == 0  # a visited cell is never believed blocked again
 
 
-def test_a_sighting_needs_f_plus_one_reporters_and_f_plus_one_refutations_unmask_a_liar():
+def test_a_sighting_needs_f_plus_one_reporters_less_those_proven_byzantine():
     world = build_world(8, 8)
     replica = replica_for(world, agents=4, f=1)
     replica.apply(Observation(1, 0, (1, 0), True, 0, ((1, 0, 1),)).encode())  # agent 0 claims (1, 0)
-    assert replica.confirmed is None and replica.open_claims() == [world.index((1, 0))]
+    replica.apply(Observation(2, 3, (0, 2), True, 0, ((0, 2, 2),)).encode())  # agent 3 claims (0, 2)
+    assert replica.reporters_needed() == 2 and replica.confirmed is None
+    assert replica.open_claims() == [world.index((0, 2)), world.index((1, 0))]
     replica.apply(Observation(1, 1, (0, 1), False, 0, ((0, 1, 1),)).encode())
     replica.apply(Observation(2, 1, (1, 1), False, 0, ((1, 1, 2),)).encode())
     replica.apply(Observation(3, 1, (1, 0), False, 0, ((1, 0, 1),)).encode())  # agent 1 finds nothing there
+    assert replica.excluded == set()  # one refutation proves nothing: agent 1 may be the liar
     replica.apply(Observation(1, 2, (1, 0), False, 0, ((1, 0, 1),)).encode())  # nor does agent 2: two refutations
-    assert replica.excluded == {0} and "found nothing" in replica.rejected[0][1]
+    assert replica.excluded == {0} and "2 agents found nothing" in replica.rejected[0][1]
+    # With the one Byzantine agent f=1 allows known, every other agent is regular: agent 3's lone
+    # sighting is certain (the rebuild from the log settles it).
+    assert replica.reporters_needed() == 1 and replica.confirmed == world.index((0, 2))
     assert replica.open_claims() == []
-    replica.apply(Observation(1, 3, (0, 1), True, 0, ((0, 1, 1),)).encode())
-    assert replica.confirmed is None
-    replica.apply(Observation(3, 2, (0, 1), True, 0, ((0, 1, 1),)).encode())
-    assert replica.confirmed == world.index((0, 1))  # agents 3 and 2: f+1 = 2 distinct reporters
+
+
+def test_with_f_liars_known_one_refutation_unmasks_the_next():
+    world = build_world(8, 8)
+    replica = replica_for(world, agents=7, f=2)
+    replica.apply(Observation(1, 5, (0, 3), False, 0, ((0, 3, 3),)).encode())  # a jump: agent 5 is excluded
+    assert replica.excluded == {5} and replica.reporters_needed() == 2
+    replica.apply(Observation(1, 6, (1, 0), True, 0, ((1, 0, 1),)).encode())
+    replica.apply(Observation(1, 1, (1, 0), False, 0, ((1, 0, 1),)).encode())
+    assert replica.excluded == {5} and replica.confirmed is None  # one of agents 1 and 6 may still be Byzantine
+    replica.apply(Observation(1, 2, (1, 0), False, 0, ((1, 0, 1),)).encode())
+    assert replica.excluded == {5, 6} and replica.reporters_needed() == 1
 
 
 def test_an_excluded_liars_marks_are_withdrawn():

@@ -11,7 +11,7 @@ from swarm.trial import TrialError, TrialSpec, derive_seed, run_trial
 BASE = TrialSpec(width=10, height=10, world_seed=1, agent_seed=2)
 
 
-@pytest.mark.parametrize("situation, rounds, steps, byzantine", [("A", 17, 202, []), ("B", 20, 245, [3]), ("C", 4, 0, [3])])
+@pytest.mark.parametrize("situation, rounds, steps, byzantine", [("A", 17, 202, []), ("B", 12, 147, [3]), ("C", 4, 0, [3])])
 def test_pinned_rounds_per_situation(situation, rounds, steps, byzantine):
     result = run_trial(replace(BASE, situation=situation))
     assert (result.rounds, result.consensus_steps, result.byzantine_agents) == (rounds, steps, byzantine)
@@ -40,7 +40,7 @@ def test_every_move_is_one_step_to_a_free_cell():
 
 
 @pytest.mark.parametrize("lie, rounds, rejected", [
-    ("false-target", 57, 1), ("hide-target", 33, 0), ("false-position", 33, 0), ("false-marks", 33, 1),
+    ("false-target", 41, 1), ("hide-target", 33, 0), ("false-position", 33, 0), ("false-marks", 29, 1),
 ])
 def test_each_lie_alone_never_fakes_a_completion(lie, rounds, rejected):
     result = run_trial(TrialSpec(situation="B", width=10, height=10, world_seed=0, agent_seed=0, lies=(lie,), lie_rate=0.3))
@@ -91,9 +91,9 @@ def test_bad_trial_specs_name_the_problem(changes, message):
 def test_a_trial_becomes_a_mavlink_flight():
     result = run_trial(replace(BASE, situation="B"))
     flight = result.to_flight()
-    assert isinstance(flight, Flight) and flight.rounds == result.rounds == 20
+    assert isinstance(flight, Flight) and flight.rounds == result.rounds == 12
     assert [t.index for t in flight.tracks] == [0, 1, 2, 3] and [t.byzantine for t in flight.tracks] == [False, False, False, True]
-    assert flight.start_cell == (0, 0) and all(len(t.cells) == 21 for t in flight.tracks)
+    assert flight.start_cell == (0, 0) and all(len(t.cells) == 13 for t in flight.tracks)
     kinds = [e.kind for e in flight.events]
     assert set(kinds) <= set(EVENT_KINDS)
     assert kinds[-2:] == ["target_confirmed", "task_complete"] and "target_sighted" in kinds
