@@ -8,15 +8,18 @@ import difflib
 import os
 import sys
 from collections.abc import Sequence
-from importlib.metadata import PackageNotFoundError, version
 
 from infrastructure.stopping import as_stopped, end_descendants, requested, stop_on_signals
 
-from .commands import COMMAND_MODULES
+from .commands import COMMAND_NAMES, load
 from .exits import EXIT_USAGE, UsageError
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The whole parser; or, when `argv` names a subcommand, the parser with that subcommand alone
+    registered in full (the others by name only, so a typo still lists them): a command line then
+    imports only the module of its own subcommand."""
+    chosen = _chosen_command(argv)
     parser = argparse.ArgumentParser(
         prog="hotswarm",
         description="Formally-checked Chained HotStuff: specification, model checking, adversaries, UAV swarm.",
@@ -26,12 +29,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"hotswarm {_version()}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for module in COMMAND_MODULES:
-        module.register(subparsers)
+    for name in COMMAND_NAMES:
+        if chosen is None or name == chosen:
+            load(name).register(subparsers)
+        else:
+            subparsers.add_parser(name, add_help=False)
     return parser
 
 
+def _chosen_command(argv: Sequence[str] | None) -> str | None:
+    """The subcommand `argv` names (its first word that is not an option), if it is one of ours."""
+    if argv is None:
+        return None
+    first = next((word for word in argv if not word.startswith("-")), None)
+    return first if first in COMMAND_NAMES else None
+
+
 def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # only for --version: a slow import
+
     try:
         return version("hotswarm")
     except PackageNotFoundError:  # run from a source tree that was never installed
@@ -59,7 +75,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     Run as the program (argv None), a stopped command ends the process as soon as it has cleaned up
     and flushed its output: the interpreter's teardown (a second or more once Dask, numpy and
     matplotlib are loaded) would delay the exit past what a user waits after Ctrl-C."""
-    parser = build_parser()
+    parser = build_parser(sys.argv[1:] if argv is None else argv)
     args = _parse(parser, argv)
     with stop_on_signals():  # SIGINT and SIGTERM raise Stopped; a second one, while it is handled, ends at once
         code = _run(args)

@@ -12,8 +12,8 @@ from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from ..outputs import OUTPUT_ROOT, add_force_argument, refuse_to_overwrite
 from ..progress import Meter, add_progress_arguments, progress_wanted
 from ._figures import add_figure_arguments
+from ._mavlink_flags import add_mavlink_arguments
 from .common import input_errors_as_usage
-from .mavlink import add_mavlink_arguments
 from .trials import add_swarm_arguments, base_spec, emit_mavlink, rules_names, swarm_name_parts
 
 

@@ -1,7 +1,7 @@
 """`hotswarm mavlink`: fly an example swarm to MAVLink (demo) and check a .tlog read back with pymavlink (inspect).
 
-Also the MAVLink flags of every command that flies swarms: `add_mavlink_arguments(parser)` adds
-them, `emit_flights(args, flights)` writes or sends what they ask for (`hotswarm trials` uses both).
+Also what the MAVLink flags of every command that flies swarms ask for: `emit_flights(args, flights)`
+writes or sends it (the flags themselves are in _mavlink_flags.py, light to import).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from swarm.mavlink.ulog import write_ulogs
 from swarm.mavlink.vehicle import LinkStats, LiveVehicles, vehicle_parameters
 
 from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
+from ._mavlink_flags import add_mavlink_arguments, wants_mavlink
 from .common import positive
 
 _FLIGHT_GAP_US = 1_000_000  # between consecutive flights on one live link
@@ -93,33 +94,6 @@ def handle_inspect(args: argparse.Namespace) -> int:
     return EXIT_VIOLATION if broken else EXIT_OK
 
 # ----------------------------------------------------------------------------- the MAVLink flags of any command
-
-
-def add_mavlink_arguments(parser: argparse.ArgumentParser) -> None:
-    group = parser.add_argument_group("MAVLink output (PX4-style, MAVLink 2 common dialect)")
-    group.add_argument(
-        "--mavlink", metavar="SPEC", dest="mavlink",
-        help="DIR (one .tlog per flight), tlog:PATH, or udp:HOST[:PORT] (vehicle i -> PORT+i, default 14540+i)")
-    group.add_argument("--realtime", dest="mavlink_realtime", action="store_true",
-                       help="pace udp: output in real time (default: as fast as possible)")
-    group.add_argument("--speedup", dest="mavlink_speedup", type=float, default=None, metavar="X",
-                       help="pace udp: output at X times real time (implies pacing)")
-    group.add_argument("--gcs-port", dest="mavlink_gcs_port", type=int, default=GROUND_STATION_PORT, metavar="PORT",
-                       help=f"udp: also send every vehicle to this ground station port (default {GROUND_STATION_PORT}; 0 = none)")
-    group.add_argument("--allow-remote", dest="mavlink_allow_remote", action="store_true",
-                       help="allow udp: to a host other than loopback")
-    group.add_argument("--plan", dest="mavlink_plan", metavar="DIR", help="write a QGroundControl .plan per vehicle into DIR")
-    group.add_argument("--ulog", dest="mavlink_ulog", metavar="DIR",
-                       help="write a PX4 ULog (.ulg) per vehicle into DIR (pyulog, Flight Review)")
-    group.add_argument("--round-seconds", dest="mavlink_round_seconds", type=float, default=None, metavar="S",
-                       help="simulated duration of one round (default: 1 s per metre of cell)")
-    group.add_argument("--altitude", dest="mavlink_altitude", type=float, default=10.0, metavar="M",
-                       help="flight altitude above the start in metres (default 10)")
-    group.add_argument("--home", dest="mavlink_home", default=None, metavar="LAT,LON[,ALT]",
-                       help="global position of the start cell (telemetry, .plan and .ulg; default PX4 SITL's home "
-                            "47.397742,8.545594,488)")
-    group.add_argument("--cell-size", dest="mavlink_cell_size", type=float, default=None, metavar="M",
-                       help="grid cell size in metres (default: the flight's, 1 m)")
 
 
 def _parse_home(text: str | None) -> Home:
@@ -201,11 +175,11 @@ def emit_flights(args: argparse.Namespace, flights: list[Flight], names: list[st
 
     Every flag is checked before anything is written or sent: bad input writes nothing.
     """
+    if not wants_mavlink(args):
+        return ""
     spec = getattr(args, "mavlink", None)
     plan_directory = getattr(args, "mavlink_plan", None)
     ulog_directory = getattr(args, "mavlink_ulog", None)
-    if spec is None and plan_directory is None and ulog_directory is None:
-        return ""
     flights = list(flights)
     if not flights:
         raise UsageError("no flights to write as MAVLink")

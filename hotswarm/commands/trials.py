@@ -14,8 +14,8 @@ from ..exits import EXIT_OK, EXIT_VIOLATION, UsageError
 from ..outputs import OUTPUT_ROOT, add_force_argument, refuse_to_overwrite, varied
 from ..progress import add_progress_arguments, progress_wanted
 from ._figures import add_figure_arguments
+from ._mavlink_flags import add_mavlink_arguments, wants_mavlink
 from .common import executor_of, input_errors_as_usage, integers
-from .mavlink import add_mavlink_arguments, emit_flights
 
 SWARM_DEFAULTS = {"n": 4, "grid": "20x20", "density": 0.2}
 DEFAULT_SITUATIONS = "A,A-f,B,C"  # the paper's A, B, C and the control A-f
@@ -67,6 +67,10 @@ def swarm_name_parts(args: argparse.Namespace) -> list[str]:
 
 def emit_mavlink(args: argparse.Namespace, flights: list, names: list[str]) -> None:
     """Print what the MAVLink flags wrote or sent (nothing when none was given)."""
+    if not wants_mavlink(args):
+        return
+    from .mavlink import emit_flights
+
     summary = emit_flights(args, flights, names)
     if summary:
         print(summary)

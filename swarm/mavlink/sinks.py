@@ -13,9 +13,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from .streams import Packet
-
 if TYPE_CHECKING:
+    from .streams import Packet
     from .vehicle import LiveVehicles
 
 OFFBOARD_BASE_PORT = 14540  # PX4 SITL instance i: offboard API endpoint on UDP 14540 + i

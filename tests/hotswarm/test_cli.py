@@ -66,3 +66,30 @@ def test_a_misspelt_option_gets_the_subcommands_usage_and_a_suggestion(capsys):
     err = capsys.readouterr().err
     assert stop.value.code == 2
     assert err.startswith("usage: hotswarm check") and "did you mean --views?" in err
+
+
+def test_a_command_line_imports_only_its_own_subcommand():
+    """`hotswarm trials` need not load pymavlink, the audit or the Twins kernel: the start-up of
+    every run is paid by whoever runs many short ones (shell loops, CI)."""
+    probe = ("import sys; from hotswarm.cli import build_parser; "
+             "parser = build_parser(['trials', '--trials', '1']); parser.parse_args(['trials', '--trials', '1']); "
+             "print(sorted(m for m in ('pymavlink', 'model_check.audit', 'model_check.mutation', 'hotswarm.commands.mavlink', "
+             "'hotswarm.commands.check') if m in sys.modules))")
+    loaded = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.strip()
+    assert loaded == "[]"
+    from hotswarm.cli import build_parser
+
+    assert build_parser(["model-check", "x:y"]).parse_args(["model-check", "x:y"]).model == "x:y"  # hyphen, module model_check
+
+
+def test_the_full_help_still_lists_every_subcommand_and_a_typo_names_them(capsys):
+    from hotswarm.commands import COMMAND_NAMES
+
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert all(f"    {name}" in out for name in COMMAND_NAMES) and "run the swarm experiment" in out
+    with pytest.raises(SystemExit) as stop:
+        main(["trails"])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "invalid choice: 'trails'" in err and "'trials'" in err
