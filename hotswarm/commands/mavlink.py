@@ -93,7 +93,7 @@ def handle_inspect(args: argparse.Namespace) -> int:
             print(f"    modes: {' -> '.join(source.modes)}; {armed}")
     return EXIT_VIOLATION if broken else EXIT_OK
 
-# ----------------------------------------------------------------------------- the MAVLink flags of any command
+# ----------------------------------------------------------------------------- what the MAVLink flags of any command ask for
 
 
 def _parse_home(text: str | None) -> Home:
