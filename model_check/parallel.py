@@ -897,6 +897,33 @@ def serve(descriptor: int) -> None:
 
     ignore_stop_signals_in_worker()
     connection = Connection(descriptor)
+    try:
+        spec, index, path = connection.recv()
+        sys.path[:] = path  # modules the coordinator can import, this worker can
+    except BaseException as error:  # noqa: BLE001 - reported to the coordinator, which raises it
+        connection.send(("error", _failure(error)))
+        return
+    _answer(connection, spec, index)
+
+
+def serve_forked(descriptor: int, spec: SearchSpec, index: int, inherited: list[int]) -> None:
+    """A worker process forked by `LocalProcesses`: it has the coordinator's modules already (no
+    interpreter to start, nothing to import); it closes the coordinator's ends of the other
+    workers' sockets (so that each worker sees the coordinator leave), then serves as `serve`."""
+    import os
+    from multiprocessing.connection import Connection
+
+    from infrastructure.stopping import ignore_stop_signals_in_worker
+
+    ignore_stop_signals_in_worker()
+    for descriptor_to_close in inherited:
+        os.close(descriptor_to_close)
+    _answer(Connection(descriptor), spec, index)
+
+
+def _answer(connection, spec: SearchSpec, index: int) -> None:
+    """Build partition `index` (the model from the spec's reference), say so, then answer the
+    coordinator's requests until told to close; progress inside a level every half second."""
     last = [time.monotonic()]
 
     def report(expanded: int, generated: int) -> None:
@@ -906,8 +933,6 @@ def serve(descriptor: int) -> None:
             connection.send(("progress", expanded, generated))
 
     try:
-        spec, index, path = connection.recv()
-        sys.path[:] = path  # modules the coordinator can import, this worker can
         partition = Partition(spec, index, report=report)
         connection.send(("ok", None))
     except BaseException as error:  # noqa: BLE001 - reported to the coordinator, which raises it
@@ -970,36 +995,97 @@ class Transport:
         return [e[0] for e in expanded], absorbed
 
 
-class LocalProcesses(Transport):
-    """The transport of one machine: a worker process per partition (a fresh interpreter, which
-    imports the model itself: nothing of the caller's `__main__` is re-run), a socket to each;
-    buckets travel through the coordinator as the bytes the partitions pickled."""
+def forking_is_safe() -> bool:
+    """Whether a worker may be forked from this process: the platform forks, and no other thread
+    runs here (a fork copies only the calling thread: a lock another thread held would stay held
+    in the child)."""
+    import multiprocessing
+    import threading
 
-    def __init__(self, spec: SearchSpec):
-        import os
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
+def _spawned_worker(descriptor: int):
+    """A fresh interpreter serving the socket `descriptor` (`serve`), importing from where this
+    model_check does, installed or not."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[1])
+    environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+    code = f"from model_check.parallel import serve; serve({descriptor})"
+    return subprocess.Popen([sys.executable, "-c", code], pass_fds=[descriptor], env=environment)
+
+
+def _forked_worker_class():
+    import multiprocessing
+    import subprocess
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+
+    class ForkedWorker(multiprocessing.get_context("fork").Process):
+        """A forked worker answering as a `subprocess.Popen` does (`wait`, `poll`), which is what
+        `LocalProcesses` asks of its workers however they were started."""
+
+        def wait(self, timeout: float | None = None) -> int:
+            self.join(timeout)
+            if self.exitcode is None:
+                raise subprocess.TimeoutExpired(f"worker {self.pid}", timeout)
+            return self.exitcode
+
+        def poll(self) -> int | None:
+            return self.exitcode
+
+    return ForkedWorker
+
+
+ForkedWorker = _forked_worker_class()
+
+
+class LocalProcesses(Transport):
+    """The transport of one machine: a worker process per partition, a socket to each; buckets
+    travel through the coordinator as the bytes the partitions pickled. A worker is forked from
+    this process where that is safe (`forking_is_safe`: it has the modules imported already, so it
+    starts in milliseconds, not the ~0.4 s of an interpreter importing numpy and the model), else
+    a fresh interpreter, which imports the model itself; either way nothing of the caller's
+    `__main__` is re-run and each worker builds its own model from the spec. `start`: "fork",
+    "spawn" or None (fork where safe)."""
+
+    start: str | None = None
+
+    def __init__(self, spec: SearchSpec, start: str | None = None):
         import socket
-        import subprocess
         import sys
         from multiprocessing.connection import Connection
-        from pathlib import Path
 
         from infrastructure.stopping import signals_blocked
 
+        start = start or self.start or ("fork" if forking_is_safe() else "spawn")
+        if start not in ("fork", "spawn"):
+            raise ValueError(f"start must be 'fork' or 'spawn', got {start!r}")
+        self.started_by = start
         self.connections: list = []
         self.processes: list = []
         self.reported: dict[int, tuple[int, int]] = {}
-        root = str(Path(__file__).resolve().parents[1])  # where model_check imports from, installed or not
-        environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
         try:
             with signals_blocked():  # a Ctrl-C now must not reach a worker before it ignores SIGINT
-                for _ in range(spec.partitions):
+                for index in range(spec.partitions):
                     mine, theirs = socket.socketpair()
-                    code = f"from model_check.parallel import serve; serve({theirs.fileno()})"
-                    self.processes.append(subprocess.Popen([sys.executable, "-c", code], pass_fds=[theirs.fileno()], env=environment))
-                    theirs.close()
                     self.connections.append(Connection(mine.detach()))
-            for index, connection in enumerate(self.connections):
-                connection.send((spec, index, list(sys.path)))
+                    if start == "fork":
+                        process = ForkedWorker(target=serve_forked, daemon=True,
+                                               args=(theirs.fileno(), spec, index, [c.fileno() for c in self.connections]))
+                        process.start()
+                    else:
+                        process = _spawned_worker(theirs.fileno())
+                    self.processes.append(process)
+                    theirs.close()
+            if start == "spawn":
+                for index, connection in enumerate(self.connections):
+                    connection.send((spec, index, list(sys.path)))
             self._gather(range(spec.partitions))  # each says it has built its partition
         except BaseException:
             self.close(abort=True)

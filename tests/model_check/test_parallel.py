@@ -7,6 +7,7 @@ Every case pins the serial engine's figures too, so that a change in either show
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 
 from hotswarm.cli import main
 from model_check.engine import check
-from model_check.parallel import InProcess, merged_ranks, owners_of, parallel_check
+from model_check.parallel import InProcess, LocalProcesses, forking_is_safe, merged_ranks, owners_of, parallel_check
 from model_check.user_models import ModelError, load_model
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -79,11 +80,19 @@ def test_partitioned_search_gives_the_serial_result(case, fingerprint, partition
     assert together.collision_probability == alone.collision_probability  # one process: the same hash everywhere
 
 
+@pytest.mark.parametrize("start", ["fork", "spawn"])
 @pytest.mark.parametrize("fingerprint", ["exact", "64"])
-def test_two_worker_processes_give_the_serial_result(fingerprint):
+def test_two_worker_processes_give_the_serial_result(fingerprint, start):
     reference, options, expected = CASES["broken voting"]
     _, alone = serial(reference, options, fingerprint)
-    together = parallel_check(reference, 2, fingerprint=fingerprint, **options)
+    started = []
+
+    def transport(spec):
+        started.append(LocalProcesses(spec, start))
+        return started[-1]
+
+    together = parallel_check(reference, 2, fingerprint=fingerprint, transport=transport, **options)
+    assert [t.started_by for t in started] == [start]
     assert pinned(together) == expected
     assert figures(together) == figures(alone)
     assert together.collision_probability == alone.collision_probability  # int states hash alike in every process
@@ -99,6 +108,27 @@ def test_worker_processes_give_the_serial_result_on_every_case(case, fingerprint
     together = parallel_check(reference, workers, fingerprint=fingerprint, **options)
     assert pinned(together) == expected
     assert figures(together) == figures(alone)
+
+
+def test_workers_are_forked_only_while_no_other_thread_runs():
+    assert forking_is_safe()  # pytest runs the tests in its main thread alone
+    release = threading.Event()
+    other = threading.Thread(target=release.wait)
+    other.start()
+    try:
+        assert not forking_is_safe()
+        reference, options, expected = CASES["voting, max_depth"]
+        started = []
+
+        def transport(spec):
+            started.append(LocalProcesses(spec))
+            return started[-1]
+
+        assert pinned(parallel_check(reference, 2, transport=transport, **options)) == expected
+        assert [t.started_by for t in started] == ["spawn"]
+    finally:
+        release.set()
+        other.join()
 
 
 def test_ranks_merge_the_partitions_sorted_keys():
