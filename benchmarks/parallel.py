@@ -73,34 +73,40 @@ def hotstuff_arguments(name: str) -> tuple:
     return scenario, bounds, tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) + ((REDUCTION_PREMISE,) if monotone else ()), por, monotone
 
 
+# the peak resident memory of process argv[1] and its descendants (but this one), sampled every
+# 0.2 s until stdin closes; printed in MB
+SAMPLER = """
+import os, select, sys, psutil
+watched, me, peak = psutil.Process(int(sys.argv[1])), os.getpid(), 0
+while not select.select([sys.stdin], [], [], 0.2)[0]:
+    total = 0
+    for process in [watched, *watched.children(recursive=True)]:
+        if process.pid != me:
+            try:
+                total += process.memory_info().rss
+            except psutil.Error:
+                pass
+    peak = max(peak, total)
+print(peak / 2**20)
+"""
+
+
 class PeakMemory:
-    """The peak resident memory (MB) of this process and its children together, sampled in a thread."""
+    """The peak resident memory (MB) of this process and its children together, sampled by a
+    process of its own: a thread here would keep the workers from being forked (as the CLI forks
+    them), and this process is idle while they work anyway."""
 
     def __enter__(self):
-        import threading
+        import subprocess
 
-        import psutil
-
-        self.peak, self.done = 0.0, threading.Event()
-        me = psutil.Process()
-
-        def sample() -> None:
-            while not self.done.wait(0.2):
-                total = 0
-                for process in [me, *me.children(recursive=True)]:
-                    try:
-                        total += process.memory_info().rss
-                    except psutil.Error:
-                        pass
-                self.peak = max(self.peak, total / 2**20)
-
-        self.thread = threading.Thread(target=sample, daemon=True)
-        self.thread.start()
+        self.sampler = subprocess.Popen([sys.executable, "-c", SAMPLER, str(os.getpid())], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, text=True)
+        self.peak = 0.0
         return self
 
     def __exit__(self, *exc) -> None:
-        self.done.set()
-        self.thread.join()
+        output, _ = self.sampler.communicate("")
+        self.peak = float(output or 0)
 
 
 def hotstuff_lines(name: str, fingerprint: str, workers: list[int]) -> None:

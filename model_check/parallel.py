@@ -39,6 +39,7 @@ What a model must satisfy to run in parallel (checked where it can be, else a Mo
 
 from __future__ import annotations
 
+import gc
 import pickle
 import time
 import traceback
@@ -49,6 +50,7 @@ from operator import itemgetter
 
 import numpy as np
 
+from infrastructure.gc_pause import cyclic_gc_paused
 from infrastructure.stopping import handing_back
 
 from .engine import (
@@ -610,6 +612,7 @@ class PartitionedSearch:
 
     # -- running
 
+    @cyclic_gc_paused
     def run(self) -> CheckResult:
         """Start the partitions, search, end them. A stop from outside (Ctrl-C, SIGTERM) ends the
         workers at once and propagates with the result so far as its `partial`."""
@@ -932,6 +935,9 @@ def _answer(connection, spec: SearchSpec, index: int) -> None:
             last[0] = now
             connection.send(("progress", expanded, generated))
 
+    # as in the one-process engine: the search allocates only acyclic values, which the cyclic
+    # collector would rescan again and again, freeing none (this process lives for the search)
+    gc.disable()
     try:
         partition = Partition(spec, index, report=report)
         connection.send(("ok", None))
