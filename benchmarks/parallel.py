@@ -12,8 +12,9 @@ run's CPU seconds (the busiest worker's, all workers', the coordinator's: the lo
 repeats; a worker's counted from when its partition was built, start-up apart) and
 `critical_path_speedup`, one worker's (worker + coordinator) CPU over N workers' (busiest
 worker + coordinator): the speed-up on idle cores, start-up apart, if waiting at the level
-barrier cost nothing, an estimate that the load does not move much. The start of the workers (a fresh
-interpreter each, importing numpy and the model) is measured apart.
+barrier cost nothing, an estimate that the load does not move much. The workers are forked, as
+`hotswarm model-check --workers N` forks them; their start is measured apart, forked and as fresh
+interpreters (each importing numpy and the model: what a process with other threads running gets).
 
 With --dask, the same partitioned search on a Dask LocalCluster of N single-threaded workers
 (`dask-N`, baseline `workers-N`: the goal is at least 0.8 times the local processes).
@@ -27,7 +28,8 @@ engine (`engine`, what --workers 1 runs: the baseline), in --hotstuff-fingerprin
 together (sampled every 0.2 s), the load average before, and the successors sent to another
 worker with their pickled bytes per state. "no-lock-check" (the default, 1,538,394 states),
 "commit-no-consecutive-check" (relab #249: 3,754,192 states, minutes; the goal is 3 minutes and
-1 GB on 2 cores), "equivocator-sync-v3" (9,996 states, for --quick).
+1 GB on 2 cores), "equivocator-sync-v3" (9,996 states, for --quick), "views-2" (`hotswarm check` with no option: 232,658 states,
+no reduction).
 """
 
 from __future__ import annotations
@@ -67,6 +69,8 @@ def hotstuff_arguments(name: str) -> tuple:
 
     if name == "equivocator-sync-v3":
         scenario, bounds, por = Scenario.make(4, byzantine={1: "equivocating-leader"}, network={"timeouts": "never"}), Bounds(max_view=3), True
+    elif name == "views-2":  # what `hotswarm check` runs with no option
+        scenario, bounds, por = Scenario.make(4), Bounds(max_view=2), False
     else:
         scenario, bounds, por = CORPUS[name].scenario, CORPUS[name].bounds, CORPUS[name].por
     monotone = por and monotone_rules(scenario.model().rules)
@@ -109,7 +113,7 @@ class PeakMemory:
         self.peak = float(output or 0)
 
 
-def hotstuff_lines(name: str, fingerprint: str, workers: list[int]) -> None:
+def hotstuff_lines(name: str, fingerprint: str, workers: list[int], max_states: int | None = None) -> None:
     """One line per search of the HotStuff scenario `name` (see the module docstring)."""
     from model_check.packed import PackedHotStuffModel
     from model_check.packed_portable import REFERENCE, SharedNumberingModel
@@ -121,19 +125,21 @@ def hotstuff_lines(name: str, fingerprint: str, workers: list[int]) -> None:
     def engine():
         model = PackedHotStuffModel(scenario, bounds, properties)
         reduction = dead_delivery_reduction(model, monotone=monotone) if por else None
-        return check(model, max_depth=bounds.max_depth, reduction=reduction, fingerprint=fingerprint)
+        return check(model, max_depth=bounds.max_depth, max_states=max_states, reduction=reduction, fingerprint=fingerprint)
 
     chosen = {"engine": engine}
     for count in [w for w in workers if w > 1]:
         chosen[f"workers-{count}"] = lambda count=count: parallel_check(
             REFERENCE, count, model=SharedNumberingModel(*arguments), arguments=arguments, max_depth=bounds.max_depth,
-            fingerprint=fingerprint, transport=ExchangeMeteredProcesses)
+            max_states=max_states, fingerprint=fingerprint, transport=ExchangeMeteredProcesses)
     base = None
     for how, run in chosen.items():
         load = os.getloadavg()[0]
+        coordinator = own_cpu_seconds()
         with PeakMemory() as memory:
             wall, cpu, result = measured(run)
-        line = {"benchmark": "parallel-hotstuff", "scenario": name, "fingerprint": fingerprint, "search": how,
+        coordinator = own_cpu_seconds() - coordinator
+        line = {"benchmark": "parallel-hotstuff", "scenario": name, "fingerprint": fingerprint, "max_states": max_states, "search": how,
                 "distinct_states": result.distinct_states, "transitions": result.transitions,
                 "verdict": result.violations[0].property.name if result.violations else "ok",
                 "trace_length": len(result.violations[0].trace) if result.violations else None,
@@ -147,7 +153,10 @@ def hotstuff_lines(name: str, fingerprint: str, workers: list[int]) -> None:
             sent, sent_bytes = map(sum, zip(*ExchangeMeteredProcesses.exchanged))
             line.update(baseline="engine", speedup=round(base[0] / wall, 3), cpu_vs_baseline=round(cpu / base[1], 3),
                         exchanged_states=sent, bytes_per_exchanged_state=round(sent_bytes / max(sent, 1), 1),
-                        busiest_worker_cpu_seconds=round(max(MeteredProcesses.worker_cpu), 3))
+                        busiest_worker_cpu_seconds=round(max(MeteredProcesses.worker_cpu), 3),
+                        workers_cpu_seconds=round(sum(MeteredProcesses.worker_cpu), 3), coordinator_cpu_seconds=round(coordinator, 3),
+                        # on idle cores the wall time is about the busiest worker's CPU plus the coordinator's
+                        critical_path_speedup=round(base[1] / (max(MeteredProcesses.worker_cpu) + coordinator), 3))
         print(json.dumps(line), flush=True)
 
 
@@ -179,8 +188,11 @@ def measured(run, client=None) -> tuple[float, float, object]:
 
 
 class MeteredProcesses(LocalProcesses):
-    """Local worker processes that say, before they leave, how much CPU each spent."""
+    """Local worker processes that say, before they leave, how much CPU each spent. Forked, as
+    the command line forks them: with --dask this process runs the Dask client's threads, which
+    `forking_is_safe` refuses in general; the workers touch nothing of theirs."""
 
+    start = "fork"
     worker_cpu: list[float] = []
 
     def close(self, abort: bool = False) -> None:
@@ -218,12 +230,13 @@ def runs(reference: str, fingerprint: str, workers: list[int], client) -> dict:
     return chosen
 
 
-def startup_seconds(reference: str, workers: int) -> float:
-    """Wall seconds to start `workers` worker processes (each importing the model) and end them."""
+def startup_seconds(reference: str, workers: int, start: str) -> float:
+    """Wall seconds to start `workers` worker processes (forked, or fresh interpreters each
+    importing numpy and the model: `start`), each building its partition, and end them."""
     model = load_model(reference)
     spec = SearchSpec(reference, workers, owner_mode=check_parallel_ready(model, reference))
     started = time.perf_counter()
-    LocalProcesses(spec).close()
+    LocalProcesses(spec, start).close()
     return time.perf_counter() - started
 
 
@@ -236,8 +249,10 @@ def main() -> None:
     parser.add_argument("--dask", action="store_true", help="also the same search on a Dask LocalCluster of as many workers")
     parser.add_argument("--hotstuff", default=None, metavar="NAME",
                         help="HotStuff scenario: no-lock-check (default), commit-no-consecutive-check (#249), "
-                             "equivocator-sync-v3 (default with --quick), none")
+                             "equivocator-sync-v3 (default with --quick), views-2, none")
     parser.add_argument("--hotstuff-fingerprint", default="64", help="the HotStuff searches' fingerprint mode (default 64)")
+    parser.add_argument("--hotstuff-max-states", type=int, default=None, metavar="N",
+                        help="stop the HotStuff searches at N distinct states (the same cut in every search)")
     parser.add_argument("--skip-voting", action="store_true", help="only the HotStuff lines")
     args = parser.parse_args()
     workers = [int(w) for w in args.workers.split(",")]
@@ -251,8 +266,9 @@ def main() -> None:
     try:
         for name, reference in ({} if args.skip_voting else models(args.quick)).items():
             for count in workers:
-                print(json.dumps({"benchmark": "parallel-startup", "model": name, "workers": count,
-                                  "wall_seconds": round(startup_seconds(reference, count), 3)}), flush=True)
+                for start in ("fork", "spawn"):
+                    print(json.dumps({"benchmark": "parallel-startup", "model": name, "workers": count, "start": start,
+                                      "wall_seconds": round(startup_seconds(reference, count, start), 3)}), flush=True)
             for fingerprint in args.fingerprint.split(","):
                 chosen = runs(reference, fingerprint, workers, client)
                 best: dict[str, tuple] = {}
@@ -295,7 +311,7 @@ def main() -> None:
                     print(json.dumps(line), flush=True)
         hotstuff = args.hotstuff or ("equivocator-sync-v3" if args.quick else "no-lock-check")
         if hotstuff != "none":
-            hotstuff_lines(hotstuff, args.hotstuff_fingerprint, workers)
+            hotstuff_lines(hotstuff, args.hotstuff_fingerprint, workers, args.hotstuff_max_states)
     finally:
         if client is not None:
             client.close()

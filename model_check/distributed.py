@@ -24,6 +24,8 @@ from __future__ import annotations
 import uuid
 from collections.abc import Callable, Hashable
 
+from infrastructure.gc_pause import cyclic_gc_paused
+
 from .digests import partition_of, stable_digest
 from .engine import CheckResult, Model, Progress
 from .parallel import NO_HOOKS, Hooks, Partition, PartitionedSearch, SearchSpec, owner_mode
@@ -62,10 +64,14 @@ def _build_partition(run: str, index: int, spec, path: list[str], model, hooks) 
     _SEARCH_PARTITIONS[(run, index)] = Partition(spec, index, model, hooks=hooks or NO_HOOKS)
 
 
+# the calls pause the cyclic collector, as the engine and the local workers do: a partition
+# allocates only acyclic values, which it would rescan again and again, freeing none
+@cyclic_gc_paused
 def _call_partition(run: str, index: int, method: str, args: tuple):
     return getattr(_SEARCH_PARTITIONS[(run, index)], method)(*args)
 
 
+@cyclic_gc_paused
 def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, *buckets: bytes) -> dict:
     return _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
 
