@@ -72,8 +72,10 @@ def _call_partition(run: str, index: int, method: str, args: tuple):
 
 
 @cyclic_gc_paused
-def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, *buckets: bytes) -> dict:
-    return _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
+def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, expanded: tuple, *buckets: bytes) -> tuple[dict, dict]:
+    """The partition's summaries of the level: its expansion's (`expanded`, made on this worker:
+    returned from here rather than fetched by a task of its own) and its absorption's."""
+    return expanded[0], _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
 
 
 def _drop_partition(run: str, index: int) -> None:
@@ -86,7 +88,8 @@ class DaskPartitions:
     (round-robin in address order), in that worker's memory, built there by importing the model
     from its reference (or from `model`, shipped by cloudpickle); a level is one graph of tasks:
     every partition expands, each bucket is sliced on the worker that made it and moves straight
-    to its owner's absorb, and the client gathers only the summaries."""
+    to its owner's absorb, which returns both of its partition's summaries to the client: 2N
+    tasks and N(N-1) slices per level."""
 
     @staticmethod
     def factory(client, model=None, hooks=None):
@@ -123,14 +126,13 @@ class DaskPartitions:
         count = len(self.homes)
         expanded = [self._submit(_call_partition, p, "expand", (ranks[p],)) for p in range(count)]
 
-        def piece(p: int, *path: int):
-            return self.client.submit(_item, expanded[p], *path, workers=[self.homes[p]], allow_other_workers=False, pure=False)
+        def bucket(p: int, q: int):
+            return self.client.submit(_item, expanded[p], 1, q, workers=[self.homes[p]], allow_other_workers=False, pure=False)
 
-        summaries = [piece(p, 0) for p in range(count)]
-        absorbed = [self._submit(_absorb_buckets, q, pending, depth, *[piece(p, 1, q) for p in range(count) if p != q])
+        absorbed = [self._submit(_absorb_buckets, q, pending, depth, expanded[q], *[bucket(p, q) for p in range(count) if p != q])
                     for q in range(count)]
-        results = self.client.gather(summaries + absorbed)
-        return results[:count], results[count:]
+        summaries = self.client.gather(absorbed)
+        return [s[0] for s in summaries], [s[1] for s in summaries]
 
     def memory_mb(self) -> float:
         """The client's resident memory and that of the cluster's workers, as the scheduler last heard."""
