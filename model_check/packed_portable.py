@@ -151,6 +151,12 @@ class SharedNumberingModel:
             table.created_at.clear()
             self.settled[t] = len(table)
 
+    def owner_key(self, state: tuple) -> tuple:
+        """What decides a (shared) state's partition: its node states alone. The remembered verdicts
+        of the properties and of the network adversary are keyed by the nodes, so states that share
+        them meet those memos in one process rather than fill them once per worker."""
+        return state[:self.k]
+
     def shared_states(self, states: list) -> list:
         """Local states (successors just computed here) in shared numbers, deliveries sorted."""
         k = self.k

@@ -181,6 +181,7 @@ class Partition:
         self.canonical = _canonical_of(model, spec, hooks)
         self.reduction, self.observe = hooks.reduction or getattr(model, "reduction", None), hooks.observe
         self.model_key = _key_function(model, spec.model_fingerprint)
+        self.owner_key = getattr(model, "owner_key", None)
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
         self.successor = model.successor if self.all_hold_on_step is not None else None
@@ -389,7 +390,12 @@ class Partition:
                     first.sort()
                     states = states[first] if isinstance(states, np.ndarray) else _pick(states, first)
                     fingerprints, keys, links = fingerprints[first], keys[first], links[first]
-            owners = owners_of(fingerprints, partitions) if partitions > 1 else None
+            if partitions == 1:
+                owners = None
+            elif self.owner_key is not None:
+                owners = owners_of(spread([hash(self.owner_key(s)) for s in states]), partitions)
+            else:
+                owners = owners_of(fingerprints, partitions)
         else:
             from .digests import partition_of
 
@@ -711,7 +717,11 @@ class PartitionedSearch:
         if stopped:
             result.complete, result.stopped, result.queue = False, result.stopped or "violation", self.frontier
             return True
-        owners = self._owners_of([entry[3] for entry in chosen])
+        owner_key = getattr(model, "owner_key", None)
+        if owner_key is not None:
+            owners = owners_of(spread([hash(owner_key(entry[1])) for entry in chosen]), self.spec.partitions).tolist()
+        else:
+            owners = self._owners_of([entry[3] for entry in chosen])
         per_partition: list[list] = [[] for _ in range(self.spec.partitions)]
         for entry, owner in zip(chosen, owners):
             per_partition[owner].append(entry)

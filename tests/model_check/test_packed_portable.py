@@ -76,3 +76,23 @@ def test_what_the_partitioned_search_cannot_do_is_refused():
         check_hotstuff(SILENT, Bounds(max_view=1), symmetry=True, workers=2)
     with pytest.raises(CheckOptionsError, match="--workers runs the BFS safety check"):
         check_hotstuff(SILENT, Bounds(max_view=1), liveness=True, workers=2)
+
+
+def test_states_that_share_their_node_states_share_a_partition():
+    """The partitions split the states by their node states (the key of the property and network
+    verdicts each worker remembers), evenly, and give the one-process result."""
+    arguments = (SILENT, Bounds(max_view=2), None, False, False)
+    coordinator = SharedNumberingModel(*arguments)
+    partitions = []
+
+    class Kept(InProcess):
+        def close(self, abort: bool = False) -> None:
+            partitions.extend(self.partitions)
+            super().close(abort)
+
+    result = parallel_check(REFERENCE, 2, model=coordinator, arguments=arguments, transport=Kept)
+    assert result.distinct_states == PINNED["silent-v2"][3]
+    nodes = [{state[:coordinator.k] for state in partition.ids} for partition in partitions]
+    assert not nodes[0] & nodes[1]
+    sizes = [len(partition.ids) for partition in partitions]
+    assert sum(sizes) == result.distinct_states and min(sizes) > 0.4 * sum(sizes)
