@@ -16,6 +16,13 @@ barrier cost nothing, an estimate that the load does not move much. The workers 
 `hotswarm model-check --workers N` forks them; their start is measured apart, forked and as fresh
 interpreters (each importing numpy and the model: what a process with other threads running gets).
 
+Before them, per fingerprint mode, `parallel-ceiling`: the serial engine alone in a process, then N
+copies of it at once (the whole search each: nothing partitioned or exchanged). On independent
+cores the copies take one's time; `ceiling_speedup` (N times one's wall over the copies') is the
+most any N-way split can reach on this machine in that run, and `cpu_inflation` the extra CPU a
+process takes while the others run (shared caches, memory bandwidth, or vCPUs that are siblings
+on the host): the baseline that tells the partitioning's cost from the machine's.
+
 With --dask, the same partitioned search on a Dask LocalCluster of N single-threaded workers
 (`dask-N`, baseline `workers-N`: the goal is at least 0.8 times the local processes).
 
@@ -240,6 +247,53 @@ def startup_seconds(reference: str, workers: int, start: str) -> float:
     return time.perf_counter() - started
 
 
+def _engine_in_child(reference: str, fingerprint: str, sender) -> None:
+    model = load_model(reference)
+    wall, cpu = time.perf_counter(), time.process_time()
+    result = check(model, fingerprint=fingerprint)
+    sender.send((time.perf_counter() - wall, time.process_time() - cpu, result.distinct_states))
+
+
+def engines_at_once(reference: str, fingerprint: str, count: int) -> list[tuple[float, float, int]]:
+    """(wall s, CPU s, distinct states) of `count` serial engines run at once, each in a forked process."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")
+    pipes = [context.Pipe(duplex=False) for _ in range(count)]
+    processes = [context.Process(target=_engine_in_child, args=(reference, fingerprint, sender)) for _, sender in pipes]
+    for process in processes:
+        process.start()
+    answers = [receiver.recv() for receiver, _ in pipes]
+    for process in processes:
+        process.join()
+    return answers
+
+
+def ceiling_line(name: str, reference: str, fingerprint: str, workers: int, repeat: int) -> None:
+    """What `workers` cores give this search at best: the serial engine alone in a process, then
+    `workers` copies of it at once (each the whole search: no partitioning, no exchange), best of
+    `repeat` interleaved. If the cores were independent, the copies would take the time of one;
+    `ceiling_speedup` (workers x one's wall over the copies' wall) is the most any split of the
+    search over `workers` processes can reach on this machine, and `cpu_inflation` how much more
+    CPU a copy takes when the others run."""
+    alone = together = None
+    for _ in range(repeat):
+        load = os.getloadavg()[0]
+        [one] = engines_at_once(reference, fingerprint, 1)
+        many = engines_at_once(reference, fingerprint, workers)
+        if alone is None or one[0] < alone[0]:
+            alone = one
+        if together is None or max(m[0] for m in many) < max(m[0] for m in together):
+            together, together_load = many, load
+    wall_together = max(m[0] for m in together)
+    print(json.dumps({"benchmark": "parallel-ceiling", "model": name, "fingerprint": fingerprint, "copies": workers,
+                      "alone_wall_seconds": round(alone[0], 3), "alone_cpu_seconds": round(alone[1], 3),
+                      "copies_wall_seconds": round(wall_together, 3), "copies_cpu_seconds": [round(m[1], 3) for m in together],
+                      "ceiling_speedup": round(workers * alone[0] / wall_together, 3),
+                      "cpu_inflation": round(sum(m[1] for m in together) / (workers * alone[1]), 3),
+                      "load_average_before": round(together_load, 2), "repeat": repeat}), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the small model (seconds)")
@@ -270,6 +324,8 @@ def main() -> None:
                     print(json.dumps({"benchmark": "parallel-startup", "model": name, "workers": count, "start": start,
                                       "wall_seconds": round(startup_seconds(reference, count, start), 3)}), flush=True)
             for fingerprint in args.fingerprint.split(","):
+                if max(workers) > 1:
+                    ceiling_line(name, reference, fingerprint, max(workers), args.repeat)
                 chosen = runs(reference, fingerprint, workers, client)
                 best: dict[str, tuple] = {}
                 critical: dict[str, tuple] = {}  # workers-N -> (busiest worker's, all workers', coordinator's CPU s)
