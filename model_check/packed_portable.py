@@ -107,6 +107,9 @@ class SharedNumberingModel:
         for shortcut in ("all_hold_in", "all_hold_on_step"):
             if hasattr(local, shortcut):
                 setattr(self, shortcut, getattr(local, shortcut))
+        # what decides a (shared) state's partition: its node states alone; the property verdicts
+        # each worker remembers are keyed by them, so they are met in one process, not in every one
+        self.owner_part = slice(0, self.k)
         self.tables: list[RecordingInterner] = [getattr(local, name) for name in TABLES]
         # local number -> shared number, and back; alike at construction
         self.to_shared = [list(range(len(table))) for table in self.tables]
@@ -150,12 +153,6 @@ class SharedNumberingModel:
                 to_local[to_shared[local]] = local
             table.created_at.clear()
             self.settled[t] = len(table)
-
-    def owner_key(self, state: tuple) -> tuple:
-        """What decides a (shared) state's partition: its node states alone. The remembered verdicts
-        of the properties and of the network adversary are keyed by the nodes, so states that share
-        them meet those memos in one process rather than fill them once per worker."""
-        return state[:self.k]
 
     def shared_states(self, states: list) -> list:
         """Local states (successors just computed here) in shared numbers, deliveries sorted."""

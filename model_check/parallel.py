@@ -3,7 +3,9 @@
 `parallel_check(reference, workers=N)` runs the BFS of `engine.check` in N worker processes (or,
 with `model_check.distributed.DaskPartitions`, on N Dask workers: the same search, another
 transport). Every state belongs to one partition, chosen from a process-stable fingerprint of
-the state (or of the model's `fingerprint(state)`); each partition keeps its part of the visited
+the state (or of the model's `fingerprint(state)`, or of `state[model.owner_part]` when the model
+names such a slice: states that share it then share a partition, and so the memos a model keys
+by it); each partition keeps its part of the visited
 set (the states in exact mode, 64-bit fingerprints in a `FingerprintSet` with "64"), a parent
 link per state (the parent's partition and number, and which of its actions led here) and its
 part of the frontier. One level is one round: every partition expands its frontier and buckets
@@ -181,7 +183,7 @@ class Partition:
         self.canonical = _canonical_of(model, spec, hooks)
         self.reduction, self.observe = hooks.reduction or getattr(model, "reduction", None), hooks.observe
         self.model_key = _key_function(model, spec.model_fingerprint)
-        self.owner_key = getattr(model, "owner_key", None)
+        self.owner_part = getattr(model, "owner_part", None)  # a slice of a state that decides its partition
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
         self.successor = model.successor if self.all_hold_on_step is not None else None
@@ -392,8 +394,9 @@ class Partition:
                     fingerprints, keys, links = fingerprints[first], keys[first], links[first]
             if partitions == 1:
                 owners = None
-            elif self.owner_key is not None:
-                owners = owners_of(spread([hash(self.owner_key(s)) for s in states]), partitions)
+            elif self.owner_part is not None:
+                part = self.owner_part
+                owners = owners_of(spread([hash(s[part]) for s in states]), partitions)
             else:
                 owners = owners_of(fingerprints, partitions)
         else:
@@ -717,9 +720,9 @@ class PartitionedSearch:
         if stopped:
             result.complete, result.stopped, result.queue = False, result.stopped or "violation", self.frontier
             return True
-        owner_key = getattr(model, "owner_key", None)
-        if owner_key is not None:
-            owners = owners_of(spread([hash(owner_key(entry[1])) for entry in chosen]), self.spec.partitions).tolist()
+        owner_part = getattr(model, "owner_part", None)
+        if owner_part is not None:
+            owners = owners_of(spread([hash(entry[1][owner_part]) for entry in chosen]), self.spec.partitions).tolist()
         else:
             owners = self._owners_of([entry[3] for entry in chosen])
         per_partition: list[list] = [[] for _ in range(self.spec.partitions)]
