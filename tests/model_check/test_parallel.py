@@ -111,7 +111,7 @@ def test_worker_processes_give_the_serial_result_on_every_case(case, fingerprint
 
 
 def test_workers_are_forked_only_while_no_other_thread_runs():
-    assert forking_is_safe()  # pytest runs the tests in its main thread alone
+    assert forking_is_safe() == (threading.active_count() == 1)  # an earlier test may have left a thread
     release = threading.Event()
     other = threading.Thread(target=release.wait)
     other.start()
