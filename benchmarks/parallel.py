@@ -32,11 +32,13 @@ HotStuff (`--hotstuff NAME`, "none" to skip): `hotswarm check`'s search of a cor
 the shared numbering of model_check/packed_portable.py, `workers-N` against the one-process
 engine (`engine`, what --workers 1 runs: the baseline), in --hotstuff-fingerprint mode (default
 64), once each: wall and CPU seconds, the peak resident memory of this process and its workers
-together (sampled every 0.2 s), the load average before, and the successors sent to another
-worker with their pickled bytes per state. "no-lock-check" (the default, 1,538,394 states),
+together (sampled every 0.2 s by a process of its own), the load average before, the successors
+sent to another worker with their pickled bytes per state, each worker's CPU and the
+coordinator's, and the critical path against the engine's CPU (`--hotstuff-max-states N` cuts
+every search at N states). "no-lock-check" (the default, 1,538,394 states),
 "commit-no-consecutive-check" (relab #249: 3,754,192 states, minutes; the goal is 3 minutes and
-1 GB on 2 cores), "equivocator-sync-v3" (9,996 states, for --quick), "views-2" (`hotswarm check` with no option: 232,658 states,
-no reduction).
+1 GB on 2 cores), "equivocator-sync-v3" (9,996 states, for --quick), "views-2" (`hotswarm check` with no
+option: 232,658 states, no reduction).
 """
 
 from __future__ import annotations
