@@ -104,8 +104,10 @@ def test_two_worker_processes_give_the_serial_result(fingerprint, start):
 @pytest.mark.parametrize("case", list(CASES))
 def test_worker_processes_give_the_serial_result_on_every_case(case, fingerprint, workers):
     reference, options, expected = CASES[case]
-    _, alone = serial(reference, options, fingerprint)
-    together = parallel_check(reference, workers, fingerprint=fingerprint, **options)
+    # the coordinator's model is the serial one: each load of a file reference is a module of its
+    # own, whose dataclass states never equal another load's
+    model, alone = serial(reference, options, fingerprint)
+    together = parallel_check(reference, workers, model=model, fingerprint=fingerprint, **options)
     assert pinned(together) == expected
     assert figures(together) == figures(alone)
 
