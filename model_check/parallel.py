@@ -3,7 +3,9 @@
 `parallel_check(reference, workers=N)` runs the BFS of `engine.check` in N worker processes (or,
 with `model_check.distributed.DaskPartitions`, on N Dask workers: the same search, another
 transport). Every state belongs to one partition, chosen from a process-stable fingerprint of
-the state (or of the model's `fingerprint(state)`); each partition keeps its part of the visited
+the state (or of the model's `fingerprint(state)`, or of `state[model.owner_part]` when the model
+names such a slice: states that share it then share a partition, and so the memos a model keys
+by it); each partition keeps its part of the visited
 set (the states in exact mode, 64-bit fingerprints in a `FingerprintSet` with "64"), a parent
 link per state (the parent's partition and number, and which of its actions led here) and its
 part of the frontier. One level is one round: every partition expands its frontier and buckets
@@ -39,6 +41,7 @@ What a model must satisfy to run in parallel (checked where it can be, else a Mo
 
 from __future__ import annotations
 
+import gc
 import pickle
 import time
 import traceback
@@ -49,6 +52,7 @@ from operator import itemgetter
 
 import numpy as np
 
+from infrastructure.gc_pause import cyclic_gc_paused
 from infrastructure.stopping import handing_back
 
 from .engine import (
@@ -179,6 +183,7 @@ class Partition:
         self.canonical = _canonical_of(model, spec, hooks)
         self.reduction, self.observe = hooks.reduction or getattr(model, "reduction", None), hooks.observe
         self.model_key = _key_function(model, spec.model_fingerprint)
+        self.owner_part = getattr(model, "owner_part", None)  # a slice of a state that decides its partition
         self.all_hold_in = getattr(model, "all_hold_in", None) if self.state_always else None
         self.all_hold_on_step = getattr(model, "all_hold_on_step", None) if self.transition_always else None
         self.successor = model.successor if self.all_hold_on_step is not None else None
@@ -387,7 +392,13 @@ class Partition:
                     first.sort()
                     states = states[first] if isinstance(states, np.ndarray) else _pick(states, first)
                     fingerprints, keys, links = fingerprints[first], keys[first], links[first]
-            owners = owners_of(fingerprints, partitions) if partitions > 1 else None
+            if partitions == 1:
+                owners = None
+            elif self.owner_part is not None:
+                part = self.owner_part
+                owners = owners_of(spread([hash(s[part]) for s in states]), partitions)
+            else:
+                owners = owners_of(fingerprints, partitions)
         else:
             from .digests import partition_of
 
@@ -610,6 +621,7 @@ class PartitionedSearch:
 
     # -- running
 
+    @cyclic_gc_paused
     def run(self) -> CheckResult:
         """Start the partitions, search, end them. A stop from outside (Ctrl-C, SIGTERM) ends the
         workers at once and propagates with the result so far as its `partial`."""
@@ -708,7 +720,11 @@ class PartitionedSearch:
         if stopped:
             result.complete, result.stopped, result.queue = False, result.stopped or "violation", self.frontier
             return True
-        owners = self._owners_of([entry[3] for entry in chosen])
+        owner_part = getattr(model, "owner_part", None)
+        if owner_part is not None:
+            owners = owners_of(spread([hash(entry[1][owner_part]) for entry in chosen]), self.spec.partitions).tolist()
+        else:
+            owners = self._owners_of([entry[3] for entry in chosen])
         per_partition: list[list] = [[] for _ in range(self.spec.partitions)]
         for entry, owner in zip(chosen, owners):
             per_partition[owner].append(entry)
@@ -897,6 +913,33 @@ def serve(descriptor: int) -> None:
 
     ignore_stop_signals_in_worker()
     connection = Connection(descriptor)
+    try:
+        spec, index, path = connection.recv()
+        sys.path[:] = path  # modules the coordinator can import, this worker can
+    except BaseException as error:  # noqa: BLE001 - reported to the coordinator, which raises it
+        connection.send(("error", _failure(error)))
+        return
+    _answer(connection, spec, index)
+
+
+def serve_forked(descriptor: int, spec: SearchSpec, index: int, inherited: list[int]) -> None:
+    """A worker process forked by `LocalProcesses`: it has the coordinator's modules already (no
+    interpreter to start, nothing to import); it closes the coordinator's ends of the other
+    workers' sockets (so that each worker sees the coordinator leave), then serves as `serve`."""
+    import os
+    from multiprocessing.connection import Connection
+
+    from infrastructure.stopping import ignore_stop_signals_in_worker
+
+    ignore_stop_signals_in_worker()
+    for descriptor_to_close in inherited:
+        os.close(descriptor_to_close)
+    _answer(Connection(descriptor), spec, index)
+
+
+def _answer(connection, spec: SearchSpec, index: int) -> None:
+    """Build partition `index` (the model from the spec's reference), say so, then answer the
+    coordinator's requests until told to close; progress inside a level every half second."""
     last = [time.monotonic()]
 
     def report(expanded: int, generated: int) -> None:
@@ -905,9 +948,10 @@ def serve(descriptor: int) -> None:
             last[0] = now
             connection.send(("progress", expanded, generated))
 
+    # as in the one-process engine: the search allocates only acyclic values, which the cyclic
+    # collector would rescan again and again, freeing none (this process lives for the search)
+    gc.disable()
     try:
-        spec, index, path = connection.recv()
-        sys.path[:] = path  # modules the coordinator can import, this worker can
         partition = Partition(spec, index, report=report)
         connection.send(("ok", None))
     except BaseException as error:  # noqa: BLE001 - reported to the coordinator, which raises it
@@ -970,36 +1014,97 @@ class Transport:
         return [e[0] for e in expanded], absorbed
 
 
-class LocalProcesses(Transport):
-    """The transport of one machine: a worker process per partition (a fresh interpreter, which
-    imports the model itself: nothing of the caller's `__main__` is re-run), a socket to each;
-    buckets travel through the coordinator as the bytes the partitions pickled."""
+def forking_is_safe() -> bool:
+    """Whether a worker may be forked from this process: the platform forks, and no other thread
+    runs here (a fork copies only the calling thread: a lock another thread held would stay held
+    in the child)."""
+    import multiprocessing
+    import threading
 
-    def __init__(self, spec: SearchSpec):
-        import os
+    return "fork" in multiprocessing.get_all_start_methods() and threading.active_count() == 1
+
+
+def _spawned_worker(descriptor: int):
+    """A fresh interpreter serving the socket `descriptor` (`serve`), importing from where this
+    model_check does, installed or not."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[1])
+    environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
+    code = f"from model_check.parallel import serve; serve({descriptor})"
+    return subprocess.Popen([sys.executable, "-c", code], pass_fds=[descriptor], env=environment)
+
+
+def _forked_worker_class():
+    import multiprocessing
+    import subprocess
+
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+
+    class ForkedWorker(multiprocessing.get_context("fork").Process):
+        """A forked worker answering as a `subprocess.Popen` does (`wait`, `poll`), which is what
+        `LocalProcesses` asks of its workers however they were started."""
+
+        def wait(self, timeout: float | None = None) -> int:
+            self.join(timeout)
+            if self.exitcode is None:
+                raise subprocess.TimeoutExpired(f"worker {self.pid}", timeout)
+            return self.exitcode
+
+        def poll(self) -> int | None:
+            return self.exitcode
+
+    return ForkedWorker
+
+
+ForkedWorker = _forked_worker_class()
+
+
+class LocalProcesses(Transport):
+    """The transport of one machine: a worker process per partition, a socket to each; buckets
+    travel through the coordinator as the bytes the partitions pickled. A worker is forked from
+    this process where that is safe (`forking_is_safe`: it has the modules imported already, so it
+    starts in milliseconds, not the ~0.4 s of an interpreter importing numpy and the model), else
+    a fresh interpreter, which imports the model itself; either way nothing of the caller's
+    `__main__` is re-run and each worker builds its own model from the spec. `start`: "fork",
+    "spawn" or None (fork where safe)."""
+
+    start: str | None = None
+
+    def __init__(self, spec: SearchSpec, start: str | None = None):
         import socket
-        import subprocess
         import sys
         from multiprocessing.connection import Connection
-        from pathlib import Path
 
         from infrastructure.stopping import signals_blocked
 
+        start = start or self.start or ("fork" if forking_is_safe() else "spawn")
+        if start not in ("fork", "spawn"):
+            raise ValueError(f"start must be 'fork' or 'spawn', got {start!r}")
+        self.started_by = start
         self.connections: list = []
         self.processes: list = []
         self.reported: dict[int, tuple[int, int]] = {}
-        root = str(Path(__file__).resolve().parents[1])  # where model_check imports from, installed or not
-        environment = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")])))
         try:
             with signals_blocked():  # a Ctrl-C now must not reach a worker before it ignores SIGINT
-                for _ in range(spec.partitions):
+                for index in range(spec.partitions):
                     mine, theirs = socket.socketpair()
-                    code = f"from model_check.parallel import serve; serve({theirs.fileno()})"
-                    self.processes.append(subprocess.Popen([sys.executable, "-c", code], pass_fds=[theirs.fileno()], env=environment))
-                    theirs.close()
                     self.connections.append(Connection(mine.detach()))
-            for index, connection in enumerate(self.connections):
-                connection.send((spec, index, list(sys.path)))
+                    if start == "fork":
+                        process = ForkedWorker(target=serve_forked, daemon=True,
+                                               args=(theirs.fileno(), spec, index, [c.fileno() for c in self.connections]))
+                        process.start()
+                    else:
+                        process = _spawned_worker(theirs.fileno())
+                    self.processes.append(process)
+                    theirs.close()
+            if start == "spawn":
+                for index, connection in enumerate(self.connections):
+                    connection.send((spec, index, list(sys.path)))
             self._gather(range(spec.partitions))  # each says it has built its partition
         except BaseException:
             self.close(abort=True)
