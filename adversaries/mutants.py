@@ -98,7 +98,7 @@ def _mutant(name: str, breaks: str, kind: str, scenario: str, needs_twins: bool 
 
 
 # DiemBFT v4's reputation as written: a leader whose proposals fail but who still votes stays active.
-KEEPS_FAILED_PROPOSERS = LeaderReputation(exclude_failed=False)
+KEEPS_FAILED_PROPOSERS = LeaderReputation(exclude_failed=False, prefer_authors=False)
 
 
 MUTANTS: dict[str, Mutant] = {

@@ -23,7 +23,7 @@ from collections.abc import Hashable
 from dataclasses import dataclass, field, replace
 
 from hotstuff_spec import GENESIS, QC, Block, Broadcast, Config, NewView, Proposal, ReplicaState, Rules, Send, SetTimer, Vote
-from hotstuff_spec.replica import initial_state, leader, step
+from hotstuff_spec.replica import initial_state, leader, step, vote_collector
 from hotstuff_spec.types import extends
 
 
@@ -161,7 +161,7 @@ class EquivocatingLeader(_Byzantine):
                 chosen = block if (replica in first or replica == me) else other
                 out.append(Send(replica, replace(message, block=chosen)))  # the fork keeps the proposal's TC, if any
             if self.vote_both and not self.abstain:
-                nxt = leader(config, rules, after.core, block.view + 1)
+                nxt = vote_collector(config, rules, block)
                 out.append(Send(nxt, Vote(block, me)))
                 out.append(Send(nxt, Vote(other, me)))
         return after, tuple(out)
@@ -180,7 +180,7 @@ class DoubleVoter(_Byzantine):
         if not isinstance(message, Proposal):
             return after, effects
         block = message.block
-        vote = Send(leader(config, rules, after.core, block.view + 1), Vote(block, after.core.identity))
+        vote = Send(vote_collector(config, rules, block), Vote(block, after.core.identity))
         if any(isinstance(e, Send) and e.message == vote.message for e in effects):
             return after, effects
         return after, effects + (vote,)
@@ -217,7 +217,7 @@ class StaleQCForker(_Byzantine):
 
     def _send_fork(self, config, rules, core: ReplicaState, view: int, qc: QC) -> tuple:
         fork = self._fork(config, core, view, qc)
-        vote = (Send(leader(config, rules, core, view + 1), Vote(fork, core.identity)),) if self.vote_fork else ()
+        vote = (Send(vote_collector(config, rules, fork), Vote(fork, core.identity)),) if self.vote_fork else ()
         return (Broadcast(Proposal(fork)),) + vote
 
     def rewrite(self, config, rules, before, after, effects, event):

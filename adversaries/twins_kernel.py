@@ -73,7 +73,7 @@ class _Unexpected(Exception):
 TRANSCRIBED_MODULES = ("hotstuff_spec.replica", "hotstuff_spec.safety_rules", "hotstuff_spec.system",
                        "hotstuff_spec.properties", "hotstuff_spec.types", "hotstuff_spec.validation",
                        "hotstuff_spec.config", "adversaries.twins_run")
-TRANSCRIBED_FROM = "c06df35a8b04ff08b67b598202a562d3"
+TRANSCRIBED_FROM = "6c4bfa571ab92a08ad8e5c1699ea232f"
 
 
 @functools.lru_cache(maxsize=1)

@@ -1,20 +1,28 @@
-"""Leader election as a value of the Rules: the config's schedule, or leader reputation over certified history.
+"""Leader election as a value of the Rules: the config's schedule, or leader reputation read off the chain a block extends.
 
-A replica asks its `Rules.leader_election` who leads a view, passing the per-replica map of
-elected leaders it keeps (`ReplicaState.reputation_leaders`, DiemBFT v4's `reputation_leaders`),
-and hands it every QC it observes so the election can extend that map (`updated`). The default,
-CONFIG_SCHEDULE, ignores the map and answers `Config.leader(view)`: round-robin, or a scenario's
-explicit leaders, exactly as before elections were values.
+An election answers two questions, each a function of values every replica involved holds:
+- `leader(config, view)`: the view-change leader of a view, to whom NEW-VIEWs go and who may
+  propose on them: the config's schedule (round-robin, or a scenario's explicit leaders);
+- `collector(config, block)`: the leader of the view after `block` that extends it directly, to
+  whom the votes for `block` go;
+and a replica may propose in a view as its view-change leader (on any QC) or as the collector of
+the votes for the block of the view before (on that block's QC: replica.leads). The default,
+CONFIG_SCHEDULE, answers `Config.leader(view)` to both, exactly as before elections were values.
 
-LeaderReputation is the LeaderElection module of DiemBFT v4 (Diem Team, "DiemBFT v4: State
-Machine Replication in the Diem Blockchain", 2021, Section "LeaderElection":
-elect_reputation_leader, update_leaders, get_leader), adapted to Chained HotStuff's three-chain
-and with the failed-proposer rule of Aptos' ProposerAndVoter reputation (see
-docs/leader-reputation.md for why the latter is needed).
+LeaderReputation follows the LeaderElection module of DiemBFT v4 (Diem Team, "DiemBFT v4: State
+Machine Replication in the Diem Blockchain", 2021: elect_reputation_leader's active validators =
+signers of the last `window` QCs less the last `exclude` authors, pick_one seeded by the round),
+with two departures explained in docs/leader-reputation.md: the election is a function of the
+chain a proposal extends, not of a per-replica map of leaders elected from observed QCs
+(update_leaders), so replicas that voted for the same block agree on the next leader whatever
+else a Byzantine replica showed them; and it prefers recent authors and leaves out the replicas
+most often suspected of the views the chain skips (after Aptos' ProposerAndVoter reputation,
+which weighs failed proposers out).
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -22,20 +30,18 @@ from .encoding import digest
 from .errors import ConfigError
 from .types import QC, Block, ReplicaId, View
 
-Leaders = tuple[tuple[View, ReplicaId], ...]  # (view, elected leader), views increasing
-
 
 @dataclass(frozen=True, slots=True)
 class ConfigSchedule:
-    """get_leader = Config.leader: the static schedule; the map of elected leaders stays empty."""
+    """Every question answered by Config.leader(view): the static schedule."""
 
     static = True  # leaders never depend on a replica's history (reductions may rely on it)
 
-    def leader(self, config, leaders: Leaders, view: View) -> ReplicaId:
+    def leader(self, config, view: View) -> ReplicaId:
         return config.leader(view)
 
-    def updated(self, config, leaders: Leaders, qc: QC, current_view: View) -> Leaders:
-        return leaders
+    def collector(self, config, block: Block) -> ReplicaId:
+        return config.leader(block.view + 1)
 
 
 CONFIG_SCHEDULE = ConfigSchedule()
@@ -47,24 +53,24 @@ def _is_int(value: object) -> bool:
 
 @dataclass(frozen=True, slots=True)
 class LeaderReputation:
-    """DiemBFT v4 leader reputation: the leader of view r+2 is elected from the QC of view r when
-    that QC's block directly extends a block of view r-1; other views fall back to the config's
-    schedule.
+    """Leader reputation over the chain a block extends: the leader of view w on a direct extension
+    of block p (p.view = w - 1) is `elect(p, w)`; a view change (NEW-VIEWs, any QC) stays the
+    schedule's, so replicas that saw different QCs still agree where to send them.
 
-    window: the elected leader is drawn from the signers of the last `window` QCs along the
-    certified chain (the "active validators"), less
-    exclude: the authors of the last `exclude` certified blocks (so a leader does not keep the
-    role), and, with
-    exclude_failed: the leaders of views in that window that left no certified block on the chain
-    (Aptos' ProposerAndVoter: a proposer whose proposals failed is weighted out; a Byzantine leader
-    that hides its proposals but still votes stays "active" under DiemBFT's rule as written).
-    keep: how many elected leaders a replica remembers (the newest views), so states stay bounded.
+    window: how many blocks of p's chain (p first) the election reads;
+    exclude: the authors of the newest `exclude` of them are left out (DiemBFT v4's last_authors:
+    a leader does not keep the role);
+    exclude_failed: the replicas suspected most often of the views the chain skips in the window
+    are left out (see `suspected`);
+    prefer_authors: the candidates are the window's authors first, its QCs' signers only when no
+    author is left (DiemBFT v4 takes the signers: a replica that votes but hides its proposals
+    stays active there).
     """
 
     window: int = 10
     exclude: int = 2
     exclude_failed: bool = True
-    keep: int = 4
+    prefer_authors: bool = True
     static = False
 
     def __post_init__(self) -> None:
@@ -72,75 +78,66 @@ class LeaderReputation:
             raise ConfigError(f"leader reputation window must be a positive integer, got {self.window!r}")
         if not _is_int(self.exclude) or self.exclude < 0:
             raise ConfigError(f"leader reputation exclude must be a non-negative integer, got {self.exclude!r}")
-        if not _is_int(self.keep) or self.keep < 1:
-            raise ConfigError(f"leader reputation keep must be a positive integer, got {self.keep!r}")
 
-    def leader(self, config, leaders: Leaders, view: View) -> ReplicaId:
-        """DiemBFT v4 LeaderElection.get_leader(round): the elected leader if any, else the schedule."""
-        for elected_view, elected in leaders:
-            if elected_view == view:
-                return elected
+    def leader(self, config, view: View) -> ReplicaId:
         return config.leader(view)
 
-    def updated(self, config, leaders: Leaders, qc: QC, current_view: View) -> Leaders:
-        """DiemBFT v4 LeaderElection.update_leaders(qc): when qc's block directly extends a block of
-        the previous view (extended_round + 1 = qc_round) and the replica is in the view after the
-        QC (qc_round + 1 = current_round), elect the leader of current_round + 1."""
-        block = qc.block
-        parent = block.parent
-        if parent is None or parent.view + 1 != qc.view or qc.view + 1 != current_view:
-            return leaders
-        view = current_view + 1
-        if any(elected_view == view for elected_view, _ in leaders):
-            return leaders  # one QC per view (safety), so the same election
-        elected = elect_reputation_leader(self, config, qc)
-        return (tuple(entry for entry in leaders if entry[0] < view) + ((view, elected),))[-self.keep:]
+    def collector(self, config, block: Block) -> ReplicaId:
+        return elect(self, config, block, block.view + 1)
 
 
-def _certified_chain(qc: QC, length: int) -> list[tuple[Block, QC]]:
-    """(block, the QC certifying it) along the justify chain from `qc`, newest first, at most
-    `length` pairs, stopping before genesis."""
+def _chain(block: Block, length: int) -> list[Block]:
+    """`block` and its ancestors, newest first, at most `length`, stopping before genesis."""
     chain = []
-    while len(chain) < length and qc.block.justify is not None:
-        chain.append((qc.block, qc))
-        qc = qc.block.justify
+    while len(chain) < length and block.justify is not None:
+        chain.append(block)
+        block = block.parent
     return chain
 
 
 @lru_cache(maxsize=1 << 14)
-def elect_reputation_leader(election: LeaderReputation, config, qc: QC) -> ReplicaId:
-    """DiemBFT v4 LeaderElection.elect_reputation_leader(qc), over certified blocks: the active
-    validators are the signers of the last `window` QCs along qc's chain, less the authors of its
-    last `exclude` blocks and (with `exclude_failed`) the leaders of views the chain skips within
-    the window; the pick is deterministic, seeded by qc's view. Only verified values are read:
-    the QC and the justify QCs of its ancestry, which every replica validated before observing qc.
-    When the exclusions leave nobody, the last authors are let back in first (excluding them is for
-    fairness, excluding failed proposers for liveness); nobody still: the config's leader of the view."""
-    view = qc.view + 2
-    chain = _certified_chain(qc, max(election.window, election.exclude))
-    signers = {voter for _, certificate in chain[: election.window] for voter in certificate.voters}
-    if election.exclude_failed:
-        signers -= failed_proposers(election, config, chain[: election.window])
-    active = signers - {block.proposer for block, _ in chain[: election.exclude]} or signers
-    if not active:
-        return config.leader(view)
-    ordered = sorted(active)
-    return ordered[int(digest(("leader-reputation", qc.view), 8), 16) % len(ordered)]  # pick_one(seed = round)
+def elect(election: LeaderReputation, config, parent: Block, view: View) -> ReplicaId:
+    """The leader of `view` on a direct extension of `parent`, from parent's chain alone: the
+    window's authors (or, with none left, the signers of the window's QCs below parent's own) less
+    the suspects of its skipped views and less the newest `exclude` authors; the exclusions are
+    let back in when they leave nobody, the newest authors first; nobody at all: the schedule's
+    leader. The pick is deterministic, seeded by the view (DiemBFT v4 pick_one(seed = round))."""
+    chain = _chain(parent, election.window)
+    authors = {block.proposer for block in chain}
+    # below parent's own justify: a hypothetical child's election (suspected) reads only known QCs
+    signers = {voter for block in chain[1:] for voter in block.justify.voters}
+    recent = {block.proposer for block in chain[: election.exclude]}
+    failed = suspected(election, config, chain) if election.exclude_failed else set()
+    pools = ((authors, signers | authors) if election.prefer_authors else (signers,))
+    for left_out in (failed | recent, failed):
+        for pool in pools:
+            active = pool - left_out
+            if active:
+                ordered = sorted(active)
+                return ordered[int(digest(("leader-reputation", view), 8), 16) % len(ordered)]
+    return config.leader(view)
 
 
-def failed_proposers(election: LeaderReputation, config, chain: list[tuple[Block, QC]]) -> set[ReplicaId]:
-    """The leaders of views the chain skips: between a block and its parent on the chain, every view
-    left no certified block there, so its leader's proposal failed. A skipped view's leader is the
-    one this election gives it from the same chain: elected from the QC two views before, when the
-    chain holds that QC on a block directly extending the view before it; else the config's."""
-    certified = {certificate.view: certificate for _, certificate in chain}
-    failed = set()
-    for block, _ in chain:
-        parent_view = block.justify.view
-        for skipped in range(parent_view + 1, block.view):
-            earlier = certified.get(skipped - 2)
-            if earlier is not None and earlier.block.parent is not None and earlier.block.parent.view + 1 == earlier.view:
-                failed.add(elect_reputation_leader(election, config, earlier))
-            else:
-                failed.add(config.leader(skipped))
-    return failed
+def gap_suspects(election: LeaderReputation, config, parent: Block) -> tuple[ReplicaId, ReplicaId]:
+    """Who can have failed the view after `parent` when the chain skips it: the leader elected to
+    extend parent (it proposed nothing, or too few saw it), or the leader that chain elects next
+    (it collected the votes for that proposal and hid their QC). The second is elected as if the
+    first had proposed, which the chain allows: an election reads no QC above parent's."""
+    first = elect(election, config, parent, parent.view + 1)
+    # the QC's voters are unknown and unread (elect reads signers below its parent's justify)
+    hypothetical = Block(parent=parent, view=parent.view + 1, commands=(), justify=QC(parent.view, parent, ()), proposer=first)
+    return first, elect(election, config, hypothetical, parent.view + 2)
+
+
+def suspected(election: LeaderReputation, config, chain: list[Block]) -> set[ReplicaId]:
+    """Suspicion counted over the window: each skipped view on the chain (a block whose parent is
+    older than the view before it) names its two suspects (gap_suspects); the replicas named most
+    often are left out. With one faulty replica causing every gap, it is the one in every pair."""
+    counts = Counter()
+    for block in chain:
+        if block.justify.view + 1 < block.view:
+            counts.update(set(gap_suspects(election, config, block.parent)))
+    if not counts:
+        return set()
+    most = max(counts.values())
+    return {replica for replica, count in counts.items() if count == most}

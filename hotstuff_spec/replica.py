@@ -106,9 +106,6 @@ class ReplicaState:
     new_views: frozenset[tuple] = frozenset()  # (view, sender), or (view, sender, its qc_high view) under TCs
     proposed_view: View = 0
     mempool: tuple[Command, ...] = ()
-    # DiemBFT v4's reputation_leaders: (view, leader) elected from observed QCs; stays () under the
-    # config's leader schedule (leader_election.py).
-    reputation_leaders: tuple[tuple[View, ReplicaId], ...] = ()
 
     @property
     def last_committed(self) -> Block:
@@ -128,7 +125,6 @@ def states_differ(a: ReplicaState, b: ReplicaState) -> bool:
         or (a.committed is not b.committed and a.committed != b.committed)
         or (a.last_vote is not b.last_vote and a.last_vote != b.last_vote)
         or (a.mempool is not b.mempool and a.mempool != b.mempool)
-        or (a.reputation_leaders is not b.reputation_leaders and a.reputation_leaders != b.reputation_leaders)
         or a.identity != b.identity
     )
 
@@ -144,9 +140,23 @@ def initial_state(config: Config, rules: Rules, identity: ReplicaId) -> tuple[Re
 
 
 def leader(config: Config, rules: Rules, state: ReplicaState, view: View) -> ReplicaId:
-    """getLeader() of Alg. 5 for `view`, as `state`'s replica sees it: the Rules' leader election
-    (the config's schedule, or DiemBFT v4 LeaderElection.get_leader over its elected leaders)."""
-    return rules.leader_election.leader(config, state.reputation_leaders, view)
+    """getLeader() of Alg. 5 for a view change into `view`: who gets the NEW-VIEWs and may propose
+    on them (the config's schedule under every election, leader_election.py)."""
+    return rules.leader_election.leader(config, view)
+
+
+def vote_collector(config: Config, rules: Rules, block: Block) -> ReplicaId:
+    """getLeader() of Alg. 4 line 18 for a vote on `block`: the leader of the next view that
+    extends it (the schedule's, or the one `block`'s chain elects: leader_election.py)."""
+    return rules.leader_election.collector(config, block)
+
+
+def leads(config: Config, rules: Rules, replica: ReplicaId, view: View, qc: QC) -> bool:
+    """May `replica` propose in `view` on `qc`? The view-change leader may, on any QC (Alg. 5
+    onReceiveNewView); so may the collector of the votes for qc's block, on the QC of the view
+    before (Alg. 5 onBeat after line 25). Under the schedule both are Config.leader(view)."""
+    return (rules.leader_election.leader(config, view) == replica
+            or (qc.view + 1 == view and vote_collector(config, rules, qc.block) == replica))
 
 
 # ----------------------------------------------------------------------------- dispatch
@@ -186,8 +196,8 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         check_tc(config, rules, proposal.tc, block.view)
     if block.proposer != sender:
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
-    if leader(config, rules, state, block.view) != sender:
-        raise WrongSender(f"replica {sender} does not lead view {block.view}", sender=sender,
+    if not leads(config, rules, sender, block.view, block.justify):
+        raise WrongSender(f"replica {sender} does not lead view {block.view} on that chain", sender=sender,
                           claimed=leader(config, rules, state, block.view))
     check_view_in_range(config, block.view, max(state.view, block.justify.view + 1))
 
@@ -203,7 +213,7 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
     effects += entered
     if votes_now:
         state = _evolve(state, view=view, last_voted_view=block.view, last_vote=block)  # line 17
-        effects += (Send(leader(config, rules, state, block.view + 1), Vote(block, state.identity)),)  # line 18
+        effects += (Send(vote_collector(config, rules, block), Vote(block, state.identity)),)  # line 18
     elif entered:
         state = _evolve(state, view=view)
     return state, effects
@@ -213,13 +223,7 @@ def on_vote(config: Config, rules: Rules, state: ReplicaState, sender: ReplicaId
     """Alg. 4 lines 20-25, onReceiveVote: the next view's leader collects n-f votes into a QC,
     then (Alg. 5, onBeat) proposes on it."""
     _check_vote(config, rules, state, sender, vote)
-    # DiemBFT v4 process_vote processes the vote's certificate first (update_leaders): a vote may
-    # arrive before the proposal that tells its receiver it was elected to collect it.
-    qc = vote.block.justify
-    leaders = rules.leader_election.updated(config, state.reputation_leaders, qc, max(state.view, qc.view + 1))
-    if leaders is not state.reputation_leaders:
-        state = _evolve(state, reputation_leaders=leaders)
-    if leader(config, rules, state, vote.block.view + 1) != state.identity:
+    if vote_collector(config, rules, vote.block) != state.identity:
         return state, ()  # votes go to the next view's leader; not ours to count
     state, effects, formed = _collect_vote(config, rules, state, via, vote)
     if not formed:
@@ -279,9 +283,7 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         if vote.block.view >= new_view.view:
             raise MalformedMessage(f"NEW-VIEW for view {new_view.view} re-sends a vote of view {vote.block.view}")
 
-    # A NEW-VIEW goes to one replica, so its QC is not one every honest replica sees: it updates
-    # qc_high but elects nobody (a Byzantine sender could otherwise split the election).
-    state, effects = _observe_qc(config, rules, state, new_view.qc, elect=False)  # line 12: updateQCHigh
+    state, effects = _observe_qc(config, rules, state, new_view.qc)  # line 12: updateQCHigh
     view = new_view.view
     if leader(config, rules, state, view) != state.identity or view < state.view or state.proposed_view >= view:
         return state, effects
@@ -343,8 +345,7 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
             last_vote: Block | None = None, locked: Block | None = None, qc_high: QC | None = None,
             committed: tuple[Block, ...] | None = None, votes: frozenset | None = None,
             new_views: frozenset | None = None, proposed_view: View | None = None,
-            mempool: tuple[Command, ...] | None = None,
-            reputation_leaders: tuple[tuple[View, ReplicaId], ...] | None = None) -> ReplicaState:
+            mempool: tuple[Command, ...] | None = None) -> ReplicaState:
     """`dataclasses.replace(state, ...)` for the fields given (handlers never set one to None),
     without replace's generic per-field overhead; handlers gather a step's changes into as few
     of these as they can."""
@@ -360,11 +361,10 @@ def _evolve(state: ReplicaState, *, view: View | None = None, last_voted_view: V
         state.new_views if new_views is None else new_views,
         state.proposed_view if proposed_view is None else proposed_view,
         state.mempool if mempool is None else mempool,
-        state.reputation_leaders if reputation_leaders is None else reputation_leaders,
     )
 
 
-def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC, elect: bool = True):
+def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC):
     """Alg. 4 lines 1-10, update: updateQCHigh (one-chain), lock b' (two-chain), commit b
     (three-chain); then sync the pacemaker to the view after the QC (a QC proves the view ended)."""
     locked = rules.lock_update(state.locked, qc)
@@ -374,15 +374,11 @@ def _observe_qc(config: Config, rules: Rules, state: ReplicaState, qc: QC, elect
     if target is not None:
         committed, mempool, effects = _commit(state, target)
     view, entered = _enter_view(state.view, qc.view + 1)
-    leaders = (rules.leader_election.updated(config, state.reputation_leaders, qc, view)  # DiemBFT v4 update_leaders
-               if elect else state.reputation_leaders)
     # A speed detail: the rules hand back the value they were given when it stays, so identity
     # spots a QC that changes nothing and the state is not rebuilt; an equal new object would do.
-    if (locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered
-            and leaders is state.reputation_leaders):
+    if locked is state.locked and qc_high is state.qc_high and committed is state.committed and not entered:
         return state, effects
-    state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool,
-                    reputation_leaders=leaders)
+    state = _evolve(state, view=view, locked=locked, qc_high=qc_high, committed=committed, mempool=mempool)
     return state, effects + entered
 
 
@@ -426,7 +422,7 @@ def _propose(config: Config, rules: Rules, state: ReplicaState, view: View, qc: 
     """Alg. 4 lines 26-29, onPropose (via Alg. 5 onBeat): as leader of `view`, once, extend the
     block of `qc` with pending commands and broadcast it, with the TC `tc` for `view` if given
     (Jolteon Fig. 2, "propose with the TC"; DiemBFT v4 process_new_round_event)."""
-    if leader(config, rules, state, view) != state.identity or state.proposed_view >= view or state.view > view:
+    if not leads(config, rules, state.identity, view, qc) or state.proposed_view >= view or state.view > view:
         return state, ()
     commands = _pending_commands(state, qc.block)[: config.batch_size]
     block = Block(parent=qc.block, view=view, commands=commands, justify=qc, proposer=state.identity)

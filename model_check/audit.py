@@ -333,57 +333,70 @@ def decision_checks(rules: Rules, seed: int, samples: int = 200) -> Iterator[Che
 ELECTION_BASE_VIEW = 10**6  # a root this high puts every view past CPython's small-int cache
 
 
-def reference_election(election, config, qc, memo: dict | None = None):
-    """The oracle of election_checks: DiemBFT v4 elect_reputation_leader(qc) as leader_election.py
-    states it, written apart from it. Candidates are the voters of the last `window` QCs of qc's
-    certified chain (stopping at a block without justify), less the leaders of the views those
-    QCs' blocks skip (with exclude_failed; a skipped view s was led by the election from the
-    window's QC of view s - 2 when its block directly follows view s - 3, else by the config's
-    schedule), less the proposers of the last `exclude` certified blocks unless that leaves none;
-    none at all: the config's leader of qc.view + 2; else the candidate at the index the digest of
-    ("leader-reputation", qc.view) gives in their sorted list."""
+def reference_election(election, config, parent, view, memo: dict | None = None):
+    """The oracle of election_checks: the leader of `view` on a direct extension of `parent`, as
+    docs/leader-reputation.md states it, written apart from leader_election.py. The window is
+    parent and its ancestors (at most `window`, stopping at a block without justify); its authors
+    are their proposers, its signers the voters of their justify QCs but parent's own. With
+    exclude_failed, every block of the window whose justify is older than the view before it
+    names two suspects: the leader this oracle elects on parent's parent for the view after it,
+    and the one it elects after that on a child of that parent by the first (the child's QC
+    unread); the replicas named by the most such blocks are the suspects. The candidates, in
+    order: authors less suspects and the last `exclude` authors, authors and signers less the
+    same, authors less the suspects, authors and signers less the suspects (signers alone, and
+    without the authors, when not prefer_authors); the first nonempty one gives the replica at
+    the index the digest of ("leader-reputation", view) names in its sorted list; none: the
+    config's leader of `view`."""
+    from hotstuff_spec import QC, Block
     from hotstuff_spec.encoding import digest
 
     memo = {} if memo is None else memo
-    if qc in memo:
-        return memo[qc]
-    certified = []  # QCs along the chain, newest first
-    cursor = qc
-    while cursor.block.justify is not None:
-        certified.append(cursor)
-        cursor = cursor.block.justify
-    recent = certified[:election.window]
-    candidates = {voter for certificate in recent for voter in certificate.voters}
+    if (parent, view) in memo:
+        return memo[parent, view]
+    window, cursor = [], parent
+    while len(window) < election.window and cursor.justify is not None:
+        window.append(cursor)
+        cursor = cursor.parent
+    authors = {block.proposer for block in window}
+    signers = set().union(*(set(block.justify.voters) for block in window[1:]))
+    last_authors = {block.proposer for block in window[:election.exclude]}
+    suspects = set()
     if election.exclude_failed:
-        by_view = {certificate.view: certificate for certificate in recent}
-        for certificate in recent:
-            for skipped in range(certificate.block.justify.view + 1, certificate.view):
-                earlier = by_view.get(skipped - 2)
-                follows = earlier is not None and earlier.block.parent is not None and earlier.block.parent.view == earlier.view - 1
-                candidates.discard(reference_election(election, config, earlier, memo) if follows else config.leader(skipped))
-    authors = {certificate.block.proposer for certificate in certified[:election.exclude]}
-    active = sorted(candidates - authors or candidates)
-    memo[qc] = active[int(digest(("leader-reputation", qc.view), 8), 16) % len(active)] if active else config.leader(qc.view + 2)
-    return memo[qc]
+        named = {}
+        for block in window:
+            if block.justify.view < block.view - 1:
+                before = block.parent
+                first = reference_election(election, config, before, before.view + 1, memo)
+                child = Block(parent=before, view=before.view + 1, commands=(), justify=QC(before.view, before, ()), proposer=first)
+                for replica in {first, reference_election(election, config, child, before.view + 2, memo)}:
+                    named[replica] = named.get(replica, 0) + 1
+        suspects = {replica for replica, count in named.items() if count == max(named.values())}
+    pools = [authors, authors | signers] if election.prefer_authors else [signers]
+    leader = config.leader(view)
+    for candidates in [pool - suspects - last_authors for pool in pools] + [pool - suspects for pool in pools]:
+        if candidates:
+            leader = sorted(candidates)[int(digest(("leader-reputation", view), 8), 16) % len(candidates)]
+            break
+    memo[parent, view] = leader
+    return leader
 
 
 def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[CheckOutcome]:
-    """Leader reputation elects as DiemBFT v4 says, under rules that elect leaders (nothing to
-    check under the config's schedule). On seeded random certified chains (views with gaps, quorums of
-    n=4 and n=7, from genesis or from a root at view 10^6): every QC's election equals
-    reference_election's; feeding the chain's QCs to `updated` in order, each from the view after
-    its QC, elects the leader of the next view exactly when the QC's block follows the view before
-    it, keeps the newest `keep` elections, ignores a QC observed from any other view and a second
-    QC of a view, and keeps the views increasing when a lagging replica elects a lower view;
-    `leader` answers each kept election for its view and the config's schedule elsewhere; an
-    election that declares `static` leaders (which the dead-delivery reduction trusts) elects
-    none other than the schedule's. And the
-    election's parameters are refused out of range and accepted at their edges. The bounded checks
-    reach few elections within their views, and none past the small-int cache."""
+    """Leader reputation elects as specified, under rules that elect leaders (nothing to check
+    under the config's schedule). On seeded random chains (views with gaps, random proposers,
+    quorums of n=4 and n=7, from genesis or from a root at view 10^6): the collector of every
+    block's votes is reference_election's leader of the view after it; the replicas that may
+    propose on its QC in that view (replica.leads) are exactly that one and the schedule's leader,
+    and in any later view only the schedule's; the view-change leader is the schedule's; an
+    election that declares `static` leaders (which the dead-delivery reduction trusts) elects none
+    other than the schedule's. And the election's parameters are refused out of range and accepted
+    at their edges. The bounded checks reach few elections within their views, and none past the
+    small-int cache."""
     import random
 
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, leader_election
     from hotstuff_spec.errors import ConfigError
+    from hotstuff_spec.replica import leads, vote_collector
 
     election = rules.leader_election
     if not isinstance(election, leader_election.LeaderReputation):
@@ -392,13 +405,13 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
     def chain(rng, config, base):
         root = GENESIS if not base else Block(parent=None, view=base, commands=(), justify=None, proposer=None)
         justify = GENESIS_QC if not base else QC(base, root, tuple(range(config.n - config.f)))
-        view, qcs = base, []
+        view, blocks = base, []
         for _ in range(rng.randint(1, 14)):
             view += 1 if rng.random() < 0.6 else rng.randint(2, 3)
             block = Block(parent=justify.block, view=view, commands=(), justify=justify, proposer=rng.randrange(config.n))
             justify = QC(view, block, tuple(sorted(rng.sample(range(config.n), config.n - config.f))))
-            qcs.append(justify)
-        return qcs
+            blocks.append(block)
+        return blocks
 
     def body():
         rng = random.Random(seed)
@@ -406,56 +419,32 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
         for sample in range(samples):
             config = rng.choice((Config(4, 1), Config(7, 2)))
             base = ELECTION_BASE_VIEW if sample % 3 == 2 else 0
-            qcs = chain(rng, config, base)
-            where = f"sample {sample} (n={config.n}, views {qcs[0].view}..{qcs[-1].view})"
+            blocks = chain(rng, config, base)
+            where = f"sample {sample} (n={config.n}, views {blocks[0].view}..{blocks[-1].view})"
             memo: dict = {}
-            leaders, expected = (), ()
-            for qc in qcs:
-                wanted = reference_election(election, config, qc, memo)
-                got = leader_election.elect_reputation_leader(election, config, qc)
+            for block in blocks:
+                view = block.view + 1
+                wanted = reference_election(election, config, block, view, memo)
+                got = vote_collector(config, rules, block)
                 if got != wanted:
-                    return False, f"{where}: the QC of view {qc.view} elects replica {got}, DiemBFT v4 says {wanted}", {}, \
-                        {"elects": False}, None
-                if election.updated(config, leaders, qc, qc.view + 2) != leaders:
-                    return False, f"{where}: the QC of view {qc.view}, observed from view {qc.view + 2}, changed the elections", \
+                    return False, f"{where}: the votes for the block of view {block.view} go to replica {got}, the election says {wanted}", \
                         {}, {"elects": False}, None
-                current = qc.view + 1
-                if qc.block.parent is not None and qc.block.parent.view + 1 == qc.view and all(v != current + 1 for v, _ in expected):
-                    expected = (tuple(e for e in expected if e[0] < current + 1) + ((current + 1, wanted),))[-election.keep:]
-                leaders = election.updated(config, leaders, qc, current)
-                if leaders != expected:
-                    return False, f"{where}: after the QC of view {qc.view} the elections are {leaders}, expected {expected}", {}, \
-                        {"elects": False}, None
-                # a second QC of the view (other voters: a Byzantine collector may form both) changes no election
-                others = tuple(sorted(set(range(config.n)) - {qc.voters[0]}))[:len(qc.voters)]
-                if election.updated(config, leaders, QC(qc.view, qc.block, others), current) != leaders:
-                    return False, f"{where}: a second QC of view {qc.view}, with voters {others}, changed the elections", {}, \
-                        {"elects": False}, None
                 elections += 1
-            # an election for a view below the newest ones (a lagging replica processing an old vote's
-            # QC) keeps the map's views increasing (leader_election.Leaders) and holds the new election
-            lagging = [qc for qc in qcs if qc.block.parent is not None and qc.block.parent.view + 1 == qc.view
-                       and all(view != qc.view + 2 for view, _ in leaders) and any(view > qc.view + 2 for view, _ in leaders)]
-            if lagging:
-                late = election.updated(config, leaders, lagging[0], lagging[0].view + 1)
-                views = [view for view, _ in late]
-                if views != sorted(set(views)) or (lagging[0].view + 2, reference_election(election, config, lagging[0], memo)) not in late:
-                    return False, (f"{where}: electing view {lagging[0].view + 2} after {[v for v, _ in leaders]} gives {late}: "
-                                   "not views increasing with the new election"), {}, {"elects": False}, None
-            unelected = qcs[-1].view + 5
-            for view, elected in ((*entry,) for entry in leaders):
-                if election.leader(config, leaders, view) != elected:
-                    return False, f"{where}: leader of view {view} is not the elected replica {elected}", {}, {"elects": False}, None
-                lookups += 1
-                if election.static and elected != config.leader(view):  # gst.stale_at trusts the declaration
+                qc = QC(block.view, block, tuple(range(config.n - config.f)))
+                for later, allowed in ((view, {wanted, config.leader(view)}), (view + 1, {config.leader(view + 1)})):
+                    may = {replica for replica in config.replicas if leads(config, rules, replica, later, qc)}
+                    if may != allowed:
+                        return False, (f"{where}: in view {later}, on the QC of view {block.view}, replicas {sorted(may)} may "
+                                       f"propose, the election says {sorted(allowed)}"), {}, {"elects": False}, None
+                    lookups += 1
+                if election.leader(config, view) != config.leader(view):
+                    return False, f"{where}: the view-change leader of view {view} is not the config's", {}, {"elects": False}, None
+                if election.static and wanted != config.leader(view):  # gst.stale_at trusts the declaration
                     return False, (f"{where}: the election declares its leaders static (the schedule's, whatever the history: "
-                                   f"reductions rely on it) but elects replica {elected} for view {view}, which the schedule "
+                                   f"reductions rely on it) but elects replica {wanted} for view {view}, which the schedule "
                                    f"gives to {config.leader(view)}"), {}, {"elects": False}, None
-            if election.leader(config, leaders, unelected) != config.leader(unelected):
-                return False, f"{where}: a view nobody was elected for is not led by the config's schedule", {}, {"elects": False}, None
         kind = type(election)
-        for parameter, refused, accepted in (("window", (0, -1, True, "3"), 1), ("exclude", (-1, True, "2"), 0),
-                                              ("keep", (0, -1, True, "4"), 1)):
+        for parameter, refused, accepted in (("window", (0, -1, True, "3"), 1), ("exclude", (-1, True, "2"), 0)):
             for value in refused:
                 try:
                     kind(**{parameter: value})
@@ -466,10 +455,10 @@ def election_checks(rules: Rules, seed: int, samples: int = 150) -> Iterator[Che
                 kind(**{parameter: accepted})
             except ConfigError as error:
                 return False, f"leader reputation refuses {parameter}={accepted!r}: {error}", {}, {"elects": False}, None
-        return True, f"{elections} elections as DiemBFT v4's, {lookups} elected leaders answered, parameters checked at their edges", \
+        return True, f"{elections} elections as specified, {lookups} proposer sets checked, parameters checked at their edges", \
             {"elections": elections, "lookups": lookups, "samples": samples, "seed": seed}, {"elects": True}, None
 
-    yield _timed("elections", "leader reputation elects as DiemBFT v4", body)
+    yield _timed("elections", "leader reputation elects as specified", body)
 
 
 def hostile_input_checks(rules: Rules) -> Iterator[CheckOutcome]:

@@ -1,13 +1,14 @@
-"""Leader election as a value: the config's schedule unchanged, and DiemBFT v4 reputation over certified history."""
+"""Leader election as a value: the config's schedule unchanged, and reputation read off the chain a block extends."""
 
 from dataclasses import replace
 
 import pytest
 
 from hotstuff_spec import GENESIS, HOTSTUFF, Config, ConfigError
-from hotstuff_spec.leader_election import CONFIG_SCHEDULE, LeaderReputation, elect_reputation_leader, failed_proposers
-from hotstuff_spec.leader_election import _certified_chain as certified_chain
-from hotstuff_spec.replica import ReplicaState, initial_state, leader
+from hotstuff_spec.leader_election import CONFIG_SCHEDULE, LeaderReputation, elect, gap_suspects, suspected
+from hotstuff_spec.leader_election import _chain as chain_of
+from hotstuff_spec.replica import Receive, ReplicaState, leader, leads, step, vote_collector
+from hotstuff_spec.types import NewView, Proposal, Vote
 from hotstuff_spec.variants import REPUTATION, VARIANTS
 
 from .conftest import child, qc_for
@@ -15,13 +16,14 @@ from .conftest import child, qc_for
 CONFIG = Config(4, 1)
 
 
-def test_hotstuff_keeps_the_config_schedule_and_an_empty_map():
+def test_hotstuff_keeps_the_config_schedule_for_every_question():
     assert HOTSTUFF.leader_election is CONFIG_SCHEDULE
-    state = ReplicaState(0)
-    assert [leader(CONFIG, HOTSTUFF, state, v) for v in range(1, 9)] == [0, 1, 2, 3, 0, 1, 2, 3]
+    assert [leader(CONFIG, HOTSTUFF, ReplicaState(0), v) for v in range(1, 9)] == [0, 1, 2, 3, 0, 1, 2, 3]
     b1 = child(GENESIS, 1)
-    b2 = child(b1, 2)
-    assert CONFIG_SCHEDULE.updated(CONFIG, (), qc_for(b2), 3) == ()
+    b3 = child(child(b1, 2), 3)
+    assert vote_collector(CONFIG, HOTSTUFF, b3) == 3
+    assert leads(CONFIG, HOTSTUFF, 3, 4, qc_for(b3)) and leads(CONFIG, HOTSTUFF, 3, 4, qc_for(b1))
+    assert not leads(CONFIG, HOTSTUFF, 0, 4, qc_for(b3))
 
 
 def test_registered_variants_differ_from_hotstuff_only_in_the_election():
@@ -29,92 +31,95 @@ def test_registered_variants_differ_from_hotstuff_only_in_the_election():
     assert replace(REPUTATION, name="hotstuff", leader_election=CONFIG_SCHEDULE) == HOTSTUFF
 
 
-def test_an_elected_leader_overrides_the_schedule_for_its_view_only():
+def test_a_view_change_stays_the_schedules_and_a_direct_extension_is_elected():
+    """NEW-VIEWs go to the schedule's leader, who may propose on any QC; the collector of a block's
+    votes may propose only on that block's QC, in the view right after it."""
+    election = REPUTATION.leader_election
+    b2 = child(GENESIS, 2, proposer=1)
+    b3 = child(b2, 3, proposer=2)
+    b4 = child(b3, 4, proposer=3)
+    elected = elect(election, CONFIG, b4, 5)
+    assert election.leader(CONFIG, 5) == 0 and vote_collector(CONFIG, REPUTATION, b4) == elected
+    assert leads(CONFIG, REPUTATION, elected, 5, qc_for(b4))
+    assert leads(CONFIG, REPUTATION, 0, 5, qc_for(b3))  # the schedule's leader, on an older QC
+    assert elected == 0 or not leads(CONFIG, REPUTATION, elected, 5, qc_for(b3))  # elected from b4, not b3
+
+
+def test_authors_come_first_less_the_last_authors_and_the_suspects():
+    # G - b2 by 1 - b3 by 2 - b4 by 3: view 1 left no block; its suspects are the schedule's
+    # leader of view 1 (0) and the leader the chain would have elected next.
+    b2 = child(GENESIS, 2, proposer=1)
+    b3 = child(b2, 3, proposer=2)
+    b4 = child(b3, 4, proposer=3)
     election = LeaderReputation()
-    assert election.leader(CONFIG, ((5, 2),), 5) == 2
-    assert election.leader(CONFIG, ((5, 2),), 6) == 1  # round-robin: (6 - 1) mod 4
+    assert [block.view for block in chain_of(b4, 10)] == [4, 3, 2]
+    assert gap_suspects(election, CONFIG, GENESIS)[0] == 0
+    assert 0 in suspected(election, CONFIG, chain_of(b4, 10))
+    assert elect(election, CONFIG, b4, 5) == 1  # authors {1, 2, 3} less {3, 2} (the last two authors)
 
 
-def test_update_leaders_needs_a_direct_chain_and_the_view_after_the_qc():
-    """DiemBFT v4 update_leaders: extended_round + 1 = qc_round and qc_round + 1 = current_round."""
-    election = LeaderReputation()
-    b1 = child(GENESIS, 1)
-    b2 = child(b1, 2)
-    b4 = child(b2, 4)  # skips view 3
-    assert election.updated(CONFIG, (), qc_for(b2), 3) == ((4, elect_reputation_leader(election, CONFIG, qc_for(b2))),)
-    assert election.updated(CONFIG, (), qc_for(b2), 4) == ()  # the replica is past the QC's next view
-    assert election.updated(CONFIG, (), qc_for(b4), 5) == ()  # b4's parent is of view 2, not 3
-
-
-def test_the_active_set_is_the_signers_less_the_last_authors_and_the_failed_proposers():
-    # G - b2[2] by 1 - b3[3] by 2 - b4[4] by 3: view 1 (leader 0) left no block, so 0 failed.
+def test_diembft_as_written_draws_from_the_signers_and_keeps_a_replica_that_only_votes():
     b2 = child(GENESIS, 2, proposer=1)
     b3 = child(b2, 3, proposer=2, voters=(0, 1, 2))
-    b4 = child(b3, 4, proposer=3, voters=(0, 1, 3))
-    qc4 = qc_for(b4, (0, 2, 3))
-    chain = certified_chain(qc4, 10)
-    assert [block.view for block, _ in chain] == [4, 3, 2]
-    election = LeaderReputation(exclude=2)
-    assert failed_proposers(election, CONFIG, chain) == {0}
-    assert elect_reputation_leader(election, CONFIG, qc4) == 1  # {0,1,2,3} less {3, 2} (authors) less {0} (failed)
-    diem = LeaderReputation(exclude=2, exclude_failed=False)
-    assert elect_reputation_leader(diem, CONFIG, qc4) in (0, 1)
+    b4 = child(b3, 4, proposer=3, voters=(0, 2, 3))
+    diem = LeaderReputation(exclude_failed=False, prefer_authors=False)
+    # signers below b4's own justify: QC(b2) in b3 = {0, 1, 2}; less the last authors {3, 2}: {0, 1}
+    assert elect(diem, CONFIG, b4, 5) in (0, 1)
+    assert {elect(diem, CONFIG, b4, view) for view in range(5, 40)} == {0, 1}
+
+
+def test_the_replica_suspected_in_every_gap_is_the_one_left_out():
+    """Two gaps whose suspect pairs share one replica: only that one is excluded."""
+    election = LeaderReputation()
+    blocks = [child(GENESIS, 1, proposer=0)]
+    for view in range(2, 14):
+        blocks.append(child(blocks[-1], view, proposer=elect(election, CONFIG, blocks[-1], view)))
+    first = gap_suspects(election, CONFIG, blocks[-1])
+    hidden = child(blocks[-1], 16, proposer=CONFIG.leader(16))  # views 14 and 15 skipped
+    again = child(hidden, hidden.view + 1, proposer=elect(election, CONFIG, hidden, hidden.view + 1))
+    second = gap_suspects(election, CONFIG, again)
+    later = child(again, again.view + 3, proposer=CONFIG.leader(again.view + 3))
+    counted = suspected(election, CONFIG, chain_of(later, 10))
+    assert counted == set(first) & set(second) or not set(first) & set(second)
 
 
 def test_when_the_exclusions_leave_nobody_the_last_authors_come_back_first():
     b2 = child(GENESIS, 2, proposer=1)
-    b3 = child(b2, 3, proposer=2, voters=(0, 1, 2))
-    qc3 = qc_for(b3, (0, 1, 2))
-    # signers {0, 1, 2} less failed {0} = {1, 2}, both among the last two authors: the pick is among them
-    assert elect_reputation_leader(LeaderReputation(exclude=2), CONFIG, qc3) in (1, 2)
+    b3 = child(b2, 3, proposer=2)
+    # authors {1, 2} are both among the last two: the pick is among them, not the signers
+    assert elect(LeaderReputation(), CONFIG, b3, 4) in (1, 2)
+    assert elect(LeaderReputation(), CONFIG, GENESIS, 1) == CONFIG.leader(1)  # nobody at all: the schedule
 
 
 def test_the_pick_is_deterministic_and_seeded_by_the_view():
     election = LeaderReputation(exclude=0, exclude_failed=False)
-    blocks = [child(GENESIS, 1)]
+    blocks = [child(GENESIS, 1, proposer=0)]
     for view in range(2, 12):
-        blocks.append(child(blocks[-1], view, voters=(0, 1, 2, 3)))
-    picks = [elect_reputation_leader(election, CONFIG, qc_for(block, (0, 1, 2, 3))) for block in blocks[1:]]
-    again = [elect_reputation_leader(election, CONFIG, qc_for(block, (0, 1, 2, 3))) for block in blocks[1:]]
-    assert picks == again and len(set(picks)) > 1
+        blocks.append(child(blocks[-1], view, proposer=view % 4, voters=(0, 1, 2, 3)))
+    picks = [elect(election, CONFIG, block, block.view + 1) for block in blocks]
+    elect.cache_clear()
+    assert picks == [elect(election, CONFIG, block, block.view + 1) for block in blocks] and len(set(picks)) > 1
 
 
-def test_a_replica_remembers_at_most_keep_elected_leaders():
-    election = LeaderReputation(keep=2)
-    leaders = ()
-    blocks = [child(GENESIS, 1)]
-    for view in range(2, 7):
-        blocks.append(child(blocks[-1], view))
-        leaders = election.updated(CONFIG, leaders, qc_for(blocks[-1]), view + 1)
-    assert [view for view, _ in leaders] == [7, 8]
-
-
-@pytest.mark.parametrize("params", [{"window": 0}, {"window": True}, {"exclude": -1}, {"keep": 0}, {"window": "4"}])
+@pytest.mark.parametrize("params", [{"window": 0}, {"window": True}, {"exclude": -1}, {"window": "4"}, {"exclude": "2"}])
 def test_an_election_parameter_out_of_range_is_a_config_error(params):
     with pytest.raises(ConfigError):
         LeaderReputation(**params)
 
 
-def test_round_robin_states_are_unchanged_by_the_new_field():
-    state, _ = initial_state(CONFIG, HOTSTUFF, 0)
-    assert state.reputation_leaders == () and state == replace(state, reputation_leaders=())
-
-
-def test_a_qc_heard_in_a_new_view_updates_qc_high_but_elects_nobody():
-    """A NEW-VIEW reaches one replica: a Byzantine sender showing QC(b4) to one replica only would
-    have it elect the leader of view 6 while the others keep the schedule's (a split election the
-    fuzzer found). The same QC in a proposal, which every replica receives, elects."""
-    from hotstuff_spec.replica import Receive, step
-    from hotstuff_spec.types import NewView, Proposal
-
-    b1 = child(GENESIS, 1)
-    b2 = child(b1, 2)
-    b3 = child(b2, 3)
-    b4 = child(b3, 4)
-    qc4 = qc_for(b4)
-    in_view_5 = ReplicaState(3, view=5, qc_high=b4.justify, last_voted_view=4)
-    heard, _ = step(CONFIG, REPUTATION, in_view_5, Receive(0, NewView(6, qc4, 0)))
-    assert heard.qc_high == qc4 and heard.reputation_leaders == ()
-    b5 = child(b4, 5, proposer=leader(CONFIG, REPUTATION, in_view_5, 5))
-    proposed, _ = step(CONFIG, REPUTATION, in_view_5, Receive(b5.proposer, Proposal(b5)))
-    assert proposed.reputation_leaders == ((6, elect_reputation_leader(REPUTATION.leader_election, CONFIG, qc4)),)
+def test_replicas_that_saw_different_qcs_agree_on_the_collector():
+    """The split the fuzzer found (a Byzantine leader showing a QC to one replica only, which then
+    elected the next leader from it while the others kept the schedule's) has nothing to act on:
+    the collector of a block's votes is read off that block, whatever else a replica saw."""
+    b1 = child(GENESIS, 1, proposer=0)
+    b2 = child(b1, 2, proposer=elect(REPUTATION.leader_election, CONFIG, b1, 2))
+    b3 = child(b2, 3, proposer=elect(REPUTATION.leader_election, CONFIG, b2, 3))
+    b4 = child(b3, 4, proposer=elect(REPUTATION.leader_election, CONFIG, b3, 4))
+    plain = ReplicaState(3, view=4, qc_high=b4.justify, last_voted_view=3)
+    heard, _ = step(CONFIG, REPUTATION, plain, Receive(0, NewView(6, qc_for(b4), 0)))
+    sent = []
+    for state in (plain, heard):
+        after, effects = step(CONFIG, REPUTATION, replace(state, view=4), Receive(b4.proposer, Proposal(b4)))
+        sent += [effect.to for effect in effects if isinstance(getattr(effect, "message", None), Vote)]
+    assert heard.qc_high == qc_for(b4)
+    assert sent in ([vote_collector(CONFIG, REPUTATION, b4)] * 2, [vote_collector(CONFIG, REPUTATION, b4)])

@@ -25,7 +25,6 @@ values = {
     "new_views": st.sampled_from([frozenset(), frozenset({(2, 3)})]),
     "proposed_view": st.integers(0, 9),
     "mempool": st.sampled_from([(), ("a",), ("a", "b")]),
-    "reputation_leaders": st.sampled_from([(), ((3, 2),), ((3, 2), (4, 0))]),
 }
 
 
@@ -49,8 +48,7 @@ def test_evolve_covers_every_field_alone_and_all_together():
     assert set(values) == {f.name for f in fields(ReplicaState)} - {"identity"}  # a new field needs a value here
     state = ReplicaState(1)
     chosen = {"view": 5, "last_voted_view": 4, "last_vote": B1, "locked": B1, "qc_high": QC1, "committed": (B1,),
-              "votes": frozenset({(B1, 1, 1)}), "new_views": frozenset({(2, 3)}), "proposed_view": 6, "mempool": ("a",),
-              "reputation_leaders": ((7, 2),)}
+              "votes": frozenset({(B1, 1, 1)}), "new_views": frozenset({(2, 3)}), "proposed_view": 6, "mempool": ("a",)}
     assert set(chosen) == set(values)
     for name, value in chosen.items():
         assert _evolve(state, **{name: value}) == replace(state, **{name: value}), name

@@ -7,6 +7,8 @@ channel delivers its oldest message first)."""
 import operator
 from dataclasses import replace
 
+import pytest
+
 from hotstuff_spec import HOTSTUFF, TWO_CHAIN, replica, system, validation
 from hotstuff_spec.safety_rules import commit_on_consecutive_three_chain
 from model_check.audit import decision_checks, fifo_checks, hostile_input_checks, timer_checks
@@ -138,7 +140,7 @@ def test_a_forgery_check_that_stops_at_the_genesis_qc_fails_the_hostile_input_ch
     assert not outcome.passed and outcome.message == "a forged QC behind the genesis QC: not caught as a forgery"
 
 
-def test_leader_reputation_elects_as_diembft_and_the_check_is_absent_under_the_schedule():
+def test_leader_reputation_elects_as_specified_and_the_check_is_absent_under_the_schedule():
     from hotstuff_spec.variants import VARIANTS
     from model_check.audit import election_checks
 
@@ -148,80 +150,47 @@ def test_leader_reputation_elects_as_diembft_and_the_check_is_absent_under_the_s
         assert outcome.passed and outcome.figures["elections"] > 1000 and outcome.figures["lookups"] > 0, outcome.message
 
 
-def updated_comparing(already, kept):
-    """LeaderReputation.updated with its already-elected test and its kept-entries test replaced."""
-    from hotstuff_spec import leader_election
-
-    def updated(self, config, leaders, qc, current_view):
-        block = qc.block
-        if block.parent is None or block.parent.view + 1 != qc.view or qc.view + 1 != current_view:
-            return leaders
-        view = current_view + 1
-        if any(already(elected_view, view) for elected_view, _ in leaders):
-            return leaders
-        elected = leader_election.elect_reputation_leader(self, config, qc)
-        return (tuple(entry for entry in leaders if kept(entry[0], view)) + ((view, elected),))[-self.keep:]
-
-    return updated
-
-
-def test_an_election_by_identity_or_keeping_later_views_fails_the_election_check(monkeypatch):
-    """leader_election.py:94 `elected_view == view` -> `is` (past 256 a second QC of the view, which
-    a Byzantine collector may form, elects again) and :97 `entry[0] < view` -> `is not` (an
-    election for a lower view, by a lagging replica, leaves the views unordered)."""
+def _election_check_with(patch, owner, name, value):
     from hotstuff_spec import leader_election
     from hotstuff_spec.variants import REPUTATION
     from model_check.audit import election_checks
 
-    for broken, says in ((updated_comparing(operator.is_, operator.lt), "a second QC of view"),
-                         (updated_comparing(operator.eq, operator.is_not), "not views increasing")):
-        with monkeypatch.context() as patch:
-            patch.setattr(leader_election.LeaderReputation, "updated", broken)
-            [outcome] = election_checks(REPUTATION, seed=0)
-        assert not outcome.passed and says in outcome.message, outcome.message
-    with monkeypatch.context() as patch:  # the comparisons as specified: the check passes
-        patch.setattr(leader_election.LeaderReputation, "updated", updated_comparing(operator.eq, operator.lt))
-        [outcome] = election_checks(REPUTATION, seed=0)
-    assert outcome.passed, outcome.message
-
-
-def test_an_election_that_drops_its_older_elections_or_never_elects_fails_the_election_check(monkeypatch):
-    """Two mutants of leader_election.py the quick audit let through before this check: the kept
-    elections filtered with `>` for `<` (only the newest survives), and the trigger
-    `parent.view + 0 != qc.view` (never true: reputation silently becomes round-robin)."""
-    from hotstuff_spec import leader_election
-    from hotstuff_spec.variants import REPUTATION
-    from model_check.audit import election_checks
-
-    def never_elects(self, config, leaders, qc, current_view):
-        return leaders
-
-    for broken, says in ((updated_comparing(operator.eq, operator.gt), "the elections are"), (never_elects, "the elections are ()")):
-        with monkeypatch.context() as patch:
-            patch.setattr(leader_election.LeaderReputation, "updated", broken)
-            [outcome] = election_checks(REPUTATION, seed=0)
-        assert not outcome.passed and says in outcome.message, outcome.message
-
-
-def test_an_election_counting_the_parents_view_as_failed_fails_the_election_check(monkeypatch):
-    """As leader_election.py:140 `range(parent_view + 1, ...)` -> `range(parent_view ** 1, ...)`
-    does: the leader of each block's parent view counted as failed, so another replica is elected."""
-    from hotstuff_spec import leader_election
-    from hotstuff_spec.variants import REPUTATION
-    from model_check.audit import election_checks
-
-    failed_proposers = leader_election.failed_proposers
-
-    def also_the_parent(election, config, chain):
-        return failed_proposers(election, config, chain) | {config.leader(block.justify.view) for block, _ in chain}
-
-    monkeypatch.setattr(leader_election, "failed_proposers", also_the_parent)
-    leader_election.elect_reputation_leader.cache_clear()
+    patch.setattr(owner, name, value)
+    leader_election.elect.cache_clear()
     try:
         [outcome] = election_checks(REPUTATION, seed=0)
     finally:
-        leader_election.elect_reputation_leader.cache_clear()
-    assert not outcome.passed and "DiemBFT v4 says" in outcome.message, outcome.message
+        leader_election.elect.cache_clear()
+    return outcome
+
+
+@pytest.mark.parametrize("broken", ["schedule", "no suspicion", "one suspect"])
+def test_an_election_that_elects_otherwise_fails_the_election_check(monkeypatch, broken):
+    """Three mutants of leader_election.py: the votes sent to the schedule's leader (reputation
+    silently becomes round-robin), no replica suspected of a skipped view, and only the first of a
+    gap's two suspects named (the leader hiding the QC goes free)."""
+    from hotstuff_spec import leader_election
+
+    real_gap_suspects = leader_election.gap_suspects
+    owner, name, value = {
+        "schedule": (leader_election.LeaderReputation, "collector", lambda self, config, block: config.leader(block.view + 1)),
+        "no suspicion": (leader_election, "suspected", lambda election, config, chain: set()),
+        "one suspect": (leader_election, "gap_suspects",
+                        lambda election, config, parent: real_gap_suspects(election, config, parent)[:1] * 2),
+    }[broken]
+    outcome = _election_check_with(monkeypatch, owner, name, value)
+    assert not outcome.passed and "the election says" in outcome.message, outcome.message
+
+
+def test_an_elected_leader_proposing_on_an_older_qc_fails_the_election_check(monkeypatch):
+    """replica.leads without `qc.view + 1 == view`: the replica a chain elects could fork off it."""
+    from hotstuff_spec import replica
+
+    def leads_on_any_qc(config, rules, who, view, qc):
+        return rules.leader_election.leader(config, view) == who or replica.vote_collector(config, rules, qc.block) == who
+
+    outcome = _election_check_with(monkeypatch, replica, "leads", leads_on_any_qc)
+    assert not outcome.passed and "may propose" in outcome.message, outcome.message
 
 
 def test_leader_reputation_parameters_out_of_range_fail_the_election_check(monkeypatch):

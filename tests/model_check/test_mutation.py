@@ -117,10 +117,10 @@ def test_code_a_variant_never_runs_is_out_of_scope_and_hotstuff_keeps_all_of_saf
     module = "hotstuff_spec/leader_election.py"
     source = (REPOSITORY / module).read_text()
     schedule = _line_of(module, "return config.leader(view)")  # ConfigSchedule.leader, the first such line
-    pick = _line_of(module, 'ordered[int(digest(("leader-reputation", qc.view), 8), 16) % len(ordered)]')
+    pick = _line_of(module, 'ordered[int(digest(("leader-reputation", view), 8), 16) % len(ordered)]')
     reputation = out_of_scope_spans(module, source, "reputation")
     assert exclusion_reason(reputation, (schedule, 15), (schedule, 16)) == "not run under reputation"
-    assert exclusion_reason(reputation, (pick, 20), (pick, 21)) is None  # reached: leader -> updated -> elect
+    assert exclusion_reason(reputation, (pick, 20), (pick, 21)) is None  # reached: collector -> elect
     assert exclusion_reason(out_of_scope_spans(module, source, "two-chain"), (pick, 20), (pick, 21)) == "not run under two-chain"
 
 

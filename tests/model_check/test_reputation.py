@@ -16,12 +16,14 @@ from model_check.hotstuff import Bounds, liveness_scenario
 QUICK = {entry.label: entry for entry in PROFILES["quick"].exhaustive}
 
 # distinct states of each quick-profile exhaustive check under `reputation` (hotswarm audit --rules
-# reputation --profile quick); the two slow ones run with -m slow.
+# reputation --profile quick); the two slow ones run with -m slow. More than hotstuff's where a view
+# can change: there both the schedule's leader (on NEW-VIEWs) and the replica the chain elects (on
+# the QC of the view before) may propose.
 PINNED = {
     "honest n=4 v<=1": 222,
-    "silent replica n=4 v<=2": 11050,
+    "silent replica n=4 v<=2": 38674,
     "equivocating leader n=4 v<=1": 666,
-    "liveness, crashed leader n=4 horizon 8": 7647,
+    "liveness, crashed leader n=4 horizon 8": 8159,
 }
 SLOW = {"liveness, crashed leader n=4 horizon 10": 30687, "synchronous honest n=4 v<=4 (por)": 57068}
 
@@ -55,14 +57,15 @@ def test_twins_at_two_views_finds_no_violation():
 def test_fuzz_campaign_finds_no_violation():
     report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (60, 5835, 0)
+    assert (report.runs, report.steps, report.undecided) == (60, 5770, 0)
 
 
 def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
     """The Byzantine replica stays in the rotation and hides what it can; a violation would be a run
-    where no honest replica commits under reputation while hotstuff does. Before a vote's QC was
-    processed for the election (on_vote), run 5 was one: the leader elected for view 4 discarded
-    the votes that reached it before the proposal telling it so."""
+    where no honest replica commits under reputation while hotstuff does. Under the first election,
+    a per-replica map of leaders elected from observed QCs, run 5 was one (the leader elected for
+    view 4 discarded the votes that reached it before the proposal telling it so), and seed 1 run
+    166 and 219 split the map; the collector of a block's votes is now read off that block."""
     report = fuzz.campaign(["rotation"], "reputation", 0, runs=200)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (200, 8871, 0)
+    assert (report.runs, report.steps, report.undecided) == (200, 7679, 0)
