@@ -25,7 +25,7 @@ PINNED = {
     "equivocating leader n=4 v<=1": 666,
     "liveness, crashed leader n=4 horizon 8": 8159,
 }
-SLOW = {"liveness, crashed leader n=4 horizon 10": 30687, "synchronous honest n=4 v<=4 (por)": 57068}
+SLOW = {"liveness, crashed leader n=4 horizon 10": 32735, "synchronous honest n=4 v<=4 (por)": 59552}
 
 
 def test_reputation_is_registered_under_its_name():

@@ -27,8 +27,8 @@ def test_the_stall_lasso_replays_violated_under_hotstuff():
 
 @pytest.mark.parametrize("rules", sorted(set(VARIANTS) - {"hotstuff"}))
 def test_the_lasso_does_not_apply_under_another_election(rules):
-    """Under `reputation` the honest replicas elect the leader of view 5 from QC(b3): the votes of
-    view 4 go to an honest leader, so the recorded run (votes to the hiding replica 0) diverges."""
+    """Under `reputation` the votes for b4 go to the leader b4's chain elects for view 5, an honest
+    author, so the recorded run (votes to the hiding replica 0) diverges."""
     schedule = Schedule.load(LASSO)
     with pytest.raises(ReplayError, match="scheduled event is not enabled"):
         replay(replace(schedule, scenario=replace(schedule.scenario, rules=rules)))
