@@ -99,23 +99,26 @@ def _chain(block: Block, length: int) -> list[Block]:
 def elect(election: LeaderReputation, config, parent: Block, view: View) -> ReplicaId:
     """The leader of `view` on a direct extension of `parent`, from parent's chain alone: the
     window's authors (or, with none left, the signers of the window's QCs below parent's own) less
-    the suspects of its skipped views and less the newest `exclude` authors; the exclusions are
-    let back in when they leave nobody, the newest authors first; nobody at all: the schedule's
-    leader. The pick is deterministic, seeded by the view (DiemBFT v4 pick_one(seed = round))."""
+    the suspects of its skipped views and less the newest `exclude` authors. When that leaves
+    nobody, the last authors are let back in oldest first, but not parent's own proposer: the
+    schedule's leader comes first, unless it is a suspect; then parent's proposer; nobody at all:
+    the schedule's leader. The pick is deterministic, seeded by the view (DiemBFT v4
+    pick_one(seed = round))."""
     chain = _chain(parent, election.window)
     authors = {block.proposer for block in chain}
     # below parent's own justify: a hypothetical child's election (suspected) reads only known QCs
     signers = {voter for block in chain[1:] for voter in block.justify.voters}
-    recent = {block.proposer for block in chain[: election.exclude]}
     failed = suspected(election, config, chain) if election.exclude_failed else set()
     pools = ((authors, signers | authors) if election.prefer_authors else (signers,))
-    for left_out in (failed | recent, failed):
-        for pool in pools:
-            active = pool - left_out
-            if active:
-                ordered = sorted(active)
-                return ordered[int(digest(("leader-reputation", view), 8), 16) % len(ordered)]
-    return config.leader(view)
+    scheduled = config.leader(view)
+    # the last authors come back oldest first; the parent's own proposer only after the schedule's leader
+    left_out = [failed | {block.proposer for block in chain[:last]} for last in range(election.exclude, 0, -1)]
+    for active in (*(pool - out for out in left_out for pool in pools), {scheduled} - failed,
+                   *(pool - failed for pool in pools)):
+        if active:
+            ordered = sorted(active)
+            return ordered[int(digest(("leader-reputation", view), 8), 16) % len(ordered)]
+    return scheduled
 
 
 def gap_suspects(election: LeaderReputation, config, parent: Block) -> tuple[ReplicaId, ReplicaId]:
@@ -130,13 +133,15 @@ def gap_suspects(election: LeaderReputation, config, parent: Block) -> tuple[Rep
 
 
 def suspected(election: LeaderReputation, config, chain: list[Block]) -> set[ReplicaId]:
-    """Suspicion counted over the window: each skipped view on the chain (a block whose parent is
-    older than the view before it) names its two suspects (gap_suspects); the replicas named most
-    often are left out. With one faulty replica causing every gap, it is the one in every pair."""
+    """Suspicion counted over the window: each block of the chain whose parent is older than the
+    view before it names its suspects: the two of the view it skips after the parent
+    (gap_suspects) and its own proposer (a view-change leader may fork honest blocks out). The
+    replicas named most often are left out: with one faulty replica causing every gap, it is the
+    one named every time."""
     counts = Counter()
     for block in chain:
         if block.justify.view + 1 < block.view:
-            counts.update(set(gap_suspects(election, config, block.parent)))
+            counts.update(set(gap_suspects(election, config, block.parent)) | {block.proposer})
     if not counts:
         return set()
     most = max(counts.values())

@@ -339,13 +339,14 @@ def reference_election(election, config, parent, view, memo: dict | None = None)
     parent and its ancestors (at most `window`, stopping at a block without justify); its authors
     are their proposers, its signers the voters of their justify QCs but parent's own. With
     exclude_failed, every block of the window whose justify is older than the view before it
-    names two suspects: the leader this oracle elects on parent's parent for the view after it,
-    and the one it elects after that on a child of that parent by the first (the child's QC
-    unread); the replicas named by the most such blocks are the suspects. The candidates, in
-    order: authors less suspects and the last `exclude` authors, authors and signers less the
-    same, authors less the suspects, authors and signers less the suspects (signers alone, and
-    without the authors, when not prefer_authors); the first nonempty one gives the replica at
-    the index the digest of ("leader-reputation", view) names in its sorted list; none: the
+    names three suspects: its own proposer, the leader this oracle elects on the block's parent
+    for the view after it, and the one it elects after that on a child of that parent by the
+    second (the child's QC unread); the replicas named by the most such blocks are the suspects.
+    The candidates, in order: for k = exclude down to 1, authors less the suspects and the last
+    k authors, then authors and signers less the same; the config's leader of `view` unless a
+    suspect; authors less the suspects; authors and signers less the suspects (signers alone,
+    and without the authors, when not prefer_authors). The first nonempty one gives the replica
+    at the index the digest of ("leader-reputation", view) names in its sorted list; none: the
     config's leader of `view`."""
     from hotstuff_spec import QC, Block
     from hotstuff_spec.encoding import digest
@@ -359,7 +360,6 @@ def reference_election(election, config, parent, view, memo: dict | None = None)
         cursor = cursor.parent
     authors = {block.proposer for block in window}
     signers = set().union(*(set(block.justify.voters) for block in window[1:]))
-    last_authors = {block.proposer for block in window[:election.exclude]}
     suspects = set()
     if election.exclude_failed:
         named = {}
@@ -368,12 +368,13 @@ def reference_election(election, config, parent, view, memo: dict | None = None)
                 before = block.parent
                 first = reference_election(election, config, before, before.view + 1, memo)
                 child = Block(parent=before, view=before.view + 1, commands=(), justify=QC(before.view, before, ()), proposer=first)
-                for replica in {first, reference_election(election, config, child, before.view + 2, memo)}:
+                for replica in {block.proposer, first, reference_election(election, config, child, before.view + 2, memo)}:
                     named[replica] = named.get(replica, 0) + 1
         suspects = {replica for replica, count in named.items() if count == max(named.values())}
     pools = [authors, authors | signers] if election.prefer_authors else [signers]
     leader = config.leader(view)
-    for candidates in [pool - suspects - last_authors for pool in pools] + [pool - suspects for pool in pools]:
+    tiers = [pool - suspects - {block.proposer for block in window[:k]} for k in range(election.exclude, 0, -1) for pool in pools]
+    for candidates in tiers + [{leader} - suspects] + [pool - suspects for pool in pools]:
         if candidates:
             leader = sorted(candidates)[int(digest(("leader-reputation", view), 8), 16) % len(candidates)]
             break
@@ -728,7 +729,7 @@ def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
     replicas stay within a few views, do not."""
     from hotstuff_spec import GENESIS, GENESIS_QC, QC, Block, Config, InvalidMessage, NewView, Proposal, Receive, Vote, step
     from hotstuff_spec.errors import ViewOutOfRange
-    from hotstuff_spec.replica import initial_state
+    from hotstuff_spec.replica import initial_state, vote_collector
 
     def body():
         config = Config(4, 1)
@@ -776,18 +777,18 @@ def boundary_checks(rules: Rules) -> Iterator[CheckOutcome]:
                     return False, f"{what} at replica {identity}: {got}, expected {want}", {}, {"boundaries": False}, None
         ignored = 0
         for identity in config.replicas:
-            if identity == config.leader(2):
+            if identity == vote_collector(config, rules, b1):
                 continue
             for voter in quorum:
                 state = fresh(identity)
                 after, effects = step(config, rules, state, Receive(voter, Vote(b1, voter)))
                 if after != state or effects:
-                    return False, f"a vote of view 1 delivered to replica {identity}, which does not lead view 2, changed it", {}, \
+                    return False, f"a vote of view 1 delivered to replica {identity}, which does not collect it, changed it", {}, \
                         {"boundaries": False}, None
                 ignored += 1
-        leader = config.leader(2)
+        leader = vote_collector(config, rules, b1)
         state = fresh(leader)
-        state, _ = step(config, rules, state, Receive(3, NewView(3, qc2, 3)))  # the leader learns QC(v2)
+        state, _ = step(config, rules, state, Receive(3, NewView(3, qc2, 3)))  # the collector learns QC(v2)
         if state.qc_high.view != 2:
             return False, "a NEW-VIEW carrying QC(v2) did not raise the receiver's qc_high to view 2", {}, {"boundaries": False}, None
         for voter in quorum:

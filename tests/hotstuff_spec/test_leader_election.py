@@ -45,17 +45,18 @@ def test_a_view_change_stays_the_schedules_and_a_direct_extension_is_elected():
     assert elected == 0 or not leads(CONFIG, REPUTATION, elected, 5, qc_for(b3))  # elected from b4, not b3
 
 
-def test_authors_come_first_less_the_last_authors_and_the_suspects():
-    # G - b2 by 1 - b3 by 2 - b4 by 3: view 1 left no block; its suspects are the schedule's
-    # leader of view 1 (0) and the leader the chain would have elected next.
+def test_a_skipped_view_suspects_the_blocks_proposer_and_the_two_leaders_of_the_view():
+    # G - b2 by 1 - b3 by 2 - b4 by 3: b2 skips view 1, whose leader on genesis is the schedule's
+    # (0) and whose next elected leader would have been the schedule's of view 2 (1); b2's own
+    # proposer is 1 too. Named once each, both are left out.
     b2 = child(GENESIS, 2, proposer=1)
     b3 = child(b2, 3, proposer=2)
     b4 = child(b3, 4, proposer=3)
     election = LeaderReputation()
     assert [block.view for block in chain_of(b4, 10)] == [4, 3, 2]
-    assert gap_suspects(election, CONFIG, GENESIS)[0] == 0
-    assert 0 in suspected(election, CONFIG, chain_of(b4, 10))
-    assert elect(election, CONFIG, b4, 5) == 1  # authors {1, 2, 3} less {3, 2} (the last two authors)
+    assert gap_suspects(election, CONFIG, GENESIS) == (0, 1)
+    assert suspected(election, CONFIG, chain_of(b4, 10)) == {0, 1}
+    assert elect(election, CONFIG, b4, 5) == 2  # authors {1, 2, 3} less {0, 1}, less the last author 3
 
 
 def test_diembft_as_written_draws_from_the_signers_and_keeps_a_replica_that_only_votes():
@@ -69,25 +70,28 @@ def test_diembft_as_written_draws_from_the_signers_and_keeps_a_replica_that_only
 
 
 def test_the_replica_suspected_in_every_gap_is_the_one_left_out():
-    """Two gaps whose suspect pairs share one replica: only that one is excluded."""
+    """Two gaps whose suspects share one replica: only that one is excluded."""
     election = LeaderReputation()
     blocks = [child(GENESIS, 1, proposer=0)]
-    for view in range(2, 14):
+    for view in range(2, 8):
         blocks.append(child(blocks[-1], view, proposer=elect(election, CONFIG, blocks[-1], view)))
-    first = gap_suspects(election, CONFIG, blocks[-1])
-    hidden = child(blocks[-1], 16, proposer=CONFIG.leader(16))  # views 14 and 15 skipped
-    again = child(hidden, hidden.view + 1, proposer=elect(election, CONFIG, hidden, hidden.view + 1))
-    second = gap_suspects(election, CONFIG, again)
-    later = child(again, again.view + 3, proposer=CONFIG.leader(again.view + 3))
-    counted = suspected(election, CONFIG, chain_of(later, 10))
-    assert counted == set(first) & set(second) or not set(first) & set(second)
+    assert [block.proposer for block in blocks] == [0, 1, 0, 2, 1, 0, 2]  # rotating among the authors
+    after_gap = child(blocks[-1], 10, proposer=CONFIG.leader(10))  # views 8 and 9 skipped
+    direct = child(after_gap, 11, proposer=elect(election, CONFIG, after_gap, 11))
+    second_gap = child(direct, 13, proposer=CONFIG.leader(13))  # view 12 skipped
+    first = {*gap_suspects(election, CONFIG, blocks[-1]), after_gap.proposer}
+    second = {*gap_suspects(election, CONFIG, direct), second_gap.proposer}
+    assert (first, second) == ({0, 1}, {0, 2, 3})
+    assert suspected(election, CONFIG, chain_of(second_gap, 10)) == {0}
 
 
-def test_when_the_exclusions_leave_nobody_the_last_authors_come_back_first():
-    b2 = child(GENESIS, 2, proposer=1)
-    b3 = child(b2, 3, proposer=2)
-    # authors {1, 2} are both among the last two: the pick is among them, not the signers
-    assert elect(LeaderReputation(), CONFIG, b3, 4) in (1, 2)
+def test_when_the_exclusions_leave_nobody_the_older_author_comes_back_then_the_schedule():
+    b1 = child(GENESIS, 1, proposer=0)
+    b2 = child(b1, 2, proposer=1)
+    # authors {0, 1} are the last two and there are no signers yet: the older author comes back
+    assert elect(LeaderReputation(), CONFIG, b2, 3) == 0
+    # the only author is the parent's own proposer: the schedule's leader before it leads twice
+    assert elect(LeaderReputation(), CONFIG, b1, 2) == CONFIG.leader(2)
     assert elect(LeaderReputation(), CONFIG, GENESIS, 1) == CONFIG.leader(1)  # nobody at all: the schedule
 
 

@@ -16,16 +16,16 @@ from model_check.hotstuff import Bounds, liveness_scenario
 QUICK = {entry.label: entry for entry in PROFILES["quick"].exhaustive}
 
 # distinct states of each quick-profile exhaustive check under `reputation` (hotswarm audit --rules
-# reputation --profile quick); the two slow ones run with -m slow. More than hotstuff's where a view
-# can change: there both the schedule's leader (on NEW-VIEWs) and the replica the chain elects (on
-# the QC of the view before) may propose.
+# reputation --profile quick); the two slow ones run with -m slow. More than hotstuff's where views
+# change after the first few: there both the schedule's leader (on NEW-VIEWs) and the replica the
+# chain elects (on the QC of the view before) may propose.
 PINNED = {
     "honest n=4 v<=1": 222,
-    "silent replica n=4 v<=2": 38674,
+    "silent replica n=4 v<=2": 11050,
     "equivocating leader n=4 v<=1": 666,
     "liveness, crashed leader n=4 horizon 8": 8159,
 }
-SLOW = {"liveness, crashed leader n=4 horizon 10": 32735, "synchronous honest n=4 v<=4 (por)": 59552}
+SLOW = {"liveness, crashed leader n=4 horizon 10": 32735, "synchronous honest n=4 v<=4 (por)": 59371}
 
 
 def test_reputation_is_registered_under_its_name():
@@ -57,7 +57,7 @@ def test_twins_at_two_views_finds_no_violation():
 def test_fuzz_campaign_finds_no_violation():
     report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (60, 5770, 0)
+    assert (report.runs, report.steps, report.undecided) == (60, 5802, 0)
 
 
 def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
@@ -68,4 +68,4 @@ def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
     166 and 219 split the map; the collector of a block's votes is now read off that block."""
     report = fuzz.campaign(["rotation"], "reputation", 0, runs=200)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (200, 7679, 0)
+    assert (report.runs, report.steps, report.undecided) == (200, 8218, 0)
