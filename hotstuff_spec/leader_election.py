@@ -133,15 +133,18 @@ def gap_suspects(election: LeaderReputation, config, parent: Block) -> tuple[Rep
 
 
 def suspected(election: LeaderReputation, config, chain: list[Block]) -> set[ReplicaId]:
-    """Suspicion counted over the window: each block of the chain whose parent is older than the
-    view before it names its suspects: the two of the view it skips after the parent
-    (gap_suspects) and its own proposer (a view-change leader may fork honest blocks out). The
-    replicas named most often are left out: with one faulty replica causing every gap, it is the
-    one named every time."""
+    """Suspicion counted over the window: a block of the chain whose parent is older than the view
+    before it names the two suspects of the view it skips after the parent (gap_suspects); a block
+    that directly extends its parent but was proposed by the view-change leader names the leader
+    elected to extend that parent, which did not (its failure is otherwise invisible: the
+    view-change leader gathered the QC from the NEW-VIEWs' re-sent votes). The replicas named most
+    often are left out: with one faulty replica causing every failure, it is named every time."""
     counts = Counter()
     for block in chain:
         if block.justify.view + 1 < block.view:
-            counts.update(set(gap_suspects(election, config, block.parent)) | {block.proposer})
+            counts.update(set(gap_suspects(election, config, block.parent)))
+        elif block.proposer != (elected := elect(election, config, block.parent, block.view)):
+            counts[elected] += 1  # the view-change leader extended parent: the elected one did not
     if not counts:
         return set()
     most = max(counts.values())

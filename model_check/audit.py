@@ -339,9 +339,11 @@ def reference_election(election, config, parent, view, memo: dict | None = None)
     parent and its ancestors (at most `window`, stopping at a block without justify); its authors
     are their proposers, its signers the voters of their justify QCs but parent's own. With
     exclude_failed, every block of the window whose justify is older than the view before it
-    names three suspects: its own proposer, the leader this oracle elects on the block's parent
-    for the view after it, and the one it elects after that on a child of that parent by the
-    second (the child's QC unread); the replicas named by the most such blocks are the suspects.
+    names two suspects: the leader this oracle elects on the block's parent for the view after
+    it, and the one it elects after that on a child of that parent by the first (the child's QC
+    unread); a block whose justify is of the view before it but whose proposer is not the leader
+    this oracle elects on its parent for its view names that leader. The replicas named most
+    often are the suspects.
     The candidates, in order: for k = exclude down to 1, authors less the suspects and the last
     k authors, then authors and signers less the same; the config's leader of `view` unless a
     suspect; authors less the suspects; authors and signers less the suspects (signers alone,
@@ -368,8 +370,10 @@ def reference_election(election, config, parent, view, memo: dict | None = None)
                 before = block.parent
                 first = reference_election(election, config, before, before.view + 1, memo)
                 child = Block(parent=before, view=before.view + 1, commands=(), justify=QC(before.view, before, ()), proposer=first)
-                for replica in {block.proposer, first, reference_election(election, config, child, before.view + 2, memo)}:
+                for replica in {first, reference_election(election, config, child, before.view + 2, memo)}:
                     named[replica] = named.get(replica, 0) + 1
+            elif block.proposer != (due := reference_election(election, config, block.parent, block.view, memo)):
+                named[due] = named.get(due, 0) + 1
         suspects = {replica for replica, count in named.items() if count == max(named.values())}
     pools = [authors, authors | signers] if election.prefer_authors else [signers]
     leader = config.leader(view)

@@ -45,10 +45,10 @@ def test_a_view_change_stays_the_schedules_and_a_direct_extension_is_elected():
     assert elected == 0 or not leads(CONFIG, REPUTATION, elected, 5, qc_for(b3))  # elected from b4, not b3
 
 
-def test_a_skipped_view_suspects_the_blocks_proposer_and_the_two_leaders_of_the_view():
+def test_a_skipped_view_suspects_its_two_leaders_and_the_direct_blocks_none():
     # G - b2 by 1 - b3 by 2 - b4 by 3: b2 skips view 1, whose leader on genesis is the schedule's
-    # (0) and whose next elected leader would have been the schedule's of view 2 (1); b2's own
-    # proposer is 1 too. Named once each, both are left out.
+    # (0) and whose next elected leader would have been the schedule's of view 2 (1); b3 and b4
+    # are by the replicas elected to extend their parents. Named once each, 0 and 1 are left out.
     b2 = child(GENESIS, 2, proposer=1)
     b3 = child(b2, 3, proposer=2)
     b4 = child(b3, 4, proposer=3)
@@ -69,20 +69,28 @@ def test_diembft_as_written_draws_from_the_signers_and_keeps_a_replica_that_only
     assert {elect(diem, CONFIG, b4, view) for view in range(5, 40)} == {0, 1}
 
 
-def test_the_replica_suspected_in_every_gap_is_the_one_left_out():
-    """Two gaps whose suspects share one replica: only that one is excluded."""
-    election = LeaderReputation()
-    blocks = [child(GENESIS, 1, proposer=0)]
-    for view in range(2, 8):
-        blocks.append(child(blocks[-1], view, proposer=elect(election, CONFIG, blocks[-1], view)))
-    assert [block.proposer for block in blocks] == [0, 1, 0, 2, 1, 0, 2]  # rotating among the authors
-    after_gap = child(blocks[-1], 10, proposer=CONFIG.leader(10))  # views 8 and 9 skipped
-    direct = child(after_gap, 11, proposer=elect(election, CONFIG, after_gap, 11))
-    second_gap = child(direct, 13, proposer=CONFIG.leader(13))  # view 12 skipped
-    first = {*gap_suspects(election, CONFIG, blocks[-1]), after_gap.proposer}
-    second = {*gap_suspects(election, CONFIG, direct), second_gap.proposer}
-    assert (first, second) == ({0, 1}, {0, 2, 3})
-    assert suspected(election, CONFIG, chain_of(second_gap, 10)) == {0}
+def _rotation(parent, first, last):
+    """Direct extensions of `parent` in views first..last, each by the leader the chain elects."""
+    blocks = [parent]
+    for view in range(first, last + 1):
+        blocks.append(child(blocks[-1], view, proposer=elect(REPUTATION.leader_election, CONFIG, blocks[-1], view)))
+    return blocks[1:]
+
+
+def test_the_replica_named_most_often_is_the_one_left_out():
+    """Two gaps name disjoint pairs (four replicas tie); a direct block then proposed by the
+    view-change leader, not by the replica elected to extend its parent, names that replica once
+    more: only it is left out."""
+    election = REPUTATION.leader_election
+    b7 = _rotation(GENESIS, 1, 7)[-1]
+    after_first = child(b7, 9, proposer=CONFIG.leader(9))  # view 8 skipped
+    b10 = _rotation(after_first, 10, 10)[-1]
+    after_second = child(b10, 12, proposer=CONFIG.leader(12))  # view 11 skipped
+    assert set(gap_suspects(election, CONFIG, b7)) | set(gap_suspects(election, CONFIG, b10)) == {0, 1, 2, 3}
+    assert suspected(election, CONFIG, chain_of(after_second, 10)) == {0, 1, 2, 3}
+    due = elect(election, CONFIG, after_second, 13)
+    by_view_change = child(after_second, 13, proposer=(due + 1) % 4)
+    assert suspected(election, CONFIG, chain_of(by_view_change, 10)) == {due}
 
 
 def test_when_the_exclusions_leave_nobody_the_older_author_comes_back_then_the_schedule():

@@ -57,7 +57,7 @@ def test_twins_at_two_views_finds_no_violation():
 def test_fuzz_campaign_finds_no_violation():
     report = fuzz.campaign(["walk", "byzzfuzz"], "reputation", 0, runs=60)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (60, 5802, 0)
+    assert (report.runs, report.steps, report.undecided) == (60, 5761, 0)
 
 
 def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
@@ -68,4 +68,4 @@ def test_rotation_campaign_finds_no_stall_where_round_robin_commits():
     166 and 219 split the map; the collector of a block's votes is now read off that block."""
     report = fuzz.campaign(["rotation"], "reputation", 0, runs=200)
     assert report.violation is None
-    assert (report.runs, report.steps, report.undecided) == (200, 8218, 0)
+    assert (report.runs, report.steps, report.undecided) == (200, 8157, 0)
