@@ -64,14 +64,16 @@ def test_the_stall_scenario_is_violated_under_hotstuff_with_the_saved_lasso():
 @pytest.mark.slow
 def test_the_stall_scenario_has_no_violating_lasso_under_reputation():
     """At the saved lasso's bounds (at most 5 messages in flight) a complete search finds no
-    violating lasso but leaves 163 states past the in-flight bound unjudged: inconclusive. Raising
-    the bound judges them all (47, 7 and 1 left at 6, 7 and 8): at 9, CommitsInWindow holds."""
+    violating lasso but leaves states past the in-flight bound unjudged: inconclusive (163 of them
+    and 490,234 states under the map election; not re-measured under the chain-function election).
+    At 9 in flight, CommitsInWindow holds (1,600,067 states: where a view changes both the
+    view-change leader and the elected collector may propose)."""
     report = ENTRY.check(rules="reputation")
     assert report.violation is None and report.result.complete
     assert report.verdict == "inconclusive" and "163 states past the bounds" in report.inconclusive
     assert report.result.distinct_states == 490234
     wider = replace(ENTRY, bounds=replace(ENTRY.bounds, max_in_flight=9)).check(rules="reputation")
-    assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 770431)
+    assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 1600067)
 
 
 @pytest.mark.slow
