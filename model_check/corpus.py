@@ -180,7 +180,7 @@ _HIDING_LEADER_NOTE = ("the hiding leader of view 5 forms QC(b4) and shows it to
 CORPUS["reputation-keeps-failed-proposers"] = _liveness(
     "reputation-keeps-failed-proposers", 6, "CommitsInWindow", 52, in_ci=False, spec_exhausted=False,
     note=_HIDING_LEADER_NOTE + "; DiemBFT v4's election as written keeps the voting Byzantine active and elects it "
-    "(697,179 states, ~690 s on 2 loaded cores). The reference here is `reputation`, which has no violating lasso on "
+    "(313,429 states, 28 CPU-s). The reference here is `reputation`, which has no violating lasso on "
     "these bounds; `hotstuff` stalls on this scenario too", **_HIDING_LEADER_STALL)
 
 # Limits of a correct protocol, not bugs of a mutant: scenarios where `rules` is violated and a

@@ -64,14 +64,14 @@ def test_the_stall_scenario_is_violated_under_hotstuff_with_the_saved_lasso():
 @pytest.mark.slow
 def test_the_stall_scenario_has_no_violating_lasso_under_reputation():
     """At the saved lasso's bounds (at most 5 messages in flight) a complete search finds no
-    violating lasso but leaves states past the in-flight bound unjudged: inconclusive (163 of them
-    and 490,234 states under the map election; not re-measured under the chain-function election).
-    At 9 in flight, CommitsInWindow holds (1,600,067 states: where a view changes both the
-    view-change leader and the elected collector may propose)."""
+    violating lasso but leaves 602 states past the in-flight bound unjudged: inconclusive. At 9 in
+    flight, CommitsInWindow holds. (Under the map election: 163 unjudged of 490,234 states, and
+    770,431 at 9; more now because where a view changes both the view-change leader and the
+    elected collector may propose.)"""
     report = ENTRY.check(rules="reputation")
     assert report.violation is None and report.result.complete
-    assert report.verdict == "inconclusive" and "163 states past the bounds" in report.inconclusive
-    assert report.result.distinct_states == 490234
+    assert report.verdict == "inconclusive" and "602 states past the bounds" in report.inconclusive
+    assert report.result.distinct_states == 876864
     wider = replace(ENTRY, bounds=replace(ENTRY.bounds, max_in_flight=9)).check(rules="reputation")
     assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 1600067)
 
@@ -82,5 +82,5 @@ def test_diembft_election_as_written_is_caught_on_the_stall_scenario():
     assert entry.scenario.nodes == ENTRY.scenario.nodes
     report = entry.check()
     assert report.violation.property.name == "CommitsInWindow"
-    assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 697179)
+    assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 313429)
 
