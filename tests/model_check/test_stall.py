@@ -27,8 +27,8 @@ def test_the_stall_lasso_replays_violated_under_hotstuff():
 
 @pytest.mark.parametrize("rules", sorted(set(VARIANTS) - {"hotstuff"}))
 def test_the_lasso_does_not_apply_under_another_election(rules):
-    """Under `reputation` the honest replicas elect the leader of view 5 from QC(b3): the votes of
-    view 4 go to an honest leader, so the recorded run (votes to the hiding replica 0) diverges."""
+    """Under `reputation` the votes for b4 go to the leader b4's chain elects for view 5, an honest
+    author, so the recorded run (votes to the hiding replica 0) diverges."""
     schedule = Schedule.load(LASSO)
     with pytest.raises(ReplayError, match="scheduled event is not enabled"):
         replay(replace(schedule, scenario=replace(schedule.scenario, rules=rules)))
@@ -64,14 +64,16 @@ def test_the_stall_scenario_is_violated_under_hotstuff_with_the_saved_lasso():
 @pytest.mark.slow
 def test_the_stall_scenario_has_no_violating_lasso_under_reputation():
     """At the saved lasso's bounds (at most 5 messages in flight) a complete search finds no
-    violating lasso but leaves 163 states past the in-flight bound unjudged: inconclusive. Raising
-    the bound judges them all (47, 7 and 1 left at 6, 7 and 8): at 9, CommitsInWindow holds."""
+    violating lasso but leaves 602 states past the in-flight bound unjudged: inconclusive. At 9 in
+    flight, CommitsInWindow holds. (Under the map election: 163 unjudged of 490,234 states, and
+    770,431 at 9; more now because where a view changes both the view-change leader and the
+    elected collector may propose.)"""
     report = ENTRY.check(rules="reputation")
     assert report.violation is None and report.result.complete
-    assert report.verdict == "inconclusive" and "163 states past the bounds" in report.inconclusive
-    assert report.result.distinct_states == 490234
+    assert report.verdict == "inconclusive" and "602 states past the bounds" in report.inconclusive
+    assert report.result.distinct_states == 876864
     wider = replace(ENTRY, bounds=replace(ENTRY.bounds, max_in_flight=9)).check(rules="reputation")
-    assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 770431)
+    assert (wider.verdict, wider.violation, wider.result.complete, wider.result.distinct_states) == ("ok", None, True, 1600067)
 
 
 @pytest.mark.slow
@@ -80,5 +82,5 @@ def test_diembft_election_as_written_is_caught_on_the_stall_scenario():
     assert entry.scenario.nodes == ENTRY.scenario.nodes
     report = entry.check()
     assert report.violation.property.name == "CommitsInWindow"
-    assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 697179)
+    assert (len(report.violation.trace), report.result.distinct_states) == (entry.trace_length, 313429)
 
