@@ -118,6 +118,12 @@ def owners_of(fingerprints: np.ndarray, partitions: int) -> np.ndarray:
     return ((fingerprints >> np.uint64(32)) * np.uint64(partitions)) >> np.uint64(32)
 
 
+def owners_by_part(states, part: slice, partitions: int) -> np.ndarray:
+    """The owner of each state by the slice of it a model names (`owner_part`): states sharing
+    that part share a partition (the part holds ints, whose hash is the same in every process)."""
+    return owners_of(spread([hash(state[part]) for state in states]), partitions)
+
+
 @dataclass(frozen=True)
 class SearchSpec:
     """What every partition is told: the model's reference and the search's settings."""
@@ -395,8 +401,7 @@ class Partition:
             if partitions == 1:
                 owners = None
             elif self.owner_part is not None:
-                part = self.owner_part
-                owners = owners_of(spread([hash(s[part]) for s in states]), partitions)
+                owners = owners_by_part(states, self.owner_part, partitions)
             else:
                 owners = owners_of(fingerprints, partitions)
         else:
@@ -722,7 +727,7 @@ class PartitionedSearch:
             return True
         owner_part = getattr(model, "owner_part", None)
         if owner_part is not None:
-            owners = owners_of(spread([hash(entry[1][owner_part]) for entry in chosen]), self.spec.partitions).tolist()
+            owners = owners_by_part([entry[1] for entry in chosen], owner_part, self.spec.partitions).tolist()
         else:
             owners = self._owners_of([entry[3] for entry in chosen])
         per_partition: list[list] = [[] for _ in range(self.spec.partitions)]
