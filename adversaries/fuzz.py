@@ -25,6 +25,7 @@ deadlocks), else "ok" (or "undecided" when the step budget ran out first).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import random
@@ -780,13 +781,16 @@ def campaign(campaigns: Sequence[str], rules: str, seed: int, runs: int | None =
                 next_batch += 1
             if not tasks:
                 break
-            for task, result in zip(tasks, executor.map(run_batch, tasks)):
-                report.runs += result["runs"]
-                report.steps += result["steps"]
-                report.undecided += result["undecided"]
-                if result["violation"] is not None:
-                    report.violation = dict(result["violation"], campaign=task.campaign)
-                    break
+            # closed here, not by the collector: zip leaves the map unfinished, and a stop landing in
+            # a finalizer's pool shutdown would be ignored rather than raised
+            with contextlib.closing(executor.map(run_batch, tasks)) as results:
+                for task, result in zip(tasks, results):
+                    report.runs += result["runs"]
+                    report.steps += result["steps"]
+                    report.undecided += result["undecided"]
+                    if result["violation"] is not None:
+                        report.violation = dict(result["violation"], campaign=task.campaign)
+                        break
             report.seconds = time.monotonic() - start
             if progress is not None:
                 progress(report)

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from urllib.parse import urlsplit
 
 from .errors import InputError
-from .stopping import end_processes, ignore_stop_signals_in_worker, requested, signals_blocked
+from .stopping import end_processes, ignore_stop_signals_in_worker, raise_if_stopped, requested, signals_blocked
 
 DASK_SCHEMES = ("tcp", "tls")
 CONNECT_TIMEOUT_SECONDS = 15
@@ -87,6 +87,7 @@ class SerialExecutor(_Closing):
     jobs = 1
 
     def map(self, function: Callable, tasks: Iterable, progress: bool | str | None = None) -> Iterator:
+        raise_if_stopped()
         if not progress:
             return map(function, tasks)
         return self._map_with_progress(function, tasks, progress)
@@ -112,6 +113,7 @@ class ProcessExecutor(_Closing):
         """A list (anything with a length) is mapped in chunks of about 1/8 of a worker's share; an
         iterator is streamed, a few tasks per worker ahead, so that a huge one is never listed whole
         and its first results come soon."""
+        raise_if_stopped()
         sized = _length(tasks) is not None
         if sized:
             tasks = list(tasks)
@@ -258,6 +260,7 @@ class DaskExecutor(_Closing):
         """
         from distributed import as_completed
 
+        raise_if_stopped()
         _check_picklable(function)
         total = _length(tasks)
         if chunksize is None:

@@ -54,6 +54,14 @@ def requested() -> Stopped | None:
     return _received
 
 
+def raise_if_stopped() -> None:
+    """Raise the stop received so far, if any. Called before new work is handed out: a stop that
+    landed in a finalizer (a generator closed by the collector), where Python ignores exceptions,
+    is raised here instead of being lost while the run goes on."""
+    if _received is not None:
+        raise _received
+
+
 def as_stopped(interrupt: KeyboardInterrupt) -> Stopped:
     """`interrupt` as a Stopped: a bare KeyboardInterrupt (raised without our handler) is a SIGINT."""
     if isinstance(interrupt, Stopped):

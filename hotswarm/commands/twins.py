@@ -4,6 +4,7 @@ scenario space of docs/twins.md, and run each scenario on the spec for safety an
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import tempfile
 import time
@@ -180,9 +181,11 @@ def _run(args, space, shard) -> int:
                   f"{scenario_in_words(space, shown.scenario)}, not shrunk or saved")
         print("nothing written", flush=True)
 
-    with on_stop(print_stopped), executor:
-        work = batches(space, source, args.rules, args.sync_views, batch_size, remember_steps=args.sample is None)
-        for result in (r for batch in executor.map(run, work) for r in batch):
+    work = batches(space, source, args.rules, args.sync_views, batch_size, remember_steps=args.sample is None)
+    # the map is closed by the with on a break, not later by the collector, where a stop landing
+    # in its pool's shutdown would be ignored rather than raised
+    with on_stop(print_stopped), executor, contextlib.closing(executor.map(run, work)) as mapped:
+        for result in (r for batch in mapped for r in batch):
             if args.budget is not None and time.monotonic() - start >= args.budget:
                 break
             runs += 1

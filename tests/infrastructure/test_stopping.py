@@ -13,7 +13,7 @@ import cloudpickle
 import psutil
 import pytest
 
-from infrastructure.executors import DaskExecutor, ProcessExecutor
+from infrastructure.executors import DaskExecutor, ProcessExecutor, SerialExecutor
 from infrastructure.json_files import write_json
 from infrastructure.stopping import Stopped, as_stopped, handing_back, on_stop, requested, stop_on_signals
 
@@ -71,6 +71,28 @@ def test_a_signal_inside_raises_stopped_in_the_main_thread_and_the_handlers_come
     assert raised.value.signum == signum
     assert signal.getsignal(signum) is before
     assert requested() is None
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+@pytest.mark.parametrize("executor", [SerialExecutor(), ProcessExecutor(2)], ids=["serial", "pool"])
+def test_a_stop_python_ignored_in_a_finalizer_is_raised_by_the_next_map(executor):
+    """A consumer that drops an unfinished map (zip over it, a break) leaves its close to the
+    collector, and Python ignores what a finalizer raises: the run would go on after the signal."""
+    def unfinished():
+        try:
+            yield 1
+        finally:
+            time.sleep(LONG_TASK_SECONDS)  # a pool's shutdown, where the signal lands
+
+    started = time.monotonic()
+    with pytest.raises(Stopped) as raised, stop_on_signals():
+        dropped = unfinished()
+        next(dropped)
+        _signal_soon(signal.SIGTERM, after=0.2)
+        del dropped  # the stop is raised in the finalizer, and ignored there
+        list(executor.map(_square, [1, 2, 3]))
+    assert raised.value.signum == signal.SIGTERM
+    assert time.monotonic() - started < LONG_TASK_SECONDS
 
 
 def test_a_loop_hands_back_what_it_had_done_and_the_stop_goes_on():
