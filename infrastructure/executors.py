@@ -89,7 +89,7 @@ class SerialExecutor(_Closing):
     def map(self, function: Callable, tasks: Iterable, progress: bool | str | None = None) -> Iterator:
         raise_if_stopped()
         if not progress:
-            return map(function, tasks)
+            return (function(task) for task in tasks)  # a generator, as every executor's: a caller may close it
         return self._map_with_progress(function, tasks, progress)
 
     @staticmethod
