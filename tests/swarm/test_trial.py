@@ -120,15 +120,27 @@ def test_situation_a_minus_f_flies_the_regular_agents_of_b_alone():
     assert (seven.agents, seven.k, seven.f) == (5, 0, 1)
 
 
+_NO_CYCLE_LEFT = """
+import gc, sys
+from swarm.trial import TrialSpec, run_trial
+spec = TrialSpec(width=10, height=10, world_seed=1, agent_seed=2, situation=sys.argv[1], environment="obstacles",
+                 lies=("false-target", "false-marks"), lie_rate=0.5)
+run_trial(spec)  # the first trial fills the process's caches; the second is what a campaign's trials cost
+gc.collect()
+gc.disable()  # before the trial too, so that nothing it leaves is collected before the count
+print(run_trial(spec).rounds, gc.collect())
+"""
+
+
 @pytest.mark.parametrize("situation", ["B", "C"])
 def test_a_trial_leaves_no_reference_cycle_for_the_paused_collector(situation):
-    """run_trial pauses the cyclic garbage collector: what a trial frees must all go by reference counting."""
-    import gc
+    """run_trial pauses the cyclic garbage collector: what a trial frees must all go by reference counting.
+    Counted in a fresh interpreter: in a test worker, a bounded cache of another test's making (one
+    keyed by classes, say) may be emptied during the trial and hand the collector cycles that are not
+    the trial's."""
+    import subprocess
+    import sys
 
-    spec = replace(BASE, situation=situation, environment="obstacles", lies=("false-target", "false-marks"), lie_rate=0.5)
-    gc.collect()
-    gc.disable()  # before the trial too, so that nothing it leaves is collected before the count
-    try:
-        assert run_trial(spec).rounds > 0 and gc.collect() == 0
-    finally:
-        gc.enable()
+    ran = subprocess.run([sys.executable, "-c", _NO_CYCLE_LEFT, situation], capture_output=True, text=True, check=True)
+    rounds, collected = map(int, ran.stdout.split())
+    assert rounds > 0 and collected == 0
