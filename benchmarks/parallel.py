@@ -317,7 +317,10 @@ def main() -> None:
     if args.dask:
         from distributed import Client, LocalCluster
 
-        cluster = LocalCluster(n_workers=max(workers), threads_per_worker=1, processes=True, dashboard_address=None)
+        from infrastructure.executors import dask_config_for_computing
+
+        with dask_config_for_computing():  # as `--dask local` starts its workers
+            cluster = LocalCluster(n_workers=max(workers), threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
         for name, reference in ({} if args.skip_voting else models(args.quick)).items():

@@ -179,6 +179,27 @@ def make_executor(jobs: int | None = None) -> SerialExecutor | ProcessExecutor:
 # ----------------------------------------------------------------------------- Dask
 
 
+# What a local cluster's workers do besides our tasks, each a thread that takes the GIL from the
+# task (or, on two cores, a core from the other worker): the statistical profiler samples every
+# thread's stack every 10 ms, the event loop's health tick runs every 20 ms, the memory and system
+# monitors every 0.1 and 0.5 s. Nothing here reads those, so they run seldom or not at all: about
+# 8% of a partitioned search's wall time on two cores (benchmarks/parallel.py --dask).
+COMPUTING_WORKERS = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+
+def dask_config_for_computing():
+    """The Dask configuration a LocalCluster of ours starts its workers under (COMPUTING_WORKERS):
+    a context manager around the cluster's creation; the nannies pass it on to their workers."""
+    import dask
+
+    return dask.config.set(COMPUTING_WORKERS)
+
+
 def _run_chunk(function: Callable, chunk: list) -> list:
     """Several tasks in one Dask task: the scheduler's per-task cost is paid once per chunk."""
     return [function(task) for task in chunk]
@@ -222,8 +243,9 @@ class DaskExecutor(_Closing):
         # scheduler's HTTP endpoint on a free port, so that clusters on one machine never clash
         # A Ctrl-C reaches the workers too (their nannies spawn them from threads that do not block
         # it); once started they shut down quietly on it, and close() ends them on a stop either way.
-        cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                               scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
+        with dask_config_for_computing():
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
         try:
             client = Client(cluster)
         except BaseException:

@@ -72,9 +72,13 @@ def _call_partition(run: str, index: int, method: str, args: tuple):
 
 
 @cyclic_gc_paused
-def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, expanded: tuple, *buckets: bytes) -> tuple[dict, dict]:
+def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, expanded: tuple, *buckets) -> tuple[dict, dict]:
     """The partition's summaries of the level: its expansion's (`expanded`, made on this worker:
-    returned from here rather than fetched by a task of its own) and its absorption's."""
+    returned from here rather than fetched by a task of its own) and its absorption's. `buckets`
+    are this partition's buckets, or (`whole`, see DaskPartitions.level) the other partitions'
+    expansions, each holding one."""
+    if buckets and isinstance(buckets[0], tuple):
+        buckets = tuple(other[1][index] for other in buckets)
     return expanded[0], _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
 
 
@@ -89,7 +93,9 @@ class DaskPartitions:
     from its reference (or from `model`, shipped by cloudpickle); a level is one graph of tasks:
     every partition expands, each bucket is sliced on the worker that made it and moves straight
     to its owner's absorb, which returns both of its partition's summaries to the client: 2N
-    tasks and N(N-1) slices per level."""
+    tasks and N(N-1) slices per level. With two partitions there is nothing to slice: each
+    expansion moves whole, and a level is two stages of tasks, not three (each stage costs some
+    10 ms of the scheduler's round trips)."""
 
     @staticmethod
     def factory(client, model=None, hooks=None):
@@ -127,6 +133,8 @@ class DaskPartitions:
         expanded = [self._submit(_call_partition, p, "expand", (ranks[p],)) for p in range(count)]
 
         def bucket(p: int, q: int):
+            if count == 2:  # p's expansion holds q's bucket alone: moved whole, a stage of tasks fewer
+                return expanded[p]
             return self.client.submit(_item, expanded[p], 1, q, workers=[self.homes[p]], allow_other_workers=False, pure=False)
 
         absorbed = [self._submit(_absorb_buckets, q, pending, depth, expanded[q], *[bucket(p, q) for p in range(count) if p != q])
