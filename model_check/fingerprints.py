@@ -58,6 +58,33 @@ def fingerprint_of(key: Hashable, hasher: Callable[[Hashable], int] | None = Non
     return int(spread([hasher(key)])[0])
 
 
+MERGE_BLOCK = 1 << 16  # fingerprints merged at a time: the merge's scratch, 2 blocks (1 MB)
+
+
+def merge_into(merged: np.ndarray, size: int, last: np.ndarray, block: int = MERGE_BLOCK) -> None:
+    """Merge the sorted `last` into the sorted merged[:size], making merged (of size + last.size)
+    sorted, in place, from the top down a block at a time. Each step takes the `block` largest of
+    what is left of both: they fill the top of what is left of `merged`, above every element of
+    merged[:size] still unread, so nothing unread is overwritten. The scratch is two blocks, where
+    sorting the whole array (timsort merging two runs) would take up to half of it: a merge of the
+    last two runs was the search's memory peak in fingerprint mode. Values are unique."""
+    unread, left, out = size, last.size, size + last.size
+    if left and (not size or merged[size - 1] < last[0]):
+        merged[size:] = last  # everything new is above everything stored
+        return
+    while left:  # once `last` is all placed, merged[:unread] is where it belongs
+        take = min(block, out)
+        ours, theirs = merged[max(0, unread - take):unread], last[max(0, left - take):left]
+        both = np.concatenate((ours, theirs))  # a copy: `ours` may be overwritten below
+        both.sort(kind="stable")  # two sorted runs: timsort merges them in linear time
+        top = both[-take:]
+        from_ours = ours.size - int(np.searchsorted(ours, top[0]))
+        merged[out - take:out] = top
+        unread -= from_ours
+        left -= take - from_ours
+        out -= take
+
+
 class FingerprintSet:
     """A set of uint64 fingerprints in sorted runs (see the module docstring). Batches go in whole:
     `absent` says which of a sorted, duplicate-free batch are new, `add` stores new ones."""
@@ -96,19 +123,22 @@ class FingerprintSet:
             # Grown in place (realloc: for a large array the pages are remapped, not copied), so a
             # merge holds the larger run once, not twice as a concatenation would.
             merged.resize(size + last.size, refcheck=False)
-            merged[size:] = last
+            merge_into(merged, size, last)
             del last
-            merged.sort(kind="stable")  # two sorted runs: timsort merges them in linear time
             runs.append(merged)
 
     def compact(self) -> np.ndarray:
-        """Merge every run into one (sorted) and return it."""
-        if len(self.runs) > 1:
-            merged = np.concatenate(self.runs)
-            self.runs = []
-            merged.sort(kind="stable")
-            self.runs = [merged]
-        return self.runs[0] if self.runs else np.empty(0, dtype=np.uint64)
+        """Merge every run into one (sorted), in place as `add` merges, and return it."""
+        runs = self.runs
+        while len(runs) > 1:
+            last = runs.pop()
+            merged = runs.pop()
+            size = merged.size
+            merged.resize(size + last.size, refcheck=False)
+            merge_into(merged, size, last)
+            del last
+            runs.append(merged)
+        return runs[0] if runs else np.empty(0, dtype=np.uint64)
 
     def __contains__(self, fingerprint: int) -> bool:
         return not self.absent(np.array([fingerprint], dtype=np.uint64))[0]
@@ -120,13 +150,15 @@ def optimistic_collision_probability(distinct: int, generated: int) -> float:
     return distinct * max(generated - distinct, 0) / TWO_64
 
 
-def actual_collision_probability(store: FingerprintSet) -> float | None:
+def actual_collision_probability(store: FingerprintSet, chunk: int = 1 << 20) -> float | None:
     """TLC's estimate "based on the actual fingerprints": 1 / the smallest gap between two stored
     fingerprints (Broder's rule of thumb); None with fewer than two."""
     fingerprints = store.compact()
     if fingerprints.size < 2:
         return None
-    gap = int(np.diff(fingerprints).min())
+    # differences taken `chunk` at a time: np.diff of them all would copy the store
+    gap = min(int(np.diff(fingerprints[start:start + chunk + 1]).min())
+              for start in range(0, fingerprints.size - 1, chunk))
     return 1.0 / gap if gap else 1.0
 
 

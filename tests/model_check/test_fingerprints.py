@@ -4,6 +4,8 @@ import random
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from adversaries.scenario import Scenario
 from examples.two_phase_commit import TwoPhaseCommit
@@ -12,6 +14,7 @@ from model_check.fingerprints import (
     FingerprintSet,
     actual_collision_probability,
     fingerprint_of,
+    merge_into,
     optimistic_collision_probability,
     store_of,
 )
@@ -43,6 +46,23 @@ def test_the_store_answers_as_a_python_set_across_merges():
     assert len(store.runs) <= 8  # merged as they grow
     assert store.compact().tolist() == sorted(reference) and store.nbytes == 8 * len(reference)
     assert min(reference) in store and next(v for v in range(50_001) if v not in reference) not in store
+
+
+@given(st.sets(st.integers(0, 10_000), max_size=60), st.sets(st.integers(0, 10_000), max_size=60), st.integers(1, 7))
+def test_a_merge_in_place_a_block_at_a_time_is_the_sorted_union(stored, new, block):
+    new -= stored
+    merged = np.array(sorted(stored), dtype=np.uint64)
+    size = merged.size
+    merged.resize(size + len(new), refcheck=False)
+    merge_into(merged, size, np.array(sorted(new), dtype=np.uint64), block=block)
+    assert merged.tolist() == sorted(stored | new)
+
+
+def test_the_smallest_gap_is_found_across_chunks():
+    values = list(range(0, 10_000, 10)) + [5_001]  # one gap of 1 (5,000 to 5,001), wherever the chunks end
+    store = store_of(values)
+    assert [actual_collision_probability(store, chunk=chunk) for chunk in (1, 7, 10_000)] == [1.0] * 3
+    assert actual_collision_probability(store_of(range(0, 100, 10)), chunk=3) == 1 / 10
 
 
 def test_ints_do_not_collide_where_pythons_hash_does():
