@@ -86,17 +86,24 @@ def hotstuff_arguments(name: str) -> tuple:
     return scenario, bounds, tuple(SAFETY) + (SOME_BLOCK_COMMITTED,) + ((REDUCTION_PREMISE,) if monotone else ()), por, monotone
 
 
-# the peak resident memory of process argv[1] and its descendants (but this one), sampled every
-# 0.2 s until stdin closes; printed in MB
+# the peak memory of process argv[1] and its descendants (but this one), sampled every 0.2 s until
+# stdin closes; printed in MB. Proportional set sizes (a page k processes share counts 1/k in
+# each), where the kernel gives them: forked workers share the parent's pages, and a sum of
+# resident sizes would count those once per worker (2.2 GB for #249's 2 workers, against 1.0 GB)
 SAMPLER = """
 import os, select, sys, psutil
 watched, me, peak = psutil.Process(int(sys.argv[1])), os.getpid(), 0
+def size(process):
+    try:
+        return process.memory_full_info().pss
+    except (AttributeError, psutil.AccessDenied):
+        return process.memory_info().rss
 while not select.select([sys.stdin], [], [], 0.2)[0]:
     total = 0
     for process in [watched, *watched.children(recursive=True)]:
         if process.pid != me:
             try:
-                total += process.memory_info().rss
+                total += size(process)
             except psutil.Error:
                 pass
     peak = max(peak, total)
