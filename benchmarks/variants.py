@@ -44,16 +44,18 @@ def situation_scenario(rules: str, situation: str, n: int, faulty: int, commands
                          workload=tuple(f"tx{i}" for i in range(commands)))
 
 
-def measure(scenario: Scenario, views: int) -> tuple[list[int], list[int], int, int]:
+def measure(scenario: Scenario, views: int) -> tuple[list[int], list[int], int, int, list[int]]:
     """Drive the scenario synchronously until every honest replica is past `views`: the latencies in
-    views and in messages of the blocks committed at honest replicas, the views reached and the
-    messages sent."""
+    views and in messages of the blocks committed at honest replicas, the views reached, the
+    messages sent, and per replica the committed blocks it proposed (how fairly leadership goes)."""
     model = scenario.model()
     state = model.initial_state()
     honest = set(model.honest_nodes)
     sent = 0
     proposed: dict[str, tuple[int, int]] = {}  # block id -> (its view, messages sent before it)
     committed: dict[str, tuple[int, int, int]] = {}  # block id -> (its view, view of the first honest commit, messages then)
+    replicas = scenario.config().replicas
+    proposed_committed = [0] * len(replicas)  # per replica, the committed blocks it proposed
     for _ in range(400 * views * model.node_count):
         if min(state.nodes[i].view for i in honest) > views:
             break
@@ -67,19 +69,22 @@ def measure(scenario: Scenario, views: int) -> tuple[list[int], list[int], int, 
             sent += model.node_count if isinstance(effect, Broadcast) else 1 if isinstance(effect, Send) else 0
             if isinstance(effect, Commit) and outcome.node in honest and effect.block.id not in committed:
                 committed[effect.block.id] = (effect.block.view, state.nodes[outcome.node].view, sent)
+                if effect.block.proposer is not None:
+                    proposed_committed[replicas.index(effect.block.proposer)] += 1
     view_latency, message_latency = [], []
     for block_id, (block_view, commit_view, commit_sent) in committed.items():
         proposal_sent = proposed.get(block_id, (block_view, 0))[1]  # view 1's proposal is sent by initial_state
         view_latency.append(commit_view - block_view)
         message_latency.append(commit_sent - proposal_sent)
-    return view_latency, message_latency, max(state.nodes[i].view for i in honest), sent
+    return view_latency, message_latency, max(state.nodes[i].view for i in honest), sent, proposed_committed
 
 
 def situation_row(rules: str, situation: str, n: int, views: int) -> dict:
     """`measure` pooled over every faulty replica (one run when there is none)."""
-    view_latency, message_latency, reached, sent, commits = [], [], 0, 0, []
+    view_latency, message_latency, reached, sent, commits, proposers = [], [], 0, 0, [], []
     for faulty in ([None] if situation == "synchronous" else range(n)):
-        latencies, messages, run_views, run_sent = measure(situation_scenario(rules, situation, n, faulty, 2 * views), views)
+        latencies, messages, run_views, run_sent, run_proposers = measure(situation_scenario(rules, situation, n, faulty, 2 * views), views)
+        proposers.append(run_proposers)
         view_latency += latencies
         message_latency += messages
         reached += run_views
@@ -92,6 +97,8 @@ def situation_row(rules: str, situation: str, n: int, views: int) -> dict:
         "latency_messages_mean": round(statistics.fmean(message_latency), 1) if message_latency else None,
         "commits_per_view": round(len(view_latency) / reached, 4),
         "commits_per_kilomessage": round(1000 * len(view_latency) / sent, 3) if sent else None,
+        # fairness: per replica, the committed blocks it proposed (per faulty replica's run)
+        "committed_blocks_by_proposer": proposers,
     }
 
 
