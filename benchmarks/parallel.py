@@ -89,7 +89,7 @@ def hotstuff_arguments(name: str) -> tuple:
 # the peak memory of process argv[1] and its descendants (but this one), sampled every 0.2 s until
 # stdin closes; printed in MB. Proportional set sizes (a page k processes share counts 1/k in
 # each), where the kernel gives them: forked workers share the parent's pages, and a sum of
-# resident sizes would count those once per worker (2.2 GB for #249's 2 workers, against 1.0 GB)
+# resident sizes would count those once per worker (#249's 2 workers read 2.2 GB that way here)
 SAMPLER = """
 import os, select, sys, psutil
 watched, me, peak = psutil.Process(int(sys.argv[1])), os.getpid(), 0
