@@ -111,6 +111,7 @@ class PackedHotStuffModel:
 
     portable_states = False  # numbers handed out in this process: model_check/parallel.py runs it in one process
     state_table = Interner  # the tables of a state's parts (packed_portable.py records what each step adds)
+    admission_memo = ADMISSION_MEMO  # this process's share of the network verdicts remembered (`share_memos`)
 
     def __init__(self, scenario, bounds: Bounds | None = None, properties: Sequence[SpecProperty] | None = None):
         self.scenario = scenario
@@ -274,6 +275,14 @@ class PackedHotStuffModel:
         admitted = self._make_admission()
         return actions
 
+    def share_memos(self, processes: int) -> None:
+        """This model is one of `processes` searching one space together (a partition of
+        model_check/parallel.py): its bounded memos get their share of the one-process bounds, so
+        the search's memory for them stays what one process's is. Each partition meets about its
+        share of the timer-view combinations, and a bound of a quarter of ADMISSION_MEMO per
+        worker measured no slower on relab #249 (docs/model-check.md)."""
+        self.admission_memo = max(1, ADMISSION_MEMO // processes)
+
     def _make_admission(self):
         """admitted(state, actions) -> the actions the network adversary admits, or None without one.
 
@@ -321,7 +330,7 @@ class PackedHotStuffModel:
                 if verdict is None:
                     verdict = verdicts[key] = adversary.admits(system, _LazyState(self, state), events[action])
                     remembered[0] += 1
-                    if remembered[0] > ADMISSION_MEMO:  # a bound on the memo: forgetting is exact
+                    if remembered[0] > self.admission_memo:  # a bound on the memo: forgetting is exact
                         memo.clear()
                         verdicts, remembered[0] = memo.setdefault(views, {}), 0
                 if verdict:

@@ -118,6 +118,9 @@ class SharedNumberingModel:
         # the coordinator's: per table, the shared numbering (objects, and object -> number)
         self.shared = [(list(table.objects), dict(table.by_value)) for table in self.tables]
 
+    def share_memos(self, processes: int) -> None:
+        self.local.share_memos(processes)
+
     # -- a worker, per level
 
     def start_expansion(self, keys: list) -> None:

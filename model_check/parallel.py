@@ -177,6 +177,8 @@ class Partition:
     def __init__(self, spec: SearchSpec, index: int, model=None, report: Callable | None = None, hooks: Hooks = NO_HOOKS):
         self.spec, self.index = spec, index
         self.model = model = build_model(spec) if model is None else model
+        if spec.partitions > 1 and hasattr(model, "share_memos"):  # a model's bounded memos, shared out
+            model.share_memos(spec.partitions)
         # a model whose states are numbered per process, the numbering shared level by level (packed_portable.py)
         self.shared = getattr(model, "shares_numbering", False)
         self.report = report  # report(states expanded, successors generated) during an expansion

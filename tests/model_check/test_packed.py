@@ -158,12 +158,15 @@ def test_shortcuts_agree_with_each_property():
     assert checked >= 400
 
 
-def test_a_bounded_admission_memo_explores_the_same_states(monkeypatch):
-    """Forgetting the remembered network verdicts (the memo's bound, here tiny) changes nothing."""
-    import model_check.packed as packed
+def test_a_bounded_admission_memo_explores_the_same_states():
+    """Forgetting the remembered network verdicts (the memo's bound, here tiny, as a partition's
+    share of it is smaller) changes nothing."""
+    from model_check.packed import ADMISSION_MEMO
 
     scenario, bounds = CASES["twins-schedule-v2"]
     full = check(PackedHotStuffModel(scenario, bounds), stop_at_first=False)
-    monkeypatch.setattr(packed, "ADMISSION_MEMO", 16)
-    forgetful = check(PackedHotStuffModel(scenario, bounds), stop_at_first=False)
+    forgetful_model = PackedHotStuffModel(scenario, bounds)
+    forgetful_model.share_memos(ADMISSION_MEMO // 16)
+    assert forgetful_model.admission_memo == 16
+    forgetful = check(forgetful_model, stop_at_first=False)
     assert (forgetful.distinct_states, forgetful.transitions) == (full.distinct_states, full.transitions) == (3535, 8166)
