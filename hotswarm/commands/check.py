@@ -51,7 +51,7 @@ def register(subparsers) -> None:
                         help="processes for the BFS safety check, states partitioned by fingerprint, the same result as one "
                              "(bfs, safety; not with --reduce symmetry, --dask, --spill-at/--spill-dir or a fifo network). "
                              "Default 1, this process; on idle cores 2 workers are faster (relab #249: 2:25 against 3:05) but "
-                             "take 2.6 times the memory (docs/model-check.md)")
+                             "take over twice the memory (docs/model-check.md)")
     parser.add_argument("--liveness", action="store_true", help="also check CommitsInWindow (every honest replica commits within the premise window after GST) on fair lassos")
     parser.add_argument("--gst", type=int, default=None, help="with --liveness: the step from which the network is timely (default 0); --views then counts views from the view at GST")
     parser.add_argument("--reduce", choices=("none", "symmetry", "por", "all"), default="none",
