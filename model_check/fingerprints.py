@@ -117,28 +117,25 @@ class FingerprintSet:
         self.count += batch.size
         runs = self.runs
         while len(runs) > 1 and runs[-1].size * MERGE_RATIO >= runs[-2].size:
-            last = runs.pop()
-            merged = runs.pop()
-            size = merged.size
-            # Grown in place (realloc: for a large array the pages are remapped, not copied), so a
-            # merge holds the larger run once, not twice as a concatenation would.
-            merged.resize(size + last.size, refcheck=False)
-            merge_into(merged, size, last)
-            del last
-            runs.append(merged)
+            self._merge_last_two()
 
     def compact(self) -> np.ndarray:
         """Merge every run into one (sorted), in place as `add` merges, and return it."""
+        while len(self.runs) > 1:
+            self._merge_last_two()
+        return self.runs[0] if self.runs else np.empty(0, dtype=np.uint64)
+
+    def _merge_last_two(self) -> None:
         runs = self.runs
-        while len(runs) > 1:
-            last = runs.pop()
-            merged = runs.pop()
-            size = merged.size
-            merged.resize(size + last.size, refcheck=False)
-            merge_into(merged, size, last)
-            del last
-            runs.append(merged)
-        return runs[0] if runs else np.empty(0, dtype=np.uint64)
+        last = runs.pop()
+        merged = runs.pop()
+        size = merged.size
+        # Grown in place (realloc: for a large array the pages are remapped, not copied), so a
+        # merge holds the larger run once, not twice as a concatenation would.
+        merged.resize(size + last.size, refcheck=False)
+        merge_into(merged, size, last)
+        del last
+        runs.append(merged)
 
     def __contains__(self, fingerprint: int) -> bool:
         return not self.absent(np.array([fingerprint], dtype=np.uint64))[0]
