@@ -312,7 +312,7 @@ class ViewJumper(_Byzantine):
     def _target(self, config: Config, rules: Rules, core: ReplicaState) -> int | None:
         start = core.view + max(1, self.distance)
         for view in range(start, min(start + 4 * config.n, core.view + config.view_window)):
-            if leader(config, rules, core, view) == core.identity:
+            if leader(config, rules, view) == core.identity:
                 return view
         return None
 

@@ -73,7 +73,7 @@ class _Unexpected(Exception):
 TRANSCRIBED_MODULES = ("hotstuff_spec.replica", "hotstuff_spec.safety_rules", "hotstuff_spec.system",
                        "hotstuff_spec.properties", "hotstuff_spec.types", "hotstuff_spec.validation",
                        "hotstuff_spec.config", "adversaries.twins_run")
-TRANSCRIBED_FROM = "6c4bfa571ab92a08ad8e5c1699ea232f"
+TRANSCRIBED_FROM = "680d98c783e1bbd09e3542d086d9ad37"
 
 
 @functools.lru_cache(maxsize=1)

@@ -139,7 +139,7 @@ def initial_state(config: Config, rules: Rules, identity: ReplicaId) -> tuple[Re
     return state, (SetTimer(1), *effects)
 
 
-def leader(config: Config, rules: Rules, state: ReplicaState, view: View) -> ReplicaId:
+def leader(config: Config, rules: Rules, view: View) -> ReplicaId:
     """getLeader() of Alg. 5 for a view change into `view`: who gets the NEW-VIEWs and may propose
     on them (the config's schedule under every election, leader_election.py)."""
     return rules.leader_election.leader(config, view)
@@ -198,7 +198,7 @@ def on_proposal(config: Config, rules: Rules, state: ReplicaState, sender: Repli
         raise WrongSender(f"replica {sender} sent a block proposed by {block.proposer}", sender=sender, claimed=block.proposer)
     if not leads(config, rules, sender, block.view, block.justify):
         raise WrongSender(f"replica {sender} does not lead view {block.view} on that chain", sender=sender,
-                          claimed=leader(config, rules, state, block.view))
+                          claimed=leader(config, rules, block.view))
     check_view_in_range(config, block.view, max(state.view, block.justify.view + 1))
 
     # Line 16: the vote decision uses the lock held before update(b_new).
@@ -285,7 +285,7 @@ def on_new_view(config: Config, rules: Rules, state: ReplicaState, sender: Repli
 
     state, effects = _observe_qc(config, rules, state, new_view.qc)  # line 12: updateQCHigh
     view = new_view.view
-    if leader(config, rules, state, view) != state.identity or view < state.view or state.proposed_view >= view:
+    if leader(config, rules, view) != state.identity or view < state.view or state.proposed_view >= view:
         return state, effects
     if vote is not None and rules.new_view_carries_vote:
         state, collected, _ = _collect_vote(config, rules, state, None, vote)
@@ -323,7 +323,7 @@ def on_timeout(config: Config, rules: Rules, state: ReplicaState, view: object):
     if rules.new_view_carries_vote and state.last_vote is not None and state.last_voted_view > state.qc_high.view:
         vote = Vote(state.last_vote, state.identity)
     message = NewView(view + 1, state.qc_high, state.identity, vote)
-    return state, effects + (Send(leader(config, rules, state, view + 1), message),)
+    return state, effects + (Send(leader(config, rules, view + 1), message),)
 
 
 def on_submit(config: Config, rules: Rules, state: ReplicaState, command: object):

@@ -614,7 +614,7 @@ class _Replayer(hotstuff_spec.HonestReplica):
 
     def act(self, config, rules, state, choice):
         message = hotstuff_spec.NewView(state.view, state.qc_high, state.identity)
-        return state, (hotstuff_spec.replica.Send(hotstuff_spec.replica.leader(config, rules, state, state.view), message),)
+        return state, (hotstuff_spec.replica.Send(hotstuff_spec.replica.leader(config, rules, state.view), message),)
 
 
 def replayed_new_view_problem(model, state) -> str | None:

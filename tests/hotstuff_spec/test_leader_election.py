@@ -18,7 +18,7 @@ CONFIG = Config(4, 1)
 
 def test_hotstuff_keeps_the_config_schedule_for_every_question():
     assert HOTSTUFF.leader_election is CONFIG_SCHEDULE
-    assert [leader(CONFIG, HOTSTUFF, ReplicaState(0), v) for v in range(1, 9)] == [0, 1, 2, 3, 0, 1, 2, 3]
+    assert [leader(CONFIG, HOTSTUFF, v) for v in range(1, 9)] == [0, 1, 2, 3, 0, 1, 2, 3]
     b1 = child(GENESIS, 1)
     b3 = child(child(b1, 2), 3)
     assert vote_collector(CONFIG, HOTSTUFF, b3) == 3
