@@ -72,12 +72,13 @@ def _call_partition(run: str, index: int, method: str, args: tuple):
 
 
 @cyclic_gc_paused
-def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, expanded: tuple, *buckets) -> tuple[dict, dict]:
+def _absorb_buckets(run: str, index: int, pending: frozenset, depth: int, whole: bool, expanded: tuple,
+                    *buckets) -> tuple[dict, dict]:
     """The partition's summaries of the level: its expansion's (`expanded`, made on this worker:
     returned from here rather than fetched by a task of its own) and its absorption's. `buckets`
     are this partition's buckets, or (`whole`, see DaskPartitions.level) the other partitions'
     expansions, each holding one."""
-    if buckets and isinstance(buckets[0], tuple):
+    if whole:
         buckets = tuple(other[1][index] for other in buckets)
     return expanded[0], _SEARCH_PARTITIONS[(run, index)].absorb(list(buckets), pending, depth)
 
@@ -132,12 +133,15 @@ class DaskPartitions:
         count = len(self.homes)
         expanded = [self._submit(_call_partition, p, "expand", (ranks[p],)) for p in range(count)]
 
+        whole = count == 2  # p's expansion holds q's bucket alone: moved whole, a stage of tasks fewer
+
         def bucket(p: int, q: int):
-            if count == 2:  # p's expansion holds q's bucket alone: moved whole, a stage of tasks fewer
+            if whole:
                 return expanded[p]
             return self.client.submit(_item, expanded[p], 1, q, workers=[self.homes[p]], allow_other_workers=False, pure=False)
 
-        absorbed = [self._submit(_absorb_buckets, q, pending, depth, expanded[q], *[bucket(p, q) for p in range(count) if p != q])
+        absorbed = [self._submit(_absorb_buckets, q, pending, depth, whole, expanded[q],
+                                 *[bucket(p, q) for p in range(count) if p != q])
                     for q in range(count)]
         summaries = self.client.gather(absorbed)
         return [s[0] for s in summaries], [s[1] for s in summaries]
